@@ -1,0 +1,24 @@
+# FHS install: binaries in bin, default configs in /etc/usard, the systemd
+# unit and udev rules in the system directories. Components let packagers
+# split them.
+install(TARGETS usard usarctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)
+
+set(USARD_SYSCONF_DIR "${CMAKE_INSTALL_FULL_SYSCONFDIR}/usard" CACHE PATH "Where the configs go")
+set(USARD_SYSTEMD_UNIT_DIR "/lib/systemd/system" CACHE PATH "Where the systemd unit goes")
+set(USARD_UDEV_RULES_DIR "/lib/udev/rules.d" CACHE PATH "Where the udev rules go")
+
+install(FILES config/sim.yaml config/robot.yaml config/bench.yaml
+        DESTINATION ${USARD_SYSCONF_DIR} COMPONENT config)
+# The unit starts usard with /etc/usard/usard.yaml; install the robot config
+# under that name unless one is there already.
+install(CODE "
+  set(dest \"\$ENV{DESTDIR}${USARD_SYSCONF_DIR}/usard.yaml\")
+  if(NOT EXISTS \"\${dest}\")
+    file(INSTALL \"${PROJECT_SOURCE_DIR}/config/robot.yaml\" DESTINATION \"\$ENV{DESTDIR}${USARD_SYSCONF_DIR}\"
+         RENAME usard.yaml)
+  endif()" COMPONENT config)
+
+configure_file(systemd/usard.service.in ${PROJECT_BINARY_DIR}/systemd/usard.service @ONLY)
+install(FILES ${PROJECT_BINARY_DIR}/systemd/usard.service DESTINATION ${USARD_SYSTEMD_UNIT_DIR} COMPONENT systemd)
+install(FILES systemd/usard.sysusers DESTINATION /usr/lib/sysusers.d RENAME usard.conf COMPONENT systemd)
+install(FILES udev/60-usard.rules DESTINATION ${USARD_UDEV_RULES_DIR} COMPONENT udev)

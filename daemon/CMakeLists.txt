@@ -1,0 +1,21 @@
+# daemon: process wiring. Threads, queues, status socket, persistence, systemd.
+usard_add_library(daemon
+  SOURCES
+    src/app.cpp
+    src/config.cpp
+    src/daemon.cpp
+    src/detection_stage.cpp
+    src/device_runner.cpp
+    src/fusion.cpp
+    src/notifier.cpp
+    src/persistence.cpp
+    src/status_protocol.cpp
+    src/status_server.cpp
+  PUBLIC_DEPS usard::hal usard::hal_sim usard::drivers nlohmann_json::nlohmann_json
+  PRIVATE_DEPS yaml-cpp spdlog::spdlog fmt::fmt CLI11::CLI11 Boost::headers PkgConfig::SYSTEMD)
+target_compile_definitions(usard_daemon PRIVATE USARD_VERSION="${PROJECT_VERSION}")
+target_link_libraries(usard_daemon PUBLIC fmt::fmt)
+
+add_executable(usard main.cpp)
+target_link_libraries(usard PRIVATE usard::daemon)
+usard_target_warnings(usard)

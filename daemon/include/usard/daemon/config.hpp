@@ -1,0 +1,98 @@
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <tl/expected.hpp>
+
+#include "usard/core/diff_drive_odometry.hpp"
+#include "usard/core/thermal_blobs.hpp"
+#include "usard/hal/sensors.hpp"
+
+namespace usard::daemon {
+
+/// The process exits with this when its configuration is wrong (sysexits.h
+/// EX_CONFIG); the systemd unit does not restart on it.
+inline constexpr int kExitConfigError = 78;
+
+/// The only config file version this build reads.
+inline constexpr int kConfigVersion = 1;
+
+enum class RunMode { kSimulated, kReal };
+
+struct SimulationConfig {
+  std::string scenario{"builtin:circle-room"};
+  std::uint64_t seed{1};
+  double speed{1.0};        ///< 1 = real time, 0 = as fast as possible
+  double duration_s{30.0};  ///< simulated mission length; 0 = no end
+  bool exit_at_mission_end{true};
+};
+
+struct OutputConfig {
+  std::string directory{"usard-out"};
+  double trajectory_rate_hz{10.0};
+  double max_mission_hours{8.0};  ///< sizes the trajectory log once, at start
+};
+
+struct StatusConfig {
+  std::string socket;  ///< empty: $RUNTIME_DIRECTORY/usard.sock, else <outputs>/usard.sock
+  int max_clients{64};
+  std::size_t max_request_bytes{4096};
+  std::size_t max_pending_reply_bytes{1 << 20};
+};
+
+struct DetectionConfig {
+  ThermalBlobOptions thermal;
+};
+
+struct FusionConfig {
+  double snapshot_rate_hz{20.0};
+  double wheel_noise_per_m{0.02};
+  /// Real mode: how long fusion waits for a late sensor before it processes
+  /// newer samples from the others.
+  double max_sensor_latency_s{0.1};
+};
+
+struct DaemonConfig {
+  std::string source_file;
+  int version{kConfigVersion};
+  RunMode mode{RunMode::kSimulated};
+  std::string log_level{"info"};
+  SimulationConfig simulation;
+  OutputConfig outputs;
+  StatusConfig status;
+  DetectionConfig detection;
+  FusionConfig fusion;
+  hal::LaserOptions laser;
+  hal::VisualCameraOptions visual_camera;
+  hal::ThermalCameraOptions thermal_camera;
+  hal::ImuOptions imu;
+  hal::WheelEncoderOptions wheel_encoders;
+
+  DiffDriveParameters diffDrive() const;
+};
+
+/// One thing wrong with a config file, located as precisely as YAML allows.
+struct ConfigIssue {
+  std::string file;
+  int line{0};    ///< 1-based; 0 when unknown
+  int column{0};  ///< 1-based; 0 when unknown
+  std::string key;  ///< dotted path, e.g. devices.laser.rate_hz
+  std::string message;
+
+  /// "file:line:column: key: message", the form compilers use.
+  std::string format() const;
+};
+
+using ConfigResult = tl::expected<DaemonConfig, std::vector<ConfigIssue>>;
+
+/// Reads and validates a config file. Every problem found is reported, not
+/// only the first: unknown keys, wrong types, values out of range, a missing
+/// or unsupported version, and settings that contradict each other.
+ConfigResult loadConfigFile(const std::string& path);
+
+/// The same, from text (for tests and tools); `file` names it in messages.
+ConfigResult loadConfigText(const std::string& text, const std::string& file);
+
+}  // namespace usard::daemon

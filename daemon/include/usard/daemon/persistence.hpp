@@ -1,0 +1,20 @@
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "usard/core/error.hpp"
+
+namespace usard::daemon {
+
+/// Writes `contents` to `path` so that a crash or power cut leaves either the
+/// old file or the new one, never a torn one: write a temporary file, fsync
+/// it, rename it over the target, fsync the directory. On failure the
+/// temporary file is removed and the old file is left as it was; a failed
+/// fsync is never retried on the same descriptor.
+Status writeFileAtomically(const std::string& path, const std::string& contents);
+
+/// Creates `dir` and its parents if missing.
+Status ensureDirectory(const std::string& dir);
+
+}  // namespace usard::daemon

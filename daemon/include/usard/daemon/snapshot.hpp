@@ -1,0 +1,89 @@
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <mutex>
+#include <optional>
+
+#include "usard/core/pose.hpp"
+#include "usard/core/time.hpp"
+
+namespace usard::daemon {
+
+/// A victim as the operator sees it. The world model fills these; the
+/// snapshot has room for a fixed number so publishing never allocates.
+struct VictimSummary {
+  std::uint32_t id{0};
+  double x_m{0}, y_m{0}, z_m{0};
+  double confidence{0};
+};
+
+struct HazmatSummary {
+  std::uint32_t id{0};
+  double x_m{0}, y_m{0}, z_m{0};
+  double confidence{0};
+  std::array<char, 32> label{};
+};
+
+/// Everything the fusion thread tells the rest of the process, as of one
+/// moment. Fixed-size and trivially copyable.
+struct FusionSnapshot {
+  static constexpr std::size_t kMaxVictims = 128;
+  static constexpr std::size_t kMaxHazmats = 128;
+
+  TimePoint fused_until{};  ///< sample time of the newest sample fused
+  std::uint64_t loop_iterations{0};
+  std::uint64_t laser_scans{0};
+  std::uint64_t imu_samples{0};
+  std::uint64_t wheel_samples{0};
+  std::uint64_t detection_batches{0};
+  std::uint64_t late_samples{0};  ///< real mode: arrived after newer samples were fused
+
+  PoseWithCovariance2D pose;         ///< robot pose in the map frame
+  double distance_travelled_m{0};
+  double roll_rad{0}, pitch_rad{0};  ///< from the IMU
+  double compass_heading_rad{0};     ///< from the magnetometer, clockwise from magnetic north
+  float nearest_obstacle_m{0};       ///< in the latest scan
+  std::uint32_t latest_scan_valid_beams{0};
+  std::uint32_t latest_hotspots{0};
+  std::uint64_t hotspots_seen{0};
+
+  std::uint32_t victim_count{0};
+  std::uint32_t hazmat_count{0};
+  std::array<VictimSummary, kMaxVictims> victims{};
+  std::array<HazmatSummary, kMaxHazmats> hazmats{};
+
+  bool mission_complete{false};
+  std::int32_t blocking_stream{-1};  ///< the input fusion is waiting for, -1 for none
+};
+
+/// Hands the latest snapshot from the fusion thread to readers. The writer
+/// never waits: if a reader holds the lock it skips this publication and the
+/// next one goes through (ArduPilot's take_nonblocking pattern). Readers
+/// copy out under the lock and so always see a whole snapshot.
+template <typename T>
+class SnapshotMailbox {
+ public:
+  /// Writer (the one owning thread). Returns false when skipped.
+  bool tryPublish(const T& value) noexcept {
+    std::unique_lock lock(mutex_, std::try_to_lock);
+    if (!lock.owns_lock()) return false;
+    value_ = value;
+    version_.fetch_add(1, std::memory_order_relaxed);  // relaxed: ordered by the mutex
+    return true;
+  }
+  /// Readers: a copy of the latest publication.
+  void read(T& out) const {
+    std::lock_guard lock(mutex_);
+    out = value_;
+  }
+  std::uint64_t version() const noexcept { return version_.load(std::memory_order_relaxed); }
+
+ private:
+  mutable std::mutex mutex_;
+  T value_{};
+  std::atomic<std::uint64_t> version_{0};
+};
+
+}  // namespace usard::daemon

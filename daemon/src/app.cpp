@@ -1,0 +1,210 @@
+#include "usard/daemon/app.hpp"
+
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <optional>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include "usard/daemon/config.hpp"
+#include "usard/daemon/daemon.hpp"
+#include "usard/daemon/notifier.hpp"
+
+#ifndef USARD_VERSION
+#define USARD_VERSION "unknown"
+#endif
+
+namespace usard::daemon {
+namespace {
+
+constexpr int kExitSoftware = 70;  // EX_SOFTWARE
+constexpr int kExitIo = 74;        // EX_IOERR
+constexpr int kExitUsage = 64;     // EX_USAGE
+constexpr auto kReadyTimeout = std::chrono::seconds(10);
+
+void setUpLogging(const std::string& level) {
+  auto logger = spdlog::stderr_color_mt("usard");
+  // Under systemd the journal adds time and unit; elsewhere we add the time.
+  const bool journal = std::getenv("JOURNAL_STREAM") != nullptr;  // NOLINT(concurrency-mt-unsafe): start-up
+  logger->set_pattern(journal ? "%l: %v" : "%H:%M:%S.%e %^%l%$ %v");
+  logger->set_level(spdlog::level::from_str(level));
+  logger->flush_on(spdlog::level::info);
+  spdlog::set_default_logger(logger);
+}
+
+int reportConfigIssues(const std::vector<ConfigIssue>& issues) {
+  for (const auto& issue : issues) std::cerr << "usard: " << issue.format() << "\n";
+  std::cerr << "usard: configuration rejected (" << issues.size() << (issues.size() == 1 ? " problem" : " problems")
+            << "); exiting with status " << kExitConfigError << "\n";
+  return kExitConfigError;
+}
+
+struct Overrides {
+  std::optional<double> speed;
+  std::optional<double> duration_s;
+  std::optional<std::uint64_t> seed;
+  std::optional<std::string> outputs;
+  std::optional<std::string> socket;
+  std::optional<std::string> log_level;
+};
+
+std::vector<ConfigIssue> applyOverrides(DaemonConfig& c, const Overrides& o) {
+  std::vector<ConfigIssue> issues;
+  auto bad = [&](const std::string& key, const std::string& msg) { issues.push_back({"command line", 0, 0, key, msg}); };
+  if (o.speed) {
+    if (c.mode != RunMode::kSimulated) bad("--speed", "only simulated mode has a speed");
+    else if (!(*o.speed >= 0.0 && *o.speed <= 1000.0)) bad("--speed", "must be in [0, 1000] (0 = as fast as possible)");
+    else c.simulation.speed = *o.speed;
+  }
+  if (o.duration_s) {
+    if (c.mode != RunMode::kSimulated) bad("--duration", "only simulated mode has a mission length");
+    else if (!(*o.duration_s >= 0.0)) bad("--duration", "must be >= 0 (0 = no end)");
+    else c.simulation.duration_s = *o.duration_s;
+  }
+  if (o.seed) c.simulation.seed = *o.seed;
+  if (o.outputs) c.outputs.directory = *o.outputs;
+  if (o.socket) c.status.socket = *o.socket;
+  if (o.log_level) c.log_level = *o.log_level;
+  return issues;
+}
+
+}  // namespace
+
+int runUsard(int argc, char** argv) {
+  CLI::App cli{"usard: world-model daemon for urban search-and-rescue robots"};
+  std::string config_path = "/etc/usard/usard.yaml";
+  std::string check_path;
+  Overrides o;
+  cli.add_option("-c,--config", config_path, "config file")->capture_default_str();
+  cli.add_option("--check-config", check_path, "validate FILE and exit (0: valid, 78: invalid)");
+  cli.add_option("--speed", o.speed, "simulated mode: times real time (0 = as fast as possible)");
+  cli.add_option("--duration", o.duration_s, "simulated mode: mission length in seconds (0 = no end)");
+  cli.add_option("--seed", o.seed, "simulated mode: random seed");
+  cli.add_option("--outputs", o.outputs, "output directory");
+  cli.add_option("--socket", o.socket, "status socket path");
+  cli.add_option("--log-level", o.log_level, "trace, debug, info, warn or error")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
+  cli.set_version_flag("--version", std::string("usard ") + USARD_VERSION);
+  try {
+    cli.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = cli.exit(e);
+    return rc == 0 ? 0 : kExitUsage;
+  }
+
+  if (!check_path.empty()) {
+    auto checked = loadConfigFile(check_path);
+    if (!checked) return reportConfigIssues(checked.error());
+    std::cout << check_path << ": valid (version " << checked->version << ", mode "
+              << (checked->mode == RunMode::kSimulated ? "sim" : "real") << ")\n";
+    return 0;
+  }
+
+  auto loaded = loadConfigFile(config_path);
+  if (!loaded) return reportConfigIssues(loaded.error());
+  DaemonConfig config = std::move(*loaded);
+  if (auto issues = applyOverrides(config, o); !issues.empty()) return reportConfigIssues(issues);
+
+  setUpLogging(config.log_level);
+
+  // Signals are taken synchronously by this thread only; every thread
+  // started below inherits the blocked mask.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  std::signal(SIGPIPE, SIG_IGN);  // a client that hangs up must not kill us
+
+  auto created = Daemon::create(config);
+  if (!created) {
+    spdlog::error("{}", created.error().message);
+    return created.error().code == Error::Code::kConfig || created.error().code == Error::Code::kNotSupported
+               ? kExitConfigError
+               : kExitSoftware;
+  }
+  Daemon& daemon = **created;
+  if (auto started = daemon.start(); !started) {
+    spdlog::error("cannot start: {}", started.error().message);
+    return started.error().code == Error::Code::kConfig ? kExitConfigError : kExitSoftware;
+  }
+  spdlog::info("usard {} started in {} mode from {}", USARD_VERSION,
+               config.mode == RunMode::kSimulated ? "simulated" : "real", config.source_file);
+  spdlog::info("status socket: {}", daemon.socketPath());
+  spdlog::info("outputs: {}", daemon.outputDirectory());
+  if (config.mode == RunMode::kSimulated) {
+    spdlog::info("scenario {} seed {} speed {} mission {}", config.simulation.scenario, config.simulation.seed,
+                 config.simulation.speed,
+                 config.simulation.duration_s > 0 ? fmt::format("{} s", config.simulation.duration_s) : "endless");
+  }
+
+  Notifier notifier;
+  const auto ready_deadline = std::chrono::steady_clock::now() + kReadyTimeout;
+  while (!daemon.devicesUp() && std::chrono::steady_clock::now() < ready_deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  notifier.ready();
+  spdlog::info("ready{}", daemon.devicesUp() ? "" : " (some devices have not answered yet)");
+
+  const auto watchdog = notifier.watchdogInterval();
+  auto next_watchdog = std::chrono::steady_clock::now();
+  auto next_status = std::chrono::steady_clock::now();
+  std::uint64_t last_iterations = daemon.fusionIterations();
+  bool mission_logged = false;
+  std::string reason = "stopped";
+  while (true) {
+    timespec wait{0, 100'000'000};
+    siginfo_t info{};
+    const int sig = sigtimedwait(&signals, &info, &wait);
+    if (sig == SIGINT || sig == SIGTERM) {
+      reason = sig == SIGINT ? "SIGINT" : "SIGTERM";
+      break;
+    }
+    if (daemon.shutdownRequested()) {
+      reason = "shutdown request";
+      break;
+    }
+    if (daemon.missionComplete() && !mission_logged) {
+      mission_logged = true;
+      spdlog::info("mission complete: {}", daemon.statusLine());
+      if (config.simulation.exit_at_mission_end) {
+        reason = "mission end";
+        break;
+      }
+      spdlog::info("at_mission_end is keep-running: serving status until stopped");
+    }
+    const auto now = std::chrono::steady_clock::now();
+    if (watchdog && now >= next_watchdog) {
+      // Ping only if the fusion loop went round since the last ping: a hung
+      // pipeline must make systemd restart us.
+      const std::uint64_t iterations = daemon.fusionIterations();
+      if (iterations != last_iterations) notifier.watchdog();
+      last_iterations = iterations;
+      next_watchdog = now + *watchdog / 2;
+    }
+    if (now >= next_status) {
+      daemon.sampleCpuLoad();
+      notifier.status(daemon.statusLine());
+      next_status = now + std::chrono::seconds(1);
+    }
+  }
+
+  spdlog::info("shutting down ({})", reason);
+  notifier.stopping();
+  daemon.stop();
+  auto saved = daemon.saveOutputs();
+  if (!saved) {
+    spdlog::error("outputs not saved: {}", saved.error().message);
+    return kExitIo;
+  }
+  for (const auto& f : *saved) spdlog::info("wrote {}", f);
+  spdlog::info("exit");
+  return 0;
+}
+
+}  // namespace usard::daemon

@@ -1,0 +1,398 @@
+#include "usard/daemon/config.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <set>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
+
+#include "usard/drivers/driver_backends.hpp"
+
+namespace usard::daemon {
+namespace {
+
+struct Range {
+  double min;
+  double max;
+  const char* unit;
+};
+
+std::string describe(const Range& r) {
+  return fmt::format("[{}, {}]{}{}", r.min, r.max, r.unit[0] != '\0' ? " " : "", r.unit);
+}
+
+std::string join(const std::vector<std::string_view>& items) {
+  std::string out;
+  for (const auto& i : items) out += (out.empty() ? "" : ", ") + std::string(i);
+  return out;
+}
+
+struct Context {
+  std::string file;
+  std::vector<ConfigIssue> issues;
+
+  void report(const YAML::Node& where, const std::string& key, std::string message) {
+    const YAML::Mark mark = where.Mark();
+    const bool known = mark.line >= 0 && where.IsDefined();
+    issues.push_back({file, known ? mark.line + 1 : 0, known ? mark.column + 1 : 0, key, std::move(message)});
+  }
+  void report(const YAML::Mark& mark, const std::string& key, std::string message) {
+    issues.push_back({file, mark.line >= 0 ? mark.line + 1 : 0, mark.column >= 0 ? mark.column + 1 : 0, key,
+                      std::move(message)});
+  }
+};
+
+/// Reads one YAML mapping into typed values, checking types and ranges, and
+/// at finish() reports every key that nobody asked for.
+class Section {
+ public:
+  Section(Context& ctx, YAML::Node node, std::string path, YAML::Mark parent_mark)
+      : ctx_(ctx), node_(std::move(node)), path_(std::move(path)), mark_(parent_mark) {
+    if (node_.IsDefined() && !node_.IsNull() && !node_.IsMap()) {
+      ctx_.report(node_, path_, "expected a mapping of keys to values");
+      valid_ = false;
+    }
+  }
+
+  bool present() const { return node_.IsDefined() && !node_.IsNull(); }
+  const std::string& path() const { return path_; }
+  YAML::Mark mark() const { return present() ? node_.Mark() : mark_; }
+
+  void number(const char* key, double& out, Range range, bool required = false) {
+    const YAML::Node v = take(key, required);
+    if (!v.IsDefined()) return;
+    double value = 0;
+    if (!v.IsScalar() || !YAML::convert<double>::decode(v, value) || !std::isfinite(value)) {
+      ctx_.report(v, full(key), fmt::format("expected a number in {}, got '{}'", describe(range), text(v)));
+      return;
+    }
+    if (value < range.min || value > range.max) {
+      ctx_.report(v, full(key), fmt::format("{} is out of range {}", text(v), describe(range)));
+      return;
+    }
+    out = value;
+  }
+
+  template <typename Int>
+  void integer(const char* key, Int& out, Range range, bool required = false) {
+    const YAML::Node v = take(key, required);
+    if (!v.IsDefined()) return;
+    long long value = 0;
+    if (!v.IsScalar() || !YAML::convert<long long>::decode(v, value)) {
+      ctx_.report(v, full(key), fmt::format("expected an integer in {}, got '{}'", describe(range), text(v)));
+      return;
+    }
+    if (static_cast<double>(value) < range.min || static_cast<double>(value) > range.max) {
+      ctx_.report(v, full(key), fmt::format("{} is out of range {}", value, describe(range)));
+      return;
+    }
+    out = static_cast<Int>(value);
+  }
+
+  void string(const char* key, std::string& out, const std::vector<std::string_view>& allowed = {},
+              bool required = false) {
+    const YAML::Node v = take(key, required);
+    if (!v.IsDefined()) return;
+    if (!v.IsScalar()) {
+      ctx_.report(v, full(key), "expected a string");
+      return;
+    }
+    const std::string value = v.Scalar();
+    if (!allowed.empty()) {
+      bool ok = false;
+      for (const auto& a : allowed) ok = ok || value == a;
+      if (!ok) {
+        ctx_.report(v, full(key), fmt::format("'{}' is not one of: {}", value, join(allowed)));
+        return;
+      }
+    }
+    out = value;
+  }
+
+  void boolean(const char* key, bool& out, bool required = false) {
+    const YAML::Node v = take(key, required);
+    if (!v.IsDefined()) return;
+    bool value = false;
+    if (!v.IsScalar() || !YAML::convert<bool>::decode(v, value)) {
+      ctx_.report(v, full(key), fmt::format("expected true or false, got '{}'", text(v)));
+      return;
+    }
+    out = value;
+  }
+
+  Section child(const char* key, bool required = false) {
+    const YAML::Node v = take(key, required);
+    return Section(ctx_, v, full(key), mark());
+  }
+
+  bool has(const char* key) const { return valid_ && present() && node_[key].IsDefined(); }
+
+  /// Reports keys that were never read: typos must not silently become defaults.
+  void finish() {
+    if (!valid_ || !present()) return;
+    for (auto it = node_.begin(); it != node_.end(); ++it) {
+      const std::string key = it->first.IsScalar() ? it->first.Scalar() : "?";
+      if (consumed_.count(key) == 0) {
+        std::string allowed;
+        for (const auto& k : consumed_) allowed += (allowed.empty() ? "" : ", ") + k;
+        ctx_.report(it->first, full(key.c_str()),
+                    allowed.empty() ? "unknown key" : fmt::format("unknown key (allowed here: {})", allowed));
+      }
+    }
+  }
+
+ private:
+  YAML::Node take(const char* key, bool required) {
+    consumed_.insert(key);
+    if (!valid_ || !present()) {
+      if (required) ctx_.report(mark(), full(key), "missing required key");
+      return YAML::Node(YAML::NodeType::Undefined);
+    }
+    const YAML::Node& map = node_;
+    YAML::Node v = map[key];
+    if (!v.IsDefined()) {
+      if (required) ctx_.report(mark(), full(key), "missing required key");
+      return YAML::Node(YAML::NodeType::Undefined);
+    }
+    if (v.IsNull()) {
+      ctx_.report(v, full(key), "has no value");
+      return YAML::Node(YAML::NodeType::Undefined);
+    }
+    return v;
+  }
+  static std::string text(const YAML::Node& v) { return v.IsScalar() ? v.Scalar() : std::string("<not a scalar>"); }
+  std::string full(const char* key) const { return path_.empty() ? key : path_ + "." + key; }
+
+  Context& ctx_;
+  YAML::Node node_;
+  std::string path_;
+  YAML::Mark mark_;
+  bool valid_{true};
+  std::set<std::string> consumed_;
+};
+
+void readCommonDevice(Section& s, hal::DeviceOptions& d, const std::vector<std::string_view>& backends,
+                      Range rate, Range queue, Context& ctx) {
+  s.string("backend", d.backend, backends, true);
+  s.string("id", d.id, {}, true);
+  s.string("endpoint", d.endpoint);
+  s.number("rate_hz", d.rate_hz, rate, true);
+  s.integer("queue", d.queue_capacity, queue);
+  if (d.id.size() > hal::DeviceId::kMaxLength) {
+    ctx.report(s.mark(), s.path() + ".id", fmt::format("longer than {} characters", hal::DeviceId::kMaxLength));
+  }
+  if (!d.backend.empty()) {
+    const bool hardware = drivers::isHardwareBackend(d.backend);
+    if (hardware && d.endpoint.empty()) {
+      ctx.report(s.mark(), s.path() + ".endpoint",
+                 fmt::format("backend '{}' needs an endpoint (device path, host:port or CAN interface)", d.backend));
+    }
+    if (!hardware && !d.endpoint.empty()) {
+      ctx.report(s.mark(), s.path() + ".endpoint", fmt::format("backend '{}' takes no endpoint", d.backend));
+    }
+  }
+}
+
+void readDevices(Section& devices, DaemonConfig& c, Context& ctx) {
+  const auto& names = drivers::knownBackendNames();
+  {
+    Section s = devices.child("laser", true);
+    readCommonDevice(s, c.laser, names.laser, {1, 100, "Hz"}, {1, 1024, "scans"}, ctx);
+    s.integer("beams", c.laser.beams, {2, static_cast<double>(hal::LaserScan::kMaxBeams), "beams"});
+    s.number("fov_deg", c.laser.fov_deg, {1, 360, "deg"});
+    s.number("range_min_m", c.laser.range_min_m, {0, 10, "m"});
+    s.number("range_max_m", c.laser.range_max_m, {0.5, 100, "m"});
+    s.number("range_noise_m", c.laser.range_noise_m, {0, 1, "m"});
+    if (c.laser.range_min_m >= c.laser.range_max_m) {
+      ctx.report(s.mark(), s.path() + ".range_min_m", "must be below range_max_m");
+    }
+    s.finish();
+  }
+  {
+    Section s = devices.child("visual_camera", true);
+    readCommonDevice(s, c.visual_camera, names.visual_camera, {0.5, 120, "Hz"}, {1, 16, "frames"}, ctx);
+    s.integer("width", c.visual_camera.width, {16, 4096, "px"});
+    s.integer("height", c.visual_camera.height, {16, 4096, "px"});
+    s.finish();
+  }
+  {
+    Section s = devices.child("thermal_camera", true);
+    readCommonDevice(s, c.thermal_camera, names.thermal_camera, {0.5, 60, "Hz"}, {1, 16, "frames"}, ctx);
+    s.integer("width", c.thermal_camera.width, {16, 1024, "px"});
+    s.integer("height", c.thermal_camera.height, {16, 1024, "px"});
+    s.number("noise_celsius", c.thermal_camera.noise_celsius, {0, 10, "degC"});
+    s.finish();
+  }
+  {
+    Section s = devices.child("imu", true);
+    readCommonDevice(s, c.imu, names.imu, {1, 1000, "Hz"}, {1, 4096, "samples"}, ctx);
+    s.number("gyro_noise_rad_s", c.imu.gyro_noise_rad_s, {0, 1, "rad/s"});
+    s.number("accel_noise_m_s2", c.imu.accel_noise_m_s2, {0, 10, "m/s^2"});
+    s.number("attitude_noise_rad", c.imu.attitude_noise_rad, {0, 1, "rad"});
+    s.number("magnetic_noise_ut", c.imu.magnetic_noise_ut, {0, 100, "uT"});
+    s.finish();
+  }
+  {
+    Section s = devices.child("wheel_encoders", true);
+    readCommonDevice(s, c.wheel_encoders, names.wheel_encoders, {1, 1000, "Hz"}, {1, 4096, "samples"}, ctx);
+    s.number("wheel_radius_m", c.wheel_encoders.wheel_radius_m, {0.01, 2, "m"});
+    s.number("track_width_m", c.wheel_encoders.track_width_m, {0.05, 5, "m"});
+    s.integer("ticks_per_revolution", c.wheel_encoders.ticks_per_revolution, {1, 1 << 24, "ticks"});
+    s.finish();
+  }
+  devices.finish();
+}
+
+void readDocument(const YAML::Node& root, DaemonConfig& c, Context& ctx) {
+  Section top(ctx, root, "", root.Mark());
+  if (!root.IsMap()) {
+    if (!root.IsDefined() || root.IsNull()) ctx.report(YAML::Mark(), "", "the file is empty");
+    return;
+  }
+  int version = 0;
+  top.integer("version", version, {1, 1000, ""}, true);
+  if (version != 0 && version != kConfigVersion) {
+    ctx.report(root["version"], "version",
+               fmt::format("unsupported config version {}; this build reads version {}", version, kConfigVersion));
+  }
+  c.version = version;
+
+  std::string mode = "sim";
+  top.string("mode", mode, {"sim", "real"}, true);
+  c.mode = mode == "real" ? RunMode::kReal : RunMode::kSimulated;
+  top.string("log_level", c.log_level, {"trace", "debug", "info", "warn", "error"});
+
+  {
+    Section s = top.child("simulation", c.mode == RunMode::kSimulated);
+    s.string("scenario", c.simulation.scenario);
+    s.integer("seed", c.simulation.seed, {0, 9.007199254740992e15, ""});
+    s.number("speed", c.simulation.speed, {0, 1000, "x real time (0 = as fast as possible)"});
+    s.number("duration_s", c.simulation.duration_s, {0, 30 * 24 * 3600.0, "s (0 = no end)"});
+    std::string at_end = c.simulation.exit_at_mission_end ? "exit" : "keep-running";
+    s.string("at_mission_end", at_end, {"exit", "keep-running"});
+    c.simulation.exit_at_mission_end = at_end == "exit";
+    if (c.mode == RunMode::kReal && s.present()) {
+      if (s.has("speed") && c.simulation.speed != 1.0) {
+        ctx.report(s.mark(), s.path() + ".speed", "real mode runs in real time; speed must be 1");
+      }
+      if (s.has("duration_s") && c.simulation.duration_s != 0.0) {
+        ctx.report(s.mark(), s.path() + ".duration_s", "real mode has no mission end; duration_s must be 0");
+      }
+    }
+    if (c.mode == RunMode::kReal) {
+      c.simulation.speed = 1.0;
+      c.simulation.duration_s = 0.0;
+    }
+    s.finish();
+  }
+  {
+    Section s = top.child("outputs");
+    c.outputs.directory = c.mode == RunMode::kReal ? "" : c.outputs.directory;
+    s.string("directory", c.outputs.directory);
+    s.number("trajectory_rate_hz", c.outputs.trajectory_rate_hz, {0.1, 100, "Hz"});
+    s.number("max_mission_hours", c.outputs.max_mission_hours, {0.01, 72, "h"});
+    s.finish();
+  }
+  {
+    Section s = top.child("status");
+    s.string("socket", c.status.socket);
+    s.integer("max_clients", c.status.max_clients, {1, 1024, "clients"});
+    s.integer("max_request_bytes", c.status.max_request_bytes, {64, 1 << 20, "bytes"});
+    s.integer("max_pending_reply_bytes", c.status.max_pending_reply_bytes, {4096, 64 << 20, "bytes"});
+    s.finish();
+  }
+  {
+    Section s = top.child("detection");
+    Section t = s.child("thermal");
+    t.number("min_celsius", c.detection.thermal.min_celsius, {-20, 200, "degC"});
+    t.number("max_celsius", c.detection.thermal.max_celsius, {-20, 200, "degC"});
+    t.integer("min_area_px", c.detection.thermal.min_area_px, {1, 100000, "px"});
+    if (c.detection.thermal.min_celsius >= c.detection.thermal.max_celsius) {
+      ctx.report(t.mark(), t.path() + ".min_celsius", "must be below max_celsius");
+    }
+    t.finish();
+    s.finish();
+  }
+  {
+    Section s = top.child("fusion");
+    s.number("snapshot_rate_hz", c.fusion.snapshot_rate_hz, {1, 200, "Hz"});
+    s.number("wheel_noise_per_m", c.fusion.wheel_noise_per_m, {0, 1, "1/m"});
+    s.number("max_sensor_latency_s", c.fusion.max_sensor_latency_s, {0.001, 5, "s"});
+    s.finish();
+  }
+  {
+    Section devices = top.child("devices", true);
+    readDevices(devices, c, ctx);
+  }
+  if (c.mode == RunMode::kSimulated) {
+    for (const hal::DeviceOptions* d : {static_cast<const hal::DeviceOptions*>(&c.laser),
+                                         static_cast<const hal::DeviceOptions*>(&c.visual_camera),
+                                         static_cast<const hal::DeviceOptions*>(&c.thermal_camera),
+                                         static_cast<const hal::DeviceOptions*>(&c.imu),
+                                         static_cast<const hal::DeviceOptions*>(&c.wheel_encoders)}) {
+      if (drivers::isHardwareBackend(d->backend)) {
+        ctx.report(root["devices"], "devices",
+                   fmt::format("mode 'sim' runs on simulated time and cannot drive hardware backend '{}' of device "
+                               "'{}'; use mode 'real' for hardware-in-the-loop runs",
+                               d->backend, d->id));
+      }
+    }
+  }
+  std::set<std::string> ids;
+  for (const auto* id : {&c.laser.id, &c.visual_camera.id, &c.thermal_camera.id, &c.imu.id, &c.wheel_encoders.id}) {
+    if (!id->empty() && !ids.insert(*id).second) {
+      ctx.report(root["devices"], "devices", fmt::format("device id '{}' is used twice", *id));
+    }
+  }
+  top.finish();
+}
+
+}  // namespace
+
+DiffDriveParameters DaemonConfig::diffDrive() const {
+  DiffDriveParameters p;
+  p.wheel_radius_m = wheel_encoders.wheel_radius_m;
+  p.track_width_m = wheel_encoders.track_width_m;
+  p.ticks_per_revolution = wheel_encoders.ticks_per_revolution;
+  p.wheel_noise_per_m = fusion.wheel_noise_per_m;
+  return p;
+}
+
+std::string ConfigIssue::format() const {
+  std::string where = file;
+  if (line > 0) where += fmt::format(":{}", line);
+  if (line > 0 && column > 0) where += fmt::format(":{}", column);
+  return key.empty() ? fmt::format("{}: {}", where, message) : fmt::format("{}: {}: {}", where, key, message);
+}
+
+ConfigResult loadConfigText(const std::string& text, const std::string& file) {
+  Context ctx{file, {}};
+  DaemonConfig config;
+  config.source_file = file;
+  try {
+    const YAML::Node root = YAML::Load(text);
+    readDocument(root, config, ctx);
+  } catch (const YAML::ParserException& e) {
+    ctx.report(e.mark, "", "YAML syntax error: " + e.msg);
+  } catch (const YAML::Exception& e) {
+    ctx.report(e.mark, "", "cannot read YAML: " + e.msg);
+  }
+  if (!ctx.issues.empty()) return tl::unexpected(std::move(ctx.issues));
+  return config;
+}
+
+ConfigResult loadConfigFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    return tl::unexpected(std::vector<ConfigIssue>{{path, 0, 0, "", "cannot open the config file"}});
+  }
+  std::ostringstream buffer;
+  buffer << in.rdbuf();
+  if (in.bad()) return tl::unexpected(std::vector<ConfigIssue>{{path, 0, 0, "", "cannot read the config file"}});
+  return loadConfigText(buffer.str(), path);
+}
+
+}  // namespace usard::daemon

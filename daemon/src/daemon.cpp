@@ -1,0 +1,472 @@
+#include "usard/daemon/daemon.hpp"
+
+#include <sys/resource.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <functional>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include "usard/daemon/detection_stage.hpp"
+#include "usard/daemon/device_runner.hpp"
+#include "usard/daemon/fusion.hpp"
+#include "usard/daemon/persistence.hpp"
+#include "usard/daemon/snapshot.hpp"
+#include "usard/daemon/status_protocol.hpp"
+#include "usard/daemon/status_server.hpp"
+#include "usard/daemon/trajectory_log.hpp"
+#include "usard/drivers/driver_backends.hpp"
+#include "usard/hal/backend_registry.hpp"
+#include "usard/hal/clock.hpp"
+#include "usard/hal/sim/sim_backends.hpp"
+
+#ifndef USARD_VERSION
+#define USARD_VERSION "unknown"
+#endif
+
+namespace usard::daemon {
+
+namespace {
+std::string firstPathOf(const char* env) {
+  const char* v = std::getenv(env);  // NOLINT(concurrency-mt-unsafe): read once at start-up
+  if (v == nullptr || *v == '\0') return {};
+  std::string s(v);
+  return s.substr(0, s.find(':'));  // systemd lists several directories separated by ':'
+}
+
+std::size_t trajectoryCapacity(const DaemonConfig& c) {
+  const double hours = c.mode == RunMode::kSimulated && c.simulation.duration_s > 0
+                           ? c.simulation.duration_s / 3600.0
+                           : c.outputs.max_mission_hours;
+  return static_cast<std::size_t>(std::ceil(hours * 3600.0 * c.outputs.trajectory_rate_hz)) + 16;
+}
+
+std::unique_ptr<hal::Clock> makeClock(const DaemonConfig& c) {
+  if (c.mode == RunMode::kSimulated) return std::make_unique<hal::SimClock>(c.simulation.speed);
+  return std::make_unique<hal::MonotonicClock>();
+}
+
+double finiteOr(double v, double fallback) { return std::isfinite(v) ? v : fallback; }
+}  // namespace
+
+std::string resolveOutputDirectory(const DaemonConfig& config) {
+  if (!config.outputs.directory.empty()) return config.outputs.directory;
+  if (auto state = firstPathOf("STATE_DIRECTORY"); !state.empty()) return state;
+  return "/var/lib/usard";
+}
+
+std::string resolveSocketPath(const DaemonConfig& config, const std::string& output_directory) {
+  if (!config.status.socket.empty()) return config.status.socket;
+  if (auto runtime = firstPathOf("RUNTIME_DIRECTORY"); !runtime.empty()) return runtime + "/usard.sock";
+  return (std::filesystem::path(output_directory) / "usard.sock").string();
+}
+
+/// One row of the device table in the status reply.
+struct DeviceEntry {
+  std::string name;
+  const hal::DeviceOptions* options;
+  hal::DeviceHealth* health;
+  std::function<RingStats()> queue;
+};
+
+struct Daemon::Parts {
+  explicit Parts(const DaemonConfig& c)
+      : config(c), output_dir(resolveOutputDirectory(c)), socket_path(resolveSocketPath(c, output_dir)),
+        clock(makeClock(c)),
+        laser_stream(c.laser.queue_capacity, fusion_bell),
+        imu_stream(c.imu.queue_capacity, fusion_bell),
+        wheel_stream(c.wheel_encoders.queue_capacity, fusion_bell),
+        detection_stream(64, fusion_bell),
+        visual_exchange(c.visual_camera.queue_capacity,
+                        static_cast<std::size_t>(c.visual_camera.width * c.visual_camera.height * 3), detection_bell),
+        thermal_exchange(c.thermal_camera.queue_capacity,
+                         static_cast<std::size_t>(c.thermal_camera.width * c.thermal_camera.height * 2),
+                         detection_bell),
+        laser_pub(hal::DeviceId::fromString(c.laser.id), laser_stream, laser_health, *clock, c.laser.rate_hz),
+        imu_pub(hal::DeviceId::fromString(c.imu.id), imu_stream, imu_health, *clock, c.imu.rate_hz),
+        wheel_pub(hal::DeviceId::fromString(c.wheel_encoders.id), wheel_stream, wheel_health, *clock,
+                  c.wheel_encoders.rate_hz),
+        visual_pub(hal::DeviceId::fromString(c.visual_camera.id), visual_exchange, visual_health, *clock,
+                   c.visual_camera.rate_hz, hal::PixelFormat::kRgb8, c.visual_camera.width, c.visual_camera.height),
+        thermal_pub(hal::DeviceId::fromString(c.thermal_camera.id), thermal_exchange, thermal_health, *clock,
+                    c.thermal_camera.rate_hz, hal::PixelFormat::kY16, c.thermal_camera.width,
+                    c.thermal_camera.height),
+        detection_pub(hal::DeviceId::fromString("detector"), detection_stream, detector_health, *clock,
+                      c.visual_camera.rate_hz + c.thermal_camera.rate_hz),
+        trajectory(trajectoryCapacity(c)) {
+    detector_options.backend = "cpu";
+    detector_options.id = "detector";
+    detector_options.rate_hz = c.thermal_camera.rate_hz;  // batches come from the thermal analyser
+    detector_options.queue_capacity = 64;
+  }
+
+  DaemonConfig config;
+  std::string output_dir;
+  std::string socket_path;
+  std::unique_ptr<hal::Clock> clock;
+  hal::BackendRegistry registry;
+  hal::Doorbell fusion_bell;
+  hal::Doorbell detection_bell;
+
+  hal::DeviceHealth laser_health, visual_health, thermal_health, imu_health, wheel_health, detector_health;
+  hal::SensorStream<hal::LaserScan> laser_stream;
+  hal::SensorStream<hal::ImuSample> imu_stream;
+  hal::SensorStream<hal::WheelEncoderSample> wheel_stream;
+  hal::SensorStream<hal::DetectionBatch> detection_stream;
+  hal::FrameExchange visual_exchange;
+  hal::FrameExchange thermal_exchange;
+
+  hal::LaserScanner::Publisher laser_pub;
+  hal::Imu::Publisher imu_pub;
+  hal::WheelEncoders::Publisher wheel_pub;
+  hal::VisualCamera::Publisher visual_pub;
+  hal::ThermalCamera::Publisher thermal_pub;
+  hal::SensorPublisher<hal::DetectionBatch> detection_pub;
+  hal::DeviceOptions detector_options;
+
+  SnapshotMailbox<FusionSnapshot> snapshots;
+  TrajectoryLog trajectory;
+  std::vector<std::unique_ptr<DeviceRunner>> runners;
+  std::unique_ptr<DetectionStage> detection;
+  std::unique_ptr<Fusion> fusion;
+  std::unique_ptr<StatusServer> server;
+  std::vector<std::jthread> device_threads;
+  std::jthread detection_thread;
+  std::jthread fusion_thread;
+  std::vector<DeviceEntry> devices;
+
+  std::chrono::steady_clock::time_point started_wall{std::chrono::steady_clock::now()};
+  std::mutex save_mutex;          // one save at a time
+  mutable std::mutex note_mutex;  // guards the two notes below
+  std::string last_save_error;
+  std::string last_save_time;
+  std::atomic<double> cpu_load{0.0};
+  double last_cpu_s{0.0};
+  std::chrono::steady_clock::time_point last_cpu_wall{std::chrono::steady_clock::now()};
+};
+
+Daemon::Daemon(std::unique_ptr<Parts> parts) : parts_(std::move(parts)) {}
+
+Daemon::~Daemon() { stop(); }
+
+Expected<std::unique_ptr<Daemon>> Daemon::create(const DaemonConfig& config) {
+  auto parts = std::make_unique<Parts>(config);
+  Parts& p = *parts;
+
+  hal::sim::SimContext sim;
+  auto world = hal::sim::SimWorld::fromScenarioName(config.simulation.scenario);
+  if (!world) return fail(world.error());
+  sim.world = std::make_shared<const hal::sim::SimWorld>(std::move(*world));
+  sim.seed = config.simulation.seed;
+  if (config.mode == RunMode::kSimulated && config.simulation.duration_s > 0) {
+    sim.mission_end = TimePoint{} + durationFromSeconds(config.simulation.duration_s);
+  }
+  hal::sim::registerSimBackends(p.registry, sim);
+  drivers::registerDriverBackends(p.registry);
+
+  auto add = [&](const std::string& name, auto created, const hal::DeviceOptions& options,
+                 hal::DeviceHealth& health, std::function<RingStats()> queue) -> Status {
+    if (!created) return fail(Error::config("devices." + name + ": " + created.error().message));
+    p.runners.push_back(std::make_unique<DeviceRunner>(name, std::move(*created), health));
+    p.devices.push_back({name, &options, &health, std::move(queue)});
+    return {};
+  };
+  Status ok = add("laser", p.registry.create<hal::LaserScanner>(config.laser, p.laser_pub), config.laser,
+                  p.laser_health, [&p] { return p.laser_stream.ring.stats(); });
+  if (ok) {
+    ok = add("visual_camera", p.registry.create<hal::VisualCamera>(config.visual_camera, p.visual_pub),
+             config.visual_camera, p.visual_health, [&p] { return p.visual_exchange.stats(); });
+  }
+  if (ok) {
+    ok = add("thermal_camera", p.registry.create<hal::ThermalCamera>(config.thermal_camera, p.thermal_pub),
+             config.thermal_camera, p.thermal_health, [&p] { return p.thermal_exchange.stats(); });
+  }
+  if (ok) {
+    ok = add("imu", p.registry.create<hal::Imu>(config.imu, p.imu_pub), config.imu, p.imu_health,
+             [&p] { return p.imu_stream.ring.stats(); });
+  }
+  if (ok) {
+    ok = add("wheel_encoders", p.registry.create<hal::WheelEncoders>(config.wheel_encoders, p.wheel_pub),
+             config.wheel_encoders, p.wheel_health, [&p] { return p.wheel_stream.ring.stats(); });
+  }
+  if (!ok) return fail(ok.error());
+  p.devices.push_back({"detector", &p.detector_options, &p.detector_health,
+                       [&p] { return p.detection_stream.ring.stats(); }});
+
+  p.detection = std::make_unique<DetectionStage>(p.visual_exchange, p.thermal_exchange, p.detection_pub,
+                                                 config.detection, config.thermal_camera, p.detection_bell);
+  p.fusion = std::make_unique<Fusion>(
+      config, *p.clock, FusionInputs{p.wheel_stream, p.imu_stream, p.laser_stream, p.detection_stream},
+      p.fusion_bell, p.snapshots, p.trajectory);
+  return std::unique_ptr<Daemon>(new Daemon(std::move(parts)));
+}
+
+Status Daemon::start() {
+  Parts& p = *parts_;
+  if (auto made = ensureDirectory(p.output_dir); !made) return made;
+  const auto socket_dir = std::filesystem::path(p.socket_path).parent_path();
+  if (!socket_dir.empty()) {
+    if (auto made = ensureDirectory(socket_dir.string()); !made) return made;
+  }
+  auto server = StatusServer::create(p.socket_path, p.config.status,
+                                     [this](const StatusRequest& r) { return handle(r); });
+  if (!server) return fail(server.error());
+  p.server = std::move(*server);
+  p.server->start();
+
+  p.fusion_thread = std::jthread([&p](const std::stop_token& st) { p.fusion->run(st); });
+  p.detection_thread = std::jthread([&p](const std::stop_token& st) { p.detection->run(st); });
+  for (auto& runner : p.runners) {
+    p.device_threads.emplace_back([r = runner.get()](const std::stop_token& st) { r->run(st); });
+  }
+  return {};
+}
+
+void Daemon::stop() {
+  if (!parts_) return;
+  Parts& p = *parts_;
+  // Producers first, so nobody waits on a consumer that is gone.
+  for (auto& t : p.device_threads) t.request_stop();
+  p.detection_thread.request_stop();
+  p.fusion_thread.request_stop();
+  p.fusion_bell.ring();
+  p.detection_bell.ring();
+  for (auto& t : p.device_threads) {
+    if (t.joinable()) t.join();
+  }
+  if (p.detection_thread.joinable()) p.detection_thread.join();
+  if (p.fusion_thread.joinable()) p.fusion_thread.join();
+  p.device_threads.clear();
+  if (p.server) {
+    p.server->stop();
+    p.server.reset();
+  }
+}
+
+bool Daemon::devicesUp() const {
+  for (const auto& r : parts_->runners) {
+    if (!r->firstOpenAttempted()) return false;
+  }
+  return true;
+}
+
+bool Daemon::missionComplete() const { return parts_->fusion->missionComplete(); }
+std::uint64_t Daemon::fusionIterations() const { return parts_->fusion->iterations(); }
+const std::string& Daemon::socketPath() const noexcept { return parts_->socket_path; }
+const std::string& Daemon::outputDirectory() const noexcept { return parts_->output_dir; }
+
+void Daemon::sampleCpuLoad() {
+  Parts& p = *parts_;
+  rusage usage{};
+  if (getrusage(RUSAGE_SELF, &usage) != 0) return;
+  const double cpu_s = static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+                       static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec) * 1e-6;
+  const auto now = std::chrono::steady_clock::now();
+  const double wall_s = std::chrono::duration<double>(now - p.last_cpu_wall).count();
+  if (wall_s > 0.05) {
+    p.cpu_load.store((cpu_s - p.last_cpu_s) / wall_s, std::memory_order_relaxed);
+    p.last_cpu_s = cpu_s;
+    p.last_cpu_wall = now;
+  }
+}
+
+nlohmann::json Daemon::poseJson() const {
+  FusionSnapshot s;
+  parts_->snapshots.read(s);
+  const auto& c = s.pose.covariance;
+  return {{"frame", "map"},
+          {"time_s", toSeconds(s.fused_until)},
+          {"x_m", s.pose.pose.x},
+          {"y_m", s.pose.pose.y},
+          {"yaw_rad", s.pose.pose.yaw},
+          {"covariance", {c(0, 0), c(0, 1), c(0, 2), c(1, 0), c(1, 1), c(1, 2), c(2, 0), c(2, 1), c(2, 2)}},
+          {"roll_rad", s.roll_rad},
+          {"pitch_rad", s.pitch_rad},
+          {"compass_heading_rad", s.compass_heading_rad},
+          {"source", "wheel odometry"}};
+}
+
+nlohmann::json Daemon::victimsJson() const {
+  FusionSnapshot s;
+  parts_->snapshots.read(s);
+  nlohmann::json list = nlohmann::json::array();
+  for (std::uint32_t i = 0; i < s.victim_count && i < FusionSnapshot::kMaxVictims; ++i) {
+    const auto& v = s.victims[i];
+    list.push_back({{"id", v.id}, {"x_m", v.x_m}, {"y_m", v.y_m}, {"z_m", v.z_m}, {"confidence", v.confidence}});
+  }
+  return {{"victims", list}};
+}
+
+nlohmann::json Daemon::hazmatsJson() const {
+  FusionSnapshot s;
+  parts_->snapshots.read(s);
+  nlohmann::json list = nlohmann::json::array();
+  for (std::uint32_t i = 0; i < s.hazmat_count && i < FusionSnapshot::kMaxHazmats; ++i) {
+    const auto& h = s.hazmats[i];
+    list.push_back({{"id", h.id},
+                    {"label", std::string(h.label.data())},
+                    {"x_m", h.x_m},
+                    {"y_m", h.y_m},
+                    {"z_m", h.z_m},
+                    {"confidence", h.confidence}});
+  }
+  return {{"hazmats", list}};
+}
+
+nlohmann::json Daemon::statusJson() const {
+  const Parts& p = *parts_;
+  FusionSnapshot s;
+  p.snapshots.read(s);
+  const TimePoint now = p.clock->now();
+  nlohmann::json devices = nlohmann::json::object();
+  std::uint64_t total_overflows = 0;
+  for (const auto& d : p.devices) {
+    const hal::DeviceHealth& h = *d.health;
+    const RingStats q = d.queue();
+    const std::int64_t last = h.last_sample_arrival_ns.load(std::memory_order_relaxed);
+    const std::uint64_t samples = h.samples.load(std::memory_order_relaxed);
+    const std::uint64_t overflows = h.overflows.load(std::memory_order_relaxed);
+    total_overflows += overflows;
+    devices[d.name] = {
+        {"id", d.options->id},
+        {"backend", d.options->backend},
+        {"state", std::string(hal::toString(h.state.load(std::memory_order_relaxed)))},
+        {"configured_rate_hz", d.options->rate_hz},
+        {"rate_hz", h.rate_hz.load(std::memory_order_relaxed)},
+        {"last_sample_age_s", samples == 0 ? nlohmann::json(nullptr)
+                                           : nlohmann::json(std::max(0.0, toSeconds(now - timeFromNanos(last))))},
+        {"samples", samples},
+        {"errors", h.errors.load(std::memory_order_relaxed)},
+        {"drops", h.drops.load(std::memory_order_relaxed)},
+        {"overflows", overflows},
+        {"reconnects", h.reconnects.load(std::memory_order_relaxed)},
+        {"last_error", h.lastError()},
+        {"queue", {{"capacity", q.capacity}, {"size", q.size}, {"overflows", q.overflows}}},
+    };
+  }
+  const auto uptime = std::chrono::duration<double>(std::chrono::steady_clock::now() - p.started_wall).count();
+  nlohmann::json status = {
+      {"version", USARD_VERSION},
+      {"mode", p.config.mode == RunMode::kSimulated ? "sim" : "real"},
+      {"uptime_s", uptime},
+      {"clock",
+       {{"now_s", toSeconds(now)},
+        {"simulated", p.clock->isSimulated()},
+        {"speed", p.config.mode == RunMode::kSimulated ? p.config.simulation.speed : 1.0}}},
+      {"config", p.config.source_file},
+      {"socket", p.socket_path},
+      {"outputs", p.output_dir},
+      {"cpu_load", p.cpu_load.load(std::memory_order_relaxed)},
+      {"devices", devices},
+      {"overflows_total", total_overflows},
+      {"fusion",
+       {{"fused_until_s", toSeconds(s.fused_until)},
+        {"loop_iterations", s.loop_iterations},
+        {"laser_scans", s.laser_scans},
+        {"imu_samples", s.imu_samples},
+        {"wheel_samples", s.wheel_samples},
+        {"detection_batches", s.detection_batches},
+        {"late_samples", s.late_samples},
+        {"waiting_for", s.blocking_stream >= 0 ? nlohmann::json(kFusionInputNames[s.blocking_stream])
+                                               : nlohmann::json(nullptr)},
+        {"nearest_obstacle_m", finiteOr(s.nearest_obstacle_m, -1.0)},
+        {"hotspots_latest", s.latest_hotspots},
+        {"hotspots_seen", s.hotspots_seen}}},
+      {"pose", poseJson()},
+      {"distance_travelled_m", s.distance_travelled_m},
+      {"map", {{"cells", 0}, {"resolution_m", nullptr}, {"built", false}}},
+      {"trajectory", {{"points", p.trajectory.size()}, {"capacity", p.trajectory.capacity()},
+                      {"dropped", p.trajectory.dropped()}}},
+      {"victims", s.victim_count},
+      {"hazmats", s.hazmat_count},
+      {"mission_complete", s.mission_complete},
+      {"status_server",
+       p.server ? nlohmann::json{{"clients", p.server->counters().clients.load()},
+                                 {"connections", p.server->counters().connections.load()},
+                                 {"rejected_connections", p.server->counters().rejected_connections.load()},
+                                 {"requests", p.server->counters().requests.load()},
+                                 {"bad_requests", p.server->counters().bad_requests.load()}}
+                : nlohmann::json(nullptr)},
+  };
+  {
+    std::lock_guard lock(p.note_mutex);
+    status["persistence"] = {{"last_error", p.last_save_error}, {"last_save", p.last_save_time}};
+  }
+  return status;
+}
+
+std::string Daemon::statusLine() const {
+  const Parts& p = *parts_;
+  FusionSnapshot s;
+  p.snapshots.read(s);
+  std::string degraded;
+  for (const auto& d : p.devices) {
+    const auto state = d.health->state.load(std::memory_order_relaxed);
+    if (state == hal::DeviceState::kError || state == hal::DeviceState::kStalled) {
+      degraded += fmt::format(" {} {}", d.name, hal::toString(state));
+    }
+  }
+  return fmt::format("{} t={:.1f}s pose=({:.2f},{:.2f},{:.2f}) victims={} hazmats={}{}{}",
+                     p.config.mode == RunMode::kSimulated ? "sim" : "real", toSeconds(s.fused_until),
+                     s.pose.pose.x, s.pose.pose.y, s.pose.pose.yaw, s.victim_count, s.hazmat_count,
+                     degraded.empty() ? " all devices ok" : " degraded:", degraded);
+}
+
+Expected<std::vector<std::string>> Daemon::saveOutputs() {
+  Parts& p = *parts_;
+  std::lock_guard lock(p.save_mutex);
+  std::vector<std::string> written;
+  auto put = [&](const std::string& name, const std::string& text) -> Status {
+    const std::string path = (std::filesystem::path(p.output_dir) / name).string();
+    if (auto ok = writeFileAtomically(path, text); !ok) return ok;
+    written.push_back(path);
+    return {};
+  };
+  std::ostringstream csv;
+  csv << "time_s,x_m,y_m,yaw_rad\n";
+  const std::size_t n = p.trajectory.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto& pt = p.trajectory[i];
+    csv << fmt::format("{:.6f},{:.6f},{:.6f},{:.6f}\n", toSeconds(pt.time), pt.pose.x, pt.pose.y, pt.pose.yaw);
+  }
+  const nlohmann::json status = statusJson();
+  Status ok = put("trajectory.csv", csv.str());
+  if (ok) ok = put("victims.json", victimsJson().dump(2) + "\n");
+  if (ok) ok = put("hazmats.json", hazmatsJson().dump(2) + "\n");
+  if (ok) ok = put("status.json", status.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n");
+  std::lock_guard note(p.note_mutex);
+  if (!ok) {
+    p.last_save_error = ok.error().message;
+    spdlog::error("saving outputs failed: {} (the daemon keeps its state in memory)", ok.error().message);
+    return fail(ok.error());
+  }
+  p.last_save_error.clear();
+  p.last_save_time = fmt::format("{:.3f}", toSeconds(p.clock->now()));
+  return written;
+}
+
+std::string Daemon::handle(const StatusRequest& request) {
+  const std::string& cmd = request.cmd;
+  if (cmd == "status") return okReply(request.id, statusJson());
+  if (cmd == "pose") return okReply(request.id, poseJson());
+  if (cmd == "victims") return okReply(request.id, victimsJson());
+  if (cmd == "hazmats") return okReply(request.id, hazmatsJson());
+  if (cmd == "save") {
+    auto files = saveOutputs();
+    if (!files) return errorReply({"save_failed", files.error().message, request.id});
+    return okReply(request.id, {{"files", *files}});
+  }
+  if (cmd == "shutdown") {
+    requestShutdown();
+    return okReply(request.id, {{"shutting_down", true}});
+  }
+  return errorReply({"unknown_command",
+                     "unknown command '" + cmd + "'; this daemon answers: status, pose, victims, hazmats, save, shutdown",
+                     request.id});
+}
+
+}  // namespace usard::daemon

@@ -1,0 +1,71 @@
+#include "usard/daemon/persistence.hpp"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+
+namespace usard::daemon {
+namespace {
+std::string errnoText() { return std::strerror(errno); }
+}  // namespace
+
+Status ensureDirectory(const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return fail(Error::io("cannot create directory '" + dir + "': " + ec.message()));
+  if (!std::filesystem::is_directory(dir, ec)) return fail(Error::io("'" + dir + "' is not a directory"));
+  return {};
+}
+
+Status writeFileAtomically(const std::string& path, const std::string& contents) {
+  const std::filesystem::path target(path);
+  const std::filesystem::path dir = target.has_parent_path() ? target.parent_path() : std::filesystem::path(".");
+  const std::string tmp = (dir / ("." + target.filename().string() + ".tmp")).string();
+
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0640);
+  if (fd < 0) return fail(Error::io("cannot create '" + tmp + "': " + errnoText()));
+  const char* data = contents.data();
+  std::size_t left = contents.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd, data, left);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const std::string why = errnoText();
+      ::close(fd);
+      ::unlink(tmp.c_str());
+      return fail(Error::io("cannot write '" + tmp + "': " + why));
+    }
+    data += n;
+    left -= static_cast<std::size_t>(n);
+  }
+  if (::fsync(fd) != 0) {
+    const std::string why = errnoText();
+    ::close(fd);
+    ::unlink(tmp.c_str());
+    return fail(Error::io("fsync of '" + tmp + "' failed: " + why));
+  }
+  if (::close(fd) != 0) {
+    const std::string why = errnoText();
+    ::unlink(tmp.c_str());
+    return fail(Error::io("close of '" + tmp + "' failed: " + why));
+  }
+  if (::rename(tmp.c_str(), path.c_str()) != 0) {
+    const std::string why = errnoText();
+    ::unlink(tmp.c_str());
+    return fail(Error::io("cannot rename '" + tmp + "' to '" + path + "': " + why));
+  }
+  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd >= 0) {
+    const int rc = ::fsync(dfd);
+    const std::string why = errnoText();
+    ::close(dfd);
+    if (rc != 0) return fail(Error::io("fsync of directory '" + dir.string() + "' failed: " + why));
+  }
+  return {};
+}
+
+}  // namespace usard::daemon

@@ -1,0 +1,264 @@
+#include "usard/daemon/status_server.hpp"
+
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include <array>
+#include <cerrno>
+#include <cstring>
+#include <deque>
+#include <list>
+
+#include <boost/asio.hpp>
+#include <spdlog/spdlog.h>
+
+namespace usard::daemon {
+namespace asio = boost::asio;
+using UnixSocket = asio::local::stream_protocol::socket;
+
+namespace {
+
+/// True when something accepts connections on `path`.
+bool someoneListens(const std::string& path) {
+  const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) return false;
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::strncpy(addr.sun_path, path.c_str(), sizeof(addr.sun_path) - 1);
+  const bool listening = ::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) == 0;  // NOLINT
+  ::close(fd);
+  return listening;
+}
+
+}  // namespace
+
+struct StatusServer::Impl {
+  Impl(const StatusConfig& cfg, StatusHandler h, Counters& c)
+      : config(cfg), handler(std::move(h)), counters(c), acceptor(io) {}
+
+  class Session : public std::enable_shared_from_this<Session> {
+   public:
+    Session(Impl& server, UnixSocket socket) : server_(server), socket_(std::move(socket)) {
+      line_.reserve(server_.config.max_request_bytes);
+    }
+
+    void start() { read(); }
+    void close() {
+      boost::system::error_code ignored;
+      socket_.shutdown(UnixSocket::shutdown_both, ignored);
+      socket_.close(ignored);
+    }
+
+   private:
+    void read() {
+      if (reading_ || closed_) return;
+      if (pending_bytes_ > server_.config.max_pending_reply_bytes) return;  // resumes once replies drain
+      reading_ = true;
+      socket_.async_read_some(asio::buffer(buffer_), [self = shared_from_this()](const boost::system::error_code& ec,
+                                                                                  std::size_t n) {
+        self->reading_ = false;
+        if (ec) {
+          self->finish();
+          return;
+        }
+        self->consume(n);
+        self->read();
+      });
+    }
+
+    void consume(std::size_t n) {
+      for (std::size_t i = 0; i < n; ++i) {
+        const char c = buffer_[i];
+        if (c == '\n') {
+          if (discarding_) {
+            discarding_ = false;  // the oversized line is over; the next one is read normally
+          } else {
+            handleLine();
+          }
+          line_.clear();
+          continue;
+        }
+        if (discarding_) continue;
+        if (line_.size() >= server_.config.max_request_bytes) {
+          server_.counters.bad_requests.fetch_add(1, std::memory_order_relaxed);
+          queueReply(errorReply({"line_too_long",
+                                 "request line exceeds " + std::to_string(server_.config.max_request_bytes) +
+                                     " bytes; it is ignored up to its newline",
+                                 {}}));
+          discarding_ = true;
+          line_.clear();
+          continue;
+        }
+        line_.push_back(c);
+      }
+    }
+
+    void handleLine() {
+      server_.counters.requests.fetch_add(1, std::memory_order_relaxed);
+      auto request = parseStatusRequest(line_);
+      if (!request) {
+        server_.counters.bad_requests.fetch_add(1, std::memory_order_relaxed);
+        queueReply(errorReply(request.error()));
+        return;
+      }
+      try {
+        queueReply(server_.handler(*request));
+      } catch (const std::exception& e) {
+        queueReply(errorReply({"internal", std::string("request failed: ") + e.what(), request->id}));
+      }
+    }
+
+    void queueReply(std::string reply) {
+      reply.push_back('\n');
+      pending_bytes_ += reply.size();
+      outbox_.push_back(std::move(reply));
+      if (!writing_) write();
+    }
+
+    void write() {
+      if (outbox_.empty() || closed_) return;
+      writing_ = true;
+      asio::async_write(socket_, asio::buffer(outbox_.front()),
+                        [self = shared_from_this()](const boost::system::error_code& ec, std::size_t) {
+                          self->writing_ = false;
+                          if (ec) {
+                            self->finish();
+                            return;
+                          }
+                          self->pending_bytes_ -= self->outbox_.front().size();
+                          self->outbox_.pop_front();
+                          self->write();
+                          self->read();  // in case reading paused for backpressure
+                        });
+    }
+
+    void finish() {
+      if (closed_) return;
+      closed_ = true;
+      close();
+      server_.forget(this);
+    }
+
+    Impl& server_;
+    UnixSocket socket_;
+    std::array<char, 4096> buffer_{};
+    std::string line_;
+    std::deque<std::string> outbox_;
+    std::size_t pending_bytes_{0};
+    bool reading_{false};
+    bool writing_{false};
+    bool discarding_{false};
+    bool closed_{false};
+  };
+
+  void accept() {
+    acceptor.async_accept([this](const boost::system::error_code& ec, UnixSocket socket) {
+      if (ec) {
+        if (ec == asio::error::operation_aborted) return;
+        spdlog::warn("status socket: accept failed: {}", ec.message());
+      } else if (sessions.size() >= static_cast<std::size_t>(config.max_clients)) {
+        counters.rejected_connections.fetch_add(1, std::memory_order_relaxed);
+        const std::string reply =
+            errorReply({"too_many_clients", "the daemon serves at most " + std::to_string(config.max_clients) +
+                                                " clients at once; try again later",
+                        {}}) + "\n";
+        boost::system::error_code ignored;
+        socket.non_blocking(true, ignored);
+        socket.write_some(asio::buffer(reply), ignored);
+        socket.close(ignored);
+      } else {
+        counters.connections.fetch_add(1, std::memory_order_relaxed);
+        auto session = std::make_shared<Session>(*this, std::move(socket));
+        sessions.push_back(session);
+        counters.clients.store(static_cast<int>(sessions.size()), std::memory_order_relaxed);
+        session->start();
+      }
+      accept();
+    });
+  }
+
+  void forget(Session* s) {
+    sessions.remove_if([s](const std::shared_ptr<Session>& p) { return p.get() == s; });
+    counters.clients.store(static_cast<int>(sessions.size()), std::memory_order_relaxed);
+  }
+
+  StatusConfig config;
+  StatusHandler handler;
+  Counters& counters;
+  asio::io_context io;
+  asio::local::stream_protocol::acceptor acceptor;
+  std::list<std::shared_ptr<Session>> sessions;
+};
+
+StatusServer::StatusServer(std::string path, std::unique_ptr<Impl> impl)
+    : path_(std::move(path)), impl_(std::move(impl)) {}
+
+StatusServer::~StatusServer() { stop(); }
+
+Expected<std::unique_ptr<StatusServer>> StatusServer::create(const std::string& socket_path,
+                                                             const StatusConfig& config, StatusHandler handler) {
+  if (socket_path.size() >= sizeof(sockaddr_un{}.sun_path)) {
+    return fail(Error::config("status socket path '" + socket_path + "' is longer than " +
+                              std::to_string(sizeof(sockaddr_un{}.sun_path) - 1) + " bytes"));
+  }
+  struct stat st {};
+  if (::lstat(socket_path.c_str(), &st) == 0) {
+    if (!S_ISSOCK(st.st_mode)) {
+      return fail(Error::unavailable("'" + socket_path + "' exists and is not a socket; not replacing it"));
+    }
+    if (someoneListens(socket_path)) {
+      return fail(Error::unavailable("another daemon answers on '" + socket_path + "'"));
+    }
+    ::unlink(socket_path.c_str());  // stale, from a daemon that did not exit cleanly
+  }
+  auto server = std::unique_ptr<StatusServer>(new StatusServer(socket_path, nullptr));
+  server->impl_ = std::make_unique<Impl>(config, std::move(handler), server->counters_);
+  boost::system::error_code ec;
+  auto& acceptor = server->impl_->acceptor;
+  const asio::local::stream_protocol::endpoint endpoint(socket_path);
+  acceptor.open(endpoint.protocol(), ec);
+  if (!ec) acceptor.bind(endpoint, ec);
+  if (ec) return fail(Error::io("cannot bind status socket '" + socket_path + "': " + ec.message()));
+  if (::chmod(socket_path.c_str(), 0660) != 0) {
+    return fail(Error::io("cannot set mode 0660 on '" + socket_path + "': " + std::strerror(errno)));
+  }
+  acceptor.listen(asio::socket_base::max_listen_connections, ec);
+  if (ec) return fail(Error::io("cannot listen on '" + socket_path + "': " + ec.message()));
+  return server;
+}
+
+void StatusServer::start() {
+  impl_->accept();
+  thread_ = std::thread([this] {
+    try {
+      impl_->io.run();
+    } catch (const std::exception& e) {
+      spdlog::error("status server stopped: {}", e.what());
+    }
+  });
+}
+
+void StatusServer::stop() {
+  if (!impl_) return;
+  asio::post(impl_->io, [this] {
+    boost::system::error_code ignored;
+    impl_->acceptor.close(ignored);
+    for (auto& s : impl_->sessions) s->close();
+  });
+  if (thread_.joinable()) {
+    // Give the loop a moment to run the close handlers, then stop it.
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(200);
+    while (counters_.clients.load() > 0 && std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    impl_->io.stop();
+    thread_.join();
+  }
+  impl_->sessions.clear();
+  ::unlink(path_.c_str());
+  impl_.reset();
+}
+
+}  // namespace usard::daemon

@@ -1,0 +1,10 @@
+# drivers: real device backends (Hokuyo SCIP 2.0, FLIR Lepton over UVC, V4L2
+# camera, Xsens MTi, CANopen over SocketCAN). Each driver is split into a
+# codec (bytes <-> messages, no I/O), a session state machine under the
+# injected clock, and a transport; each registers its backend names with
+# hal::BackendRegistry through registerDriverBackends().
+add_library(usard_drivers src/driver_backends.cpp)
+add_library(usard::drivers ALIAS usard_drivers)
+target_include_directories(usard_drivers PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(usard_drivers PUBLIC usard::hal)
+usard_target_warnings(usard_drivers)

@@ -1,0 +1,47 @@
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <mutex>
+#include <string>
+#include <string_view>
+
+namespace usard::hal {
+
+enum class DeviceState : std::uint8_t {
+  kStopped,    ///< not started yet, or shut down
+  kOpening,    ///< opening or configuring the device
+  kStreaming,  ///< samples arrive
+  kStalled,    ///< open, but no sample for longer than expected
+  kError,      ///< failed; the runner retries with backoff
+  kFinished,   ///< a simulated or replayed stream came to its end
+};
+
+std::string_view toString(DeviceState s) noexcept;
+
+/// Live health of one device. Written by its device thread, read by the
+/// status server; all fields are atomics (relaxed: they are reported, never
+/// used to synchronise data).
+struct DeviceHealth {
+  std::atomic<DeviceState> state{DeviceState::kStopped};
+  std::atomic<std::uint64_t> samples{0};
+  std::atomic<std::uint64_t> errors{0};
+  std::atomic<std::uint64_t> drops{0};      ///< lost by the device (sequence gaps, bad frames)
+  std::atomic<std::uint64_t> overflows{0};  ///< lost because the ring to the consumer was full
+  std::atomic<std::uint64_t> reconnects{0};
+  std::atomic<std::int64_t> last_sample_arrival_ns{0};  ///< daemon clock
+  std::atomic<double> rate_hz{0.0};                     ///< measured, on the daemon clock
+  static_assert(std::atomic<double>::is_always_lock_free);
+
+  /// The last error, in words. The device thread never waits for the lock:
+  /// if a reader holds it, the note is skipped (the error count still grows).
+  void noteError(std::string_view message) noexcept;
+  std::string lastError() const;
+
+ private:
+  mutable std::mutex error_mutex_;
+  std::array<char, 192> last_error_{};
+};
+
+}  // namespace usard::hal

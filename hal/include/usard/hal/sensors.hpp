@@ -1,0 +1,114 @@
+#pragma once
+
+// One interface per sensor class. A backend (simulated, replayed or a real
+// driver) implements one of them and publishes through that class's
+// publisher. The backend for each device is picked at run time from the
+// config by name (see BackendRegistry).
+
+#include <stop_token>
+#include <string>
+#include <string_view>
+
+#include "usard/core/error.hpp"
+#include "usard/hal/messages.hpp"
+#include "usard/hal/publisher.hpp"
+
+namespace usard::hal {
+
+/// Options every device has.
+struct DeviceOptions {
+  std::string backend;   ///< "sim", "replay" or a driver name
+  std::string id;        ///< stable device id, e.g. "laser0"
+  std::string endpoint;  ///< driver-specific: a device path, host:port or CAN interface
+  double rate_hz{0};     ///< nominal sample rate
+  std::size_t queue_capacity{32};
+};
+
+struct LaserOptions : DeviceOptions {
+  int beams{1081};
+  double fov_deg{270.0};
+  double range_min_m{0.1};
+  double range_max_m{30.0};
+  double range_noise_m{0.01};
+};
+
+struct VisualCameraOptions : DeviceOptions {
+  int width{640};
+  int height{480};
+};
+
+struct ThermalCameraOptions : DeviceOptions {
+  int width{160};
+  int height{120};
+  double noise_celsius{0.1};
+};
+
+struct ImuOptions : DeviceOptions {
+  double gyro_noise_rad_s{0.002};
+  double accel_noise_m_s2{0.02};
+  double attitude_noise_rad{0.002};
+  double magnetic_noise_ut{0.5};
+};
+
+struct WheelEncoderOptions : DeviceOptions {
+  double wheel_radius_m{0.1};
+  double track_width_m{0.5};
+  int ticks_per_revolution{4096};
+};
+
+/// What one step() of a device did.
+enum class StepResult {
+  kOk,        ///< keep going
+  kFinished,  ///< the stream has ended (a simulated mission, a replayed log)
+  kFailed,    ///< the device failed; the runner closes it and re-opens with backoff
+};
+
+/// Lifecycle every backend follows, driven by its own device thread:
+/// open() once (and again after a failure), step() in a loop, close().
+class Device {
+ public:
+  virtual ~Device() = default;
+  Device() = default;
+  Device(const Device&) = delete;
+  Device& operator=(const Device&) = delete;
+
+  virtual std::string_view backendName() const noexcept = 0;
+  /// Opens and configures the device. May allocate; not called in steady state.
+  [[nodiscard]] virtual Status open() = 0;
+  /// One cycle of work: waits at most about one sample period, publishes what
+  /// arrived, and returns. Real-time: no exceptions, no allocation.
+  [[nodiscard]] virtual StepResult step(const std::stop_token& stop) noexcept = 0;
+  virtual void close() noexcept = 0;
+};
+
+class LaserScanner : public Device {
+ public:
+  using Options = LaserOptions;
+  using Publisher = SensorPublisher<LaserScan>;
+};
+
+class VisualCamera : public Device {
+ public:
+  using Options = VisualCameraOptions;
+  using Publisher = FramePublisher;
+};
+
+class ThermalCamera : public Device {
+ public:
+  using Options = ThermalCameraOptions;
+  using Publisher = FramePublisher;
+};
+
+class Imu : public Device {
+ public:
+  using Options = ImuOptions;
+  using Publisher = SensorPublisher<ImuSample>;
+};
+
+class WheelEncoders : public Device {
+ public:
+  using Options = WheelEncoderOptions;
+  using Publisher = SensorPublisher<WheelEncoderSample>;
+};
+
+}  // namespace usard::hal

@@ -1,0 +1,5 @@
+usard_add_library(hal_sim
+  SOURCES
+    src/sim_backends.cpp
+    src/sim_world.cpp
+  PUBLIC_DEPS usard::hal)

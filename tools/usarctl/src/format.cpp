@@ -1,0 +1,80 @@
+#include <cmath>
+#include <sstream>
+
+#include <fmt/format.h>
+
+#include "usard/usarctl/client.hpp"
+
+namespace usard::usarctl {
+namespace {
+double num(const nlohmann::json& j, const char* key, double fallback = 0.0) {
+  const auto it = j.find(key);
+  return it != j.end() && it->is_number() ? it->get<double>() : fallback;
+}
+std::string str(const nlohmann::json& j, const char* key) {
+  const auto it = j.find(key);
+  return it != j.end() && it->is_string() ? it->get<std::string>() : std::string();
+}
+std::uint64_t count(const nlohmann::json& j, const char* key) {
+  const auto it = j.find(key);
+  return it != j.end() && it->is_number_unsigned() ? it->get<std::uint64_t>() : 0;
+}
+}  // namespace
+
+std::string formatStatus(const nlohmann::json& s, bool color) {
+  const char* green = color ? "\033[32m" : "";
+  const char* yellow = color ? "\033[33m" : "";
+  const char* red = color ? "\033[31m" : "";
+  const char* reset = color ? "\033[0m" : "";
+  const nlohmann::json devices = s.value("devices", nlohmann::json::object());
+  bool degraded = false;
+  for (const auto& [name, d] : devices.items()) {
+    const std::string st = str(d, "state");
+    degraded = degraded || st == "error" || st == "stalled";
+  }
+  std::ostringstream out;
+  const char* dot_color = degraded ? yellow : green;
+  out << dot_color << "●" << reset << " usard " << str(s, "version") << " - " << str(s, "mode") << " mode"
+      << (degraded ? ", degraded" : "") << (s.value("mission_complete", false) ? ", mission complete" : "") << "\n";
+  const auto clock = s.value("clock", nlohmann::json::object());
+  out << fmt::format("{:>12} {:.1f} s (clock {:.2f} s{}, speed {}x)\n", "Uptime:", num(s, "uptime_s"),
+                     num(clock, "now_s"), clock.value("simulated", false) ? " simulated" : "", num(clock, "speed", 1));
+  out << fmt::format("{:>12} {}\n", "Config:", str(s, "config"));
+  out << fmt::format("{:>12} {}\n", "Socket:", str(s, "socket"));
+  out << fmt::format("{:>12} {}\n", "Outputs:", str(s, "outputs"));
+  const auto pose = s.value("pose", nlohmann::json::object());
+  const auto cov = pose.value("covariance", nlohmann::json::array());
+  const double sx = cov.size() == 9 && cov[0].is_number() ? std::sqrt(std::max(0.0, cov[0].get<double>())) : 0;
+  const double sy = cov.size() == 9 && cov[4].is_number() ? std::sqrt(std::max(0.0, cov[4].get<double>())) : 0;
+  const double syaw = cov.size() == 9 && cov[8].is_number() ? std::sqrt(std::max(0.0, cov[8].get<double>())) : 0;
+  out << fmt::format("{:>12} x {:.3f} m, y {:.3f} m, yaw {:.3f} rad (1σ {:.3f} m, {:.3f} m, {:.3f} rad; {})\n",
+                     "Pose:", num(pose, "x_m"), num(pose, "y_m"), num(pose, "yaw_rad"), sx, sy, syaw,
+                     str(pose, "source"));
+  const auto map = s.value("map", nlohmann::json::object());
+  out << fmt::format("{:>12} {}\n", "Map:",
+                     map.value("built", false) ? fmt::format("{} cells", count(map, "cells")) : "not built");
+  out << fmt::format("{:>12} {} victims, {} hazmats\n", "World:", count(s, "victims"), count(s, "hazmats"));
+  out << fmt::format("{:>12} {:.0f}%\n", "CPU:", 100.0 * num(s, "cpu_load"));
+  const auto fusion = s.value("fusion", nlohmann::json::object());
+  out << fmt::format("{:>12} fused until {:.2f} s, {} scans, {} IMU, {} wheel, {} detection batches\n", "Fusion:",
+                     num(fusion, "fused_until_s"), count(fusion, "laser_scans"), count(fusion, "imu_samples"),
+                     count(fusion, "wheel_samples"), count(fusion, "detection_batches"));
+  out << fmt::format("{:>12} {} overflows in all\n", "Queues:", count(s, "overflows_total"));
+  out << fmt::format("{:>12}\n", "Devices:");
+  out << fmt::format("    {:<15} {:<10} {:<8} {:<10} {:>15} {:>9} {:>7} {:>7} {:>7}\n", "DEVICE", "ID", "BACKEND",
+                     "STATE", "RATE Hz", "AGE s", "ERRORS", "DROPS", "OVERFL");
+  for (const auto& [name, d] : devices.items()) {
+    const std::string st = str(d, "state");
+    const char* c = st == "streaming" || st == "finished" ? green : (st == "error" || st == "stalled" ? red : yellow);
+    const auto age = d.find("last_sample_age_s");
+    out << fmt::format("    {:<15} {:<10} {:<8} {}{:<10}{} {:>7.1f}/{:<7.1f} {:>9} {:>7} {:>7} {:>7}\n", name,
+                       str(d, "id"), str(d, "backend"), c, st, reset, num(d, "rate_hz"), num(d, "configured_rate_hz"),
+                       age != d.end() && age->is_number() ? fmt::format("{:.3f}", age->get<double>()) : "-",
+                       count(d, "errors"), count(d, "drops"), count(d, "overflows"));
+    const std::string err = str(d, "last_error");
+    if (!err.empty()) out << "      last error: " << err << "\n";
+  }
+  return out.str();
+}
+
+}  // namespace usard::usarctl

@@ -1,0 +1,84 @@
+#include <unistd.h>
+
+#include <chrono>
+#include <csignal>
+#include <iostream>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+
+#include "usard/usarctl/client.hpp"
+
+using usard::usarctl::ExitCode;
+
+namespace {
+volatile std::sig_atomic_t g_interrupted = 0;
+void onInterrupt(int) { g_interrupted = 1; }
+
+int run(const std::string& socket, const std::string& cmd, bool json, std::chrono::milliseconds timeout,
+        bool color) {
+  auto reply = usard::usarctl::request(socket, {{"cmd", cmd}}, timeout);
+  if (!reply) {
+    std::cerr << "usarctl: " << reply.error().message << "\n";
+    return reply.error().code;
+  }
+  const nlohmann::json& r = *reply;
+  if (!r.value("ok", false)) {
+    const auto err = r.value("error", nlohmann::json::object());
+    if (json) std::cout << r.dump() << "\n";
+    std::cerr << "usarctl: usard answered with an error: " << err.value("code", "?") << ": "
+              << err.value("message", "") << "\n";
+    return ExitCode::kDaemonError;
+  }
+  if (json) {
+    std::cout << r.dump() << "\n";
+  } else if (cmd == "status") {
+    std::cout << usard::usarctl::formatStatus(r["result"], color);
+  } else {
+    std::cout << r["result"].dump(2) << "\n";
+  }
+  return ExitCode::kOk;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App cli{"usarctl: query and control a running usard"};
+  std::string socket = usard::usarctl::defaultSocketPath();
+  bool json = false;
+  int timeout_ms = 3000;
+  double interval_s = 1.0;
+  cli.add_option("-s,--socket", socket, "status socket (default: $USARD_SOCKET or /run/usard/usard.sock)");
+  cli.add_flag("--json", json, "print the raw JSON reply");
+  cli.add_option("--timeout-ms", timeout_ms, "how long to wait for a reply")->check(CLI::Range(1, 600000));
+  cli.require_subcommand(1);
+  for (const char* name : {"status", "pose", "victims", "hazmats", "save", "shutdown"}) {
+    cli.add_subcommand(name, std::string("send '") + name + "' to usard");
+  }
+  auto* watch = cli.add_subcommand("watch", "refresh the status until Ctrl-C");
+  watch->add_option("-n,--interval", interval_s, "seconds between refreshes")->check(CLI::Range(0.1, 3600.0));
+  try {
+    cli.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = cli.exit(e);
+    return rc == 0 ? 0 : ExitCode::kUsage;
+  }
+  const std::string cmd = cli.get_subcommands().front()->get_name();
+  const bool tty = ::isatty(STDOUT_FILENO) == 1;
+  const auto timeout = std::chrono::milliseconds(timeout_ms);
+  if (cmd != "watch") return run(socket, cmd, json, timeout, tty && !json);
+
+  std::signal(SIGINT, onInterrupt);
+  std::signal(SIGTERM, onInterrupt);
+  int rc = ExitCode::kOk;
+  while (g_interrupted == 0) {
+    if (tty) std::cout << "\033[H\033[2J";
+    rc = run(socket, "status", json, timeout, tty && !json);
+    std::cout.flush();
+    if (rc != ExitCode::kOk) return rc;
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(interval_s);
+    while (g_interrupted == 0 && std::chrono::steady_clock::now() < until) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+  }
+  return rc;
+}
