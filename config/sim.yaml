@@ -67,4 +67,5 @@ devices:
     wheel_radius_m: 0.1
     track_width_m: 0.5
     ticks_per_revolution: 4096
+    slip_noise: 0.01
     queue: 64

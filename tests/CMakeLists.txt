@@ -1,2 +1,70 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
+
+# Tests that need a running daemon run it as a separate process; they find
+# the binaries and the shipped configs through these definitions.
+set(USARD_TEST_DEFINITIONS
+  USARD_BIN="$<TARGET_FILE:usard>"
+  USARCTL_BIN="$<TARGET_FILE:usarctl>"
+  USARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+function(usard_add_test name)
+  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main GTest::gmock)
+  target_compile_definitions(${name} PRIVATE ${USARD_TEST_DEFINITIONS})
+  usard_target_warnings(${name})
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 120)
+  endif()
+  gtest_discover_tests(${name} PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}" DISCOVERY_TIMEOUT 30)
+endfunction()
+
+usard_add_test(unit_core LABELS unit
+  SOURCES
+    unit/spsc_ring_test.cpp
+    unit/time_ordered_merge_test.cpp
+    unit/rate_estimator_test.cpp
+    unit/diff_drive_odometry_test.cpp
+    unit/thermal_blobs_test.cpp
+  LIBS usard::core)
+
+usard_add_test(unit_hal LABELS unit
+  SOURCES
+    unit/frame_exchange_test.cpp
+    unit/publisher_test.cpp
+    unit/sim_backends_test.cpp
+    unit/clock_test.cpp
+  LIBS usard::hal usard::hal_sim)
+
+usard_add_test(unit_daemon LABELS unit
+  SOURCES
+    unit/config_test.cpp
+    unit/status_protocol_test.cpp
+    unit/persistence_test.cpp
+    unit/fusion_test.cpp
+  LIBS usard::daemon)
+
+usard_add_test(stress_rings LABELS stress TIMEOUT 600
+  SOURCES stress/spsc_ring_stress_test.cpp
+  LIBS usard::core)
+
+add_library(usard_test_process STATIC functional/daemon_process.cpp)
+target_include_directories(usard_test_process PUBLIC functional)
+target_link_libraries(usard_test_process PUBLIC usard::usarctl_client)
+target_compile_definitions(usard_test_process PUBLIC ${USARD_TEST_DEFINITIONS})
+usard_target_warnings(usard_test_process)
+
+usard_add_test(functional_daemon LABELS functional TIMEOUT 300
+  SOURCES
+    functional/daemon_functional_test.cpp
+    functional/status_socket_test.cpp
+  LIBS usard_test_process)
+
+# The systemd unit must pass systemd-analyze verify.
+add_test(NAME systemd_unit_verify
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/systemd/verify-unit.sh
+          ${PROJECT_BINARY_DIR}/systemd/usard.service $<TARGET_FILE:usard>)
+set_tests_properties(systemd_unit_verify PROPERTIES LABELS functional TIMEOUT 120)
+
+add_subdirectory(fuzz)

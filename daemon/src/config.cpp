@@ -241,6 +241,7 @@ void readDevices(Section& devices, DaemonConfig& c, Context& ctx) {
     s.number("wheel_radius_m", c.wheel_encoders.wheel_radius_m, {0.01, 2, "m"});
     s.number("track_width_m", c.wheel_encoders.track_width_m, {0.05, 5, "m"});
     s.integer("ticks_per_revolution", c.wheel_encoders.ticks_per_revolution, {1, 1 << 24, "ticks"});
+    s.number("slip_noise", c.wheel_encoders.slip_noise, {0, 0.5, "(relative)"});
     s.finish();
   }
   devices.finish();
@@ -333,7 +334,7 @@ void readDocument(const YAML::Node& root, DaemonConfig& c, Context& ctx) {
                                          static_cast<const hal::DeviceOptions*>(&c.thermal_camera),
                                          static_cast<const hal::DeviceOptions*>(&c.imu),
                                          static_cast<const hal::DeviceOptions*>(&c.wheel_encoders)}) {
-      if (drivers::isHardwareBackend(d->backend)) {
+      if (!d->backend.empty() && drivers::isHardwareBackend(d->backend)) {
         ctx.report(root["devices"], "devices",
                    fmt::format("mode 'sim' runs on simulated time and cannot drive hardware backend '{}' of device "
                                "'{}'; use mode 'real' for hardware-in-the-loop runs",

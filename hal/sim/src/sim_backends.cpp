@@ -189,10 +189,14 @@ class SimWheelEncoders final : public PeriodicSimDevice<WheelEncoders> {
     const double v_left = m.speed_m_s - m.yaw_rate_rad_s * half_track;
     const double v_right = m.speed_m_s + m.yaw_rate_rad_s * half_track;
     const double ticks_per_m = options_.ticks_per_revolution / (2.0 * std::numbers::pi * options_.wheel_radius_m);
-    const double seconds = toSeconds(t);  // the built-in path runs at constant speed from t = 0
+    // Each wheel's travel since the last sample, with slip: the encoders
+    // count what the wheel turned, not what the base moved.
+    const double dt = index_ == 0 ? 0.0 : toSeconds(period_);
+    left_m_ += v_left * dt * (1.0 + options_.slip_noise * gauss_(rng_));
+    right_m_ += v_right * dt * (1.0 + options_.slip_noise * gauss_(rng_));
     WheelEncoderSample& s = publisher_.draft();
-    s.left_ticks = static_cast<std::int64_t>(std::floor(v_left * seconds * ticks_per_m));
-    s.right_ticks = static_cast<std::int64_t>(std::floor(v_right * seconds * ticks_per_m));
+    s.left_ticks = static_cast<std::int64_t>(std::floor(left_m_ * ticks_per_m));
+    s.right_ticks = static_cast<std::int64_t>(std::floor(right_m_ * ticks_per_m));
     s.left_ticks_per_s = v_left * ticks_per_m;
     s.right_ticks_per_s = v_right * ticks_per_m;
     return true;
@@ -200,6 +204,8 @@ class SimWheelEncoders final : public PeriodicSimDevice<WheelEncoders> {
 
  private:
   WheelEncoderOptions options_;
+  double left_m_{0.0};
+  double right_m_{0.0};
 };
 
 class SimVisualCamera final : public PeriodicSimDevice<VisualCamera> {

@@ -54,6 +54,7 @@ struct WheelEncoderOptions : DeviceOptions {
   double wheel_radius_m{0.1};
   double track_width_m{0.5};
   int ticks_per_revolution{4096};
+  double slip_noise{0.01};  ///< simulated: relative standard deviation of each wheel's travel per sample
 };
 
 /// What one step() of a device did.

@@ -1,0 +1,245 @@
+// The daemon as a user runs it: a separate process on the shipped
+// config/sim.yaml, queried with usarctl, stopped with usarctl or a signal.
+
+#include <gtest/gtest.h>
+
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "daemon_process.hpp"
+
+namespace usard::testing {
+namespace {
+
+using namespace std::chrono_literals;
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+/// Checks the stream health the issue asks for: every device within 10% of
+/// its configured rate, nothing lost to a full queue.
+void expectHealthyStreams(const nlohmann::json& status) {
+  const auto& devices = status.at("devices");
+  for (const char* name : {"laser", "visual_camera", "thermal_camera", "imu", "wheel_encoders"}) {
+    SCOPED_TRACE(name);
+    ASSERT_TRUE(devices.contains(name));
+    const auto& d = devices.at(name);
+    EXPECT_EQ(d.at("state"), "streaming");
+    const double configured = d.at("configured_rate_hz").get<double>();
+    const double measured = d.at("rate_hz").get<double>();
+    EXPECT_NEAR(measured, configured, 0.1 * configured) << "measured " << measured << " Hz";
+    EXPECT_EQ(d.at("overflows").get<std::uint64_t>(), 0U);
+    EXPECT_EQ(d.at("queue").at("overflows").get<std::uint64_t>(), 0U);
+    EXPECT_EQ(d.at("errors").get<std::uint64_t>(), 0U);
+    EXPECT_LT(d.at("last_sample_age_s").get<double>(), 1.0);
+  }
+  EXPECT_EQ(status.at("overflows_total").get<std::uint64_t>(), 0U);
+}
+
+nlohmann::json statusViaUsarctl(const DaemonProcess& d) {
+  const CommandResult r = d.usarctl({"--json", "status"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  const auto reply = nlohmann::json::parse(r.out, nullptr, false);
+  EXPECT_FALSE(reply.is_discarded()) << r.out;
+  EXPECT_TRUE(reply.value("ok", false));
+  return reply.value("result", nlohmann::json::object());
+}
+
+TEST(DaemonFunctional, StreamsAtConfiguredRatesThenShutsDownOnRequest) {
+  DaemonProcess d({});
+  ASSERT_TRUE(d.waitForSocket(10s)) << d.stderrText();
+  std::this_thread::sleep_for(3s);  // past the 2 s rate window
+  const nlohmann::json status = statusViaUsarctl(d);
+  expectHealthyStreams(status);
+  EXPECT_EQ(status.at("mode"), "sim");
+  EXPECT_GT(status.at("fusion").at("laser_scans").get<int>(), 80);
+
+  const auto start = std::chrono::steady_clock::now();
+  const CommandResult shut = d.usarctl({"shutdown"});
+  EXPECT_EQ(shut.exit_code, 0) << shut.err;
+  const auto rc = d.waitExit(5s);
+  ASSERT_TRUE(rc.has_value()) << "usard did not exit after shutdown";
+  EXPECT_EQ(*rc, 0) << d.stderrText();
+  EXPECT_LT(std::chrono::steady_clock::now() - start, 2s);
+  for (const char* f : {"trajectory.csv", "victims.json", "hazmats.json", "status.json"}) {
+    EXPECT_TRUE(std::filesystem::exists(d.outputs() + "/" + f)) << f;
+  }
+  EXPECT_FALSE(std::filesystem::exists(d.socketPath())) << "the socket is removed on exit";
+}
+
+TEST(DaemonFunctional, SigtermSavesOutputsAndExitsZeroWithinTwoSeconds) {
+  DaemonProcess d({});
+  ASSERT_TRUE(d.waitForSocket(10s)) << d.stderrText();
+  std::this_thread::sleep_for(3s);
+  expectHealthyStreams(statusViaUsarctl(d));
+  const auto start = std::chrono::steady_clock::now();
+  d.sendSignal(SIGTERM);
+  const auto rc = d.waitExit(5s);
+  ASSERT_TRUE(rc.has_value());
+  EXPECT_EQ(*rc, 0) << d.stderrText();
+  EXPECT_LT(std::chrono::steady_clock::now() - start, 2s);
+  const std::string csv = slurp(d.outputs() + "/trajectory.csv");
+  EXPECT_EQ(csv.rfind("time_s,x_m,y_m,yaw_rad\n", 0), 0U);
+  EXPECT_GT(std::count(csv.begin(), csv.end(), '\n'), 25) << "about 10 poses per simulated second";
+  EXPECT_NE(d.stderrText().find("SIGTERM"), std::string::npos);
+}
+
+TEST(DaemonFunctional, SigintAlsoStopsCleanly) {
+  DaemonProcess d({});
+  ASSERT_TRUE(d.waitForSocket(10s));
+  d.sendSignal(SIGINT);
+  const auto rc = d.waitExit(3s);
+  ASSERT_TRUE(rc.has_value());
+  EXPECT_EQ(*rc, 0);
+}
+
+TEST(DaemonFunctional, MissionEndStopsTheDaemonByItself) {
+  DaemonProcess d(DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "5"}));
+  const auto rc = d.waitExit(30s);
+  ASSERT_TRUE(rc.has_value());
+  EXPECT_EQ(*rc, 0) << d.stderrText();
+  EXPECT_NE(d.stderrText().find("mission complete"), std::string::npos);
+  const auto status = nlohmann::json::parse(slurp(d.outputs() + "/status.json"));
+  EXPECT_TRUE(status.at("mission_complete").get<bool>());
+  EXPECT_EQ(status.at("fusion").at("laser_scans"), 200);  // 40 Hz x 5 s
+  EXPECT_EQ(status.at("fusion").at("imu_samples"), 500);
+  EXPECT_EQ(status.at("fusion").at("wheel_samples"), 250);
+  EXPECT_EQ(status.at("overflows_total"), 0);
+}
+
+TEST(DaemonFunctional, SameSeedSameResultsAsFastAsPossible) {
+  std::string first;
+  for (int run = 0; run < 2; ++run) {
+    DaemonProcess d(DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "20"}));
+    const auto rc = d.waitExit(60s);
+    ASSERT_TRUE(rc.has_value());
+    ASSERT_EQ(*rc, 0) << d.stderrText();
+    const std::string csv = slurp(d.outputs() + "/trajectory.csv");
+    ASSERT_GT(csv.size(), 1000U);
+    if (run == 0) first = csv;
+    else EXPECT_TRUE(csv == first) << "the trajectory differs between two runs with the same seed";
+  }
+  DaemonProcess other(DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "20", "--seed", "43"}));
+  ASSERT_TRUE(other.waitExit(60s).has_value());
+  EXPECT_FALSE(slurp(other.outputs() + "/trajectory.csv") == first) << "another seed gives other wheel slip";
+}
+
+TEST(DaemonFunctional, BadConfigExits78NamingKeyAndLine) {
+  TempDir dir;
+  const std::string bad = dir.path() + "/bad.yaml";
+  std::string text = slurp(std::string(USARD_SOURCE_DIR) + "/config/sim.yaml");
+  const auto pos = text.find("rate_hz: 40");
+  ASSERT_NE(pos, std::string::npos);
+  text.replace(pos, 11, "rate_hz: 400");
+  const int line = static_cast<int>(std::count(text.begin(), text.begin() + static_cast<long>(pos), '\n')) + 1;
+  std::ofstream(bad) << text;
+
+  const CommandResult run = runCommand({USARD_BIN, "--config", bad, "--outputs", dir.path()}, 10s);
+  EXPECT_EQ(run.exit_code, 78);
+  EXPECT_NE(run.err.find(bad + ":" + std::to_string(line) + ":"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("devices.laser.rate_hz"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("[1, 100] Hz"), std::string::npos) << run.err;
+
+  const CommandResult check = runCommand({USARD_BIN, "--check-config", bad}, 10s);
+  EXPECT_EQ(check.exit_code, 78);
+  const CommandResult good =
+      runCommand({USARD_BIN, "--check-config", std::string(USARD_SOURCE_DIR) + "/config/robot.yaml"}, 10s);
+  EXPECT_EQ(good.exit_code, 0) << good.err;
+  EXPECT_NE(good.out.find("valid"), std::string::npos);
+}
+
+TEST(DaemonFunctional, ABackendMissingFromTheBuildIsAConfigError) {
+  TempDir dir;
+  const CommandResult run =
+      runCommand({USARD_BIN, "--config", std::string(USARD_SOURCE_DIR) + "/config/robot.yaml", "--outputs",
+                  dir.path(), "--socket", dir.path() + "/usard.sock"},
+                 10s);
+  EXPECT_EQ(run.exit_code, 78);
+  EXPECT_NE(run.err.find("hokuyo-serial"), std::string::npos) << run.err;
+}
+
+TEST(DaemonFunctional, UsarctlReportsADaemonThatIsNotRunning) {
+  const CommandResult r = runCommand({USARCTL_BIN, "--socket", "/tmp/usard-test-nobody.sock", "status"}, 10s);
+  EXPECT_EQ(r.exit_code, 69);
+  EXPECT_NE(r.err.find("not running"), std::string::npos);
+}
+
+TEST(DaemonFunctional, UsarctlPrintsAHumanSummaryAndDistinctErrors) {
+  DaemonProcess d({});
+  ASSERT_TRUE(d.waitForSocket(10s));
+  const CommandResult human = d.usarctl({"status"});
+  EXPECT_EQ(human.exit_code, 0);
+  for (const char* s : {"usard", "Pose:", "Devices:", "laser0", "camera0", "thermal0", "imu0", "wheels0", "streaming"}) {
+    EXPECT_NE(human.out.find(s), std::string::npos) << s << " missing in:\n" << human.out;
+  }
+  const CommandResult victims = d.usarctl({"victims"});
+  EXPECT_EQ(victims.exit_code, 0);
+  EXPECT_NE(victims.out.find("\"victims\""), std::string::npos);
+  const CommandResult save = d.usarctl({"--json", "save"});
+  EXPECT_EQ(save.exit_code, 0) << save.err;
+  EXPECT_NE(save.out.find("trajectory.csv"), std::string::npos);
+  EXPECT_EQ(d.usarctl({"bogus"}).exit_code, 64) << "unknown subcommand is a usage error";
+}
+
+TEST(DaemonFunctional, ASecondDaemonDoesNotStealTheSocket) {
+  DaemonProcess first({});
+  ASSERT_TRUE(first.waitForSocket(10s));
+  const CommandResult second =
+      runCommand({USARD_BIN, "--config", std::string(USARD_SOURCE_DIR) + "/config/sim.yaml", "--outputs",
+                  first.outputs()},
+                 10s);
+  EXPECT_NE(second.exit_code, 0);
+  EXPECT_NE(second.err.find("another daemon"), std::string::npos) << second.err;
+  EXPECT_TRUE(first.request({{"cmd", "status"}}).has_value()) << "the first daemon still answers";
+}
+
+TEST(DaemonFunctional, TellsSystemdReadyStatusAndWatchdog) {
+  TempDir dir;
+  const std::string notify_path = dir.path() + "/notify.sock";
+  const int fd = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  ASSERT_GE(fd, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::strncpy(addr.sun_path, notify_path.c_str(), sizeof(addr.sun_path) - 1);
+  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+  timeval tv{0, 200'000};
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+
+  DaemonProcess d(DaemonProcess::Options::withEnv({{"NOTIFY_SOCKET", notify_path}, {"WATCHDOG_USEC", "400000"}}));
+  bool ready = false, status = false;
+  int watchdogs = 0;
+  const auto deadline = std::chrono::steady_clock::now() + 8s;
+  while (std::chrono::steady_clock::now() < deadline && !(ready && status && watchdogs >= 3)) {
+    char buf[4096];
+    const ssize_t n = ::recv(fd, buf, sizeof buf - 1, 0);
+    if (n <= 0) continue;
+    const std::string msg(buf, static_cast<std::size_t>(n));
+    if (msg.find("READY=1") != std::string::npos) {
+      ready = true;
+      EXPECT_TRUE(d.request({{"cmd", "status"}}).has_value()) << "READY=1 comes after the socket listens";
+    }
+    if (msg.rfind("STATUS=", 0) == 0) {
+      status = true;
+      EXPECT_NE(msg.find("pose="), std::string::npos) << msg;
+    }
+    if (msg.find("WATCHDOG=1") != std::string::npos) ++watchdogs;
+  }
+  ::close(fd);
+  EXPECT_TRUE(ready);
+  EXPECT_TRUE(status);
+  EXPECT_GE(watchdogs, 3) << "about two pings per 0.4 s interval while fusion runs";
+}
+
+}  // namespace
+}  // namespace usard::testing

@@ -1,0 +1,145 @@
+#include "daemon_process.hpp"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "usard/usarctl/client.hpp"
+
+namespace usard::testing {
+namespace {
+
+std::atomic<int> g_counter{0};
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+/// fork + exec with stdout/stderr redirected to files.
+pid_t spawn(const std::vector<std::string>& argv, const std::map<std::string, std::string>& env,
+            const std::string& out_file, const std::string& err_file) {
+  std::vector<char*> args;
+  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const int out = ::open(out_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int err = ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int in = ::open("/dev/null", O_RDONLY);
+    if (out < 0 || err < 0 || in < 0) ::_exit(127);
+    ::dup2(in, 0);
+    ::dup2(out, 1);
+    ::dup2(err, 2);
+    for (const auto& [k, v] : env) ::setenv(k.c_str(), v.c_str(), 1);
+    ::execv(args[0], args.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
+std::optional<int> waitPid(pid_t pid, std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (true) {
+    int status = 0;
+    const pid_t r = ::waitpid(pid, &status, WNOHANG);
+    if (r == pid) {
+      if (WIFEXITED(status)) return WEXITSTATUS(status);
+      if (WIFSIGNALED(status)) return -WTERMSIG(status);
+      return -1;
+    }
+    if (std::chrono::steady_clock::now() >= deadline) return std::nullopt;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+}
+
+}  // namespace
+
+TempDir::TempDir() {
+  path_ = "/tmp/usard-test-" + std::to_string(::getpid()) + "-" + std::to_string(g_counter++);
+  std::filesystem::remove_all(path_);
+  std::filesystem::create_directories(path_);
+}
+
+TempDir::~TempDir() {
+  std::error_code ec;
+  std::filesystem::remove_all(path_, ec);
+}
+
+CommandResult runCommand(const std::vector<std::string>& argv, std::chrono::milliseconds timeout,
+                         const std::map<std::string, std::string>& env) {
+  TempDir dir;
+  const std::string out = dir.path() + "/out", err = dir.path() + "/err";
+  const pid_t pid = spawn(argv, env, out, err);
+  CommandResult r;
+  auto status = waitPid(pid, timeout);
+  if (!status) {
+    ::kill(pid, SIGKILL);
+    waitPid(pid, std::chrono::seconds(5));
+  } else {
+    r.exit_code = *status;
+  }
+  r.out = slurp(out);
+  r.err = slurp(err);
+  return r;
+}
+
+DaemonProcess::DaemonProcess(Options options) {
+  std::vector<std::string> argv{USARD_BIN, "--config", options.config, "--outputs", dir_.path()};
+  argv.insert(argv.end(), options.extra_args.begin(), options.extra_args.end());
+  pid_ = spawn(argv, options.env, dir_.path() + "/stdout.log", dir_.path() + "/stderr.log");
+}
+
+DaemonProcess::~DaemonProcess() {
+  if (!exit_status_ && pid_ > 0) {
+    ::kill(pid_, SIGKILL);
+    waitPid(pid_, std::chrono::seconds(5));
+  }
+}
+
+bool DaemonProcess::waitForSocket(std::chrono::milliseconds timeout) const {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (request({{"cmd", "status"}})) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return false;
+}
+
+std::optional<int> DaemonProcess::waitExit(std::chrono::milliseconds timeout) {
+  if (exit_status_) return exit_status_;
+  exit_status_ = waitPid(pid_, timeout);
+  return exit_status_;
+}
+
+void DaemonProcess::sendSignal(int sig) const { ::kill(pid_, sig); }
+
+bool DaemonProcess::running() { return !waitExit(std::chrono::milliseconds(0)).has_value(); }
+
+CommandResult DaemonProcess::usarctl(const std::vector<std::string>& args, std::chrono::milliseconds timeout) const {
+  std::vector<std::string> argv{USARCTL_BIN, "--socket", socketPath()};
+  argv.insert(argv.end(), args.begin(), args.end());
+  return runCommand(argv, timeout);
+}
+
+std::optional<nlohmann::json> DaemonProcess::request(const nlohmann::json& req) const {
+  auto r = usarctl::request(socketPath(), req, std::chrono::seconds(5));
+  if (!r) return std::nullopt;
+  return *r;
+}
+
+std::string DaemonProcess::stderrText() const { return slurp(dir_.path() + "/stderr.log"); }
+
+}  // namespace usard::testing

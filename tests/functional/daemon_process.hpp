@@ -1,0 +1,89 @@
+#pragma once
+
+// Runs usard and usarctl as separate processes for the functional tests.
+
+#include <sys/types.h>
+
+#include <chrono>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace usard::testing {
+
+struct CommandResult {
+  int exit_code{-1};  ///< -1: killed by a signal or timed out
+  std::string out;
+  std::string err;
+};
+
+/// Runs a command to completion (killed after `timeout`).
+CommandResult runCommand(const std::vector<std::string>& argv, std::chrono::milliseconds timeout,
+                         const std::map<std::string, std::string>& env = {});
+
+/// A fresh directory under /tmp, removed by the destructor.
+class TempDir {
+ public:
+  TempDir();
+  ~TempDir();
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
+
+/// A usard process with its own output directory and socket.
+class DaemonProcess {
+ public:
+  struct Options {
+    std::string config = std::string(USARD_SOURCE_DIR) + "/config/sim.yaml";
+    std::vector<std::string> extra_args;
+    std::map<std::string, std::string> env;
+
+    static Options withArgs(std::vector<std::string> args) {
+      Options o;
+      o.extra_args = std::move(args);
+      return o;
+    }
+    static Options withEnv(std::map<std::string, std::string> environment) {
+      Options o;
+      o.env = std::move(environment);
+      return o;
+    }
+  };
+  explicit DaemonProcess(Options options);
+  ~DaemonProcess();
+  DaemonProcess(const DaemonProcess&) = delete;
+  DaemonProcess& operator=(const DaemonProcess&) = delete;
+
+  bool waitForSocket(std::chrono::milliseconds timeout) const;
+  /// The exit status, or nullopt if still running after `timeout`; -signal
+  /// if killed by a signal.
+  std::optional<int> waitExit(std::chrono::milliseconds timeout);
+  void sendSignal(int sig) const;
+  bool running();
+
+  /// `usarctl --socket <ours> <args...>`.
+  CommandResult usarctl(const std::vector<std::string>& args,
+                        std::chrono::milliseconds timeout = std::chrono::seconds(10)) const;
+  /// One request over the socket; the parsed reply, or nullopt.
+  std::optional<nlohmann::json> request(const nlohmann::json& req) const;
+
+  std::string stderrText() const;
+  const std::string& outputs() const { return dir_.path(); }
+  std::string socketPath() const { return dir_.path() + "/usard.sock"; }
+  pid_t pid() const { return pid_; }
+
+ private:
+  TempDir dir_;
+  pid_t pid_{-1};
+  std::optional<int> exit_status_;
+};
+
+}  // namespace usard::testing

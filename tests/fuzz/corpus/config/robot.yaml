@@ -1,0 +1,56 @@
+# usard on the robot: every device is real. Installed as /etc/usard/usard.yaml.
+# Outputs go to $STATE_DIRECTORY (/var/lib/usard), the status socket to
+# $RUNTIME_DIRECTORY (/run/usard).
+version: 1
+mode: real
+log_level: info
+
+outputs:
+  directory: ""          # empty: $STATE_DIRECTORY, else /var/lib/usard
+  trajectory_rate_hz: 10
+  max_mission_hours: 8
+
+status:
+  socket: ""             # empty: $RUNTIME_DIRECTORY/usard.sock
+  max_clients: 64
+
+fusion:
+  snapshot_rate_hz: 20
+  max_sensor_latency_s: 0.1
+
+devices:
+  laser:
+    backend: hokuyo-serial
+    id: laser0
+    endpoint: /dev/usard/hokuyo-0
+    rate_hz: 40
+    beams: 1081
+    fov_deg: 270
+    range_max_m: 30
+  visual_camera:
+    backend: v4l2
+    id: camera0
+    endpoint: /dev/v4l/by-id/usb-camera-video-index0
+    rate_hz: 15
+    width: 640
+    height: 480
+  thermal_camera:
+    backend: lepton-uvc
+    id: thermal0
+    endpoint: "1e4e:0100"
+    rate_hz: 8.7
+    width: 160
+    height: 120
+  imu:
+    backend: xsens-mti
+    id: imu0
+    endpoint: /dev/usard/xsens-0
+    rate_hz: 100
+  wheel_encoders:
+    backend: canopen
+    id: wheels0
+    endpoint: can0
+    rate_hz: 50
+    wheel_radius_m: 0.1
+    track_width_m: 0.5
+    ticks_per_revolution: 4096

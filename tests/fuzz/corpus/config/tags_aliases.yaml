@@ -1,0 +1,2 @@
+version: !!binary AAAA
+mode: *alias

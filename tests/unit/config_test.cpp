@@ -1,0 +1,220 @@
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include "usard/daemon/config.hpp"
+
+namespace usard::daemon {
+namespace {
+
+std::string readFile(const std::string& path) {
+  std::ifstream in(path);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::string simYaml() { return readFile(std::string(USARD_SOURCE_DIR) + "/config/sim.yaml"); }
+
+/// Replaces the first line that starts with `prefix` (after indentation).
+std::string editLine(const std::string& text, const std::string& prefix, const std::string& replacement) {
+  std::istringstream in(text);
+  std::ostringstream out;
+  std::string line;
+  bool done = false;
+  while (std::getline(in, line)) {
+    const auto start = line.find_first_not_of(' ');
+    if (!done && start != std::string::npos && line.compare(start, prefix.size(), prefix) == 0) {
+      out << line.substr(0, start) << replacement << "\n";
+      done = true;
+    } else {
+      out << line << "\n";
+    }
+  }
+  EXPECT_TRUE(done) << "no line starts with " << prefix;
+  return out.str();
+}
+
+int lineOf(const std::string& text, const std::string& prefix) {
+  std::istringstream in(text);
+  std::string line;
+  for (int n = 1; std::getline(in, line); ++n) {
+    const auto start = line.find_first_not_of(' ');
+    if (start != std::string::npos && line.compare(start, prefix.size(), prefix) == 0) return n;
+  }
+  return -1;
+}
+
+std::vector<ConfigIssue> issuesOf(const std::string& text) {
+  auto r = loadConfigText(text, "test.yaml");
+  EXPECT_FALSE(r.has_value()) << "expected the config to be rejected";
+  return r ? std::vector<ConfigIssue>{} : r.error();
+}
+
+TEST(Config, EveryShippedConfigLoads) {
+  int files = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(std::string(USARD_SOURCE_DIR) + "/config")) {
+    if (entry.path().extension() != ".yaml") continue;
+    ++files;
+    auto r = loadConfigFile(entry.path().string());
+    std::string why;
+    if (!r) for (const auto& i : r.error()) why += i.format() + "\n";
+    EXPECT_TRUE(r.has_value()) << entry.path() << ":\n" << why;
+  }
+  EXPECT_GE(files, 3) << "sim.yaml, robot.yaml and bench.yaml must exist";
+}
+
+TEST(Config, SimYamlHasTheDefaultRates) {
+  auto r = loadConfigText(simYaml(), "sim.yaml");
+  ASSERT_TRUE(r.has_value());
+  EXPECT_EQ(r->mode, RunMode::kSimulated);
+  EXPECT_EQ(r->laser.rate_hz, 40);
+  EXPECT_EQ(r->visual_camera.rate_hz, 15);
+  EXPECT_NEAR(r->thermal_camera.rate_hz, 8.7, 1e-9);
+  EXPECT_EQ(r->imu.rate_hz, 100);
+  EXPECT_EQ(r->wheel_encoders.rate_hz, 50);
+}
+
+TEST(Config, UnknownKeyIsNamedWithItsLine) {
+  const std::string text = editLine(simYaml(), "beams:", "beamz: 1081");
+  const auto issues = issuesOf(text);
+  ASSERT_EQ(issues.size(), 1U);
+  EXPECT_EQ(issues[0].key, "devices.laser.beamz");
+  EXPECT_EQ(issues[0].line, lineOf(text, "beamz:"));
+  EXPECT_NE(issues[0].message.find("unknown key"), std::string::npos);
+  EXPECT_NE(issues[0].message.find("beams"), std::string::npos) << "lists the allowed keys";
+  EXPECT_EQ(issues[0].format().rfind("test.yaml:" + std::to_string(issues[0].line) + ":", 0), 0U);
+}
+
+TEST(Config, WrongTypeIsAnError) {
+  const std::string text = editLine(simYaml(), "rate_hz: 40", "rate_hz: fast");
+  const auto issues = issuesOf(text);
+  ASSERT_EQ(issues.size(), 1U);
+  EXPECT_EQ(issues[0].key, "devices.laser.rate_hz");
+  EXPECT_EQ(issues[0].line, lineOf(text, "rate_hz: fast"));
+  EXPECT_NE(issues[0].message.find("expected a number in [1, 100] Hz"), std::string::npos) << issues[0].message;
+}
+
+TEST(Config, OutOfRangeNamesTheAllowedRange) {
+  const std::string text = editLine(simYaml(), "rate_hz: 100", "rate_hz: 5000");
+  const auto issues = issuesOf(text);
+  ASSERT_EQ(issues.size(), 1U);
+  EXPECT_EQ(issues[0].key, "devices.imu.rate_hz");
+  EXPECT_EQ(issues[0].line, lineOf(text, "rate_hz: 5000"));
+  EXPECT_NE(issues[0].message.find("out of range [1, 1000] Hz"), std::string::npos) << issues[0].message;
+}
+
+TEST(Config, IntegerFieldRejectsFractions) {
+  const auto issues = issuesOf(editLine(simYaml(), "width: 640", "width: 640.5"));
+  ASSERT_EQ(issues.size(), 1U);
+  EXPECT_EQ(issues[0].key, "devices.visual_camera.width");
+  EXPECT_NE(issues[0].message.find("integer"), std::string::npos);
+}
+
+TEST(Config, MissingRequiredKey) {
+  const auto issues = issuesOf(editLine(simYaml(), "id: imu0", "# no id"));
+  ASSERT_EQ(issues.size(), 1U);
+  EXPECT_EQ(issues[0].key, "devices.imu.id");
+  EXPECT_NE(issues[0].message.find("missing required key"), std::string::npos);
+  EXPECT_GT(issues[0].line, 0) << "points at the section that lacks it";
+}
+
+TEST(Config, MissingVersion) {
+  const auto issues = issuesOf(editLine(simYaml(), "version:", "# version"));
+  ASSERT_EQ(issues.size(), 1U);
+  EXPECT_EQ(issues[0].key, "version");
+}
+
+TEST(Config, UnsupportedVersion) {
+  const auto issues = issuesOf(editLine(simYaml(), "version:", "version: 2"));
+  ASSERT_EQ(issues.size(), 1U);
+  EXPECT_EQ(issues[0].key, "version");
+  EXPECT_EQ(issues[0].line, lineOf(simYaml(), "version:"));
+  EXPECT_NE(issues[0].message.find("this build reads version 1"), std::string::npos);
+}
+
+TEST(Config, EnumValueNotInTheList) {
+  const auto issues = issuesOf(editLine(simYaml(), "backend: sim", "backend: lidar9000"));
+  ASSERT_EQ(issues.size(), 1U);
+  EXPECT_EQ(issues[0].key, "devices.laser.backend");
+  EXPECT_NE(issues[0].message.find("hokuyo-serial"), std::string::npos) << "lists the allowed values";
+}
+
+TEST(Config, YamlSyntaxErrorHasALine) {
+  const auto issues = issuesOf("version: 1\nmode: sim\ndevices: [unclosed\n");
+  ASSERT_EQ(issues.size(), 1U);
+  EXPECT_GT(issues[0].line, 0);
+  EXPECT_NE(issues[0].message.find("YAML syntax error"), std::string::npos);
+}
+
+TEST(Config, EmptyAndNonMappingDocuments) {
+  EXPECT_NE(issuesOf("").at(0).message.find("empty"), std::string::npos);
+  EXPECT_NE(issuesOf("- a\n- b\n").at(0).message.find("mapping"), std::string::npos);
+  const auto scalar_section = issuesOf("version: 1\nmode: sim\nsimulation: {}\ndevices: 7\n");
+  ASSERT_FALSE(scalar_section.empty());
+  EXPECT_EQ(scalar_section[0].key, "devices");
+  EXPECT_NE(scalar_section[0].message.find("mapping"), std::string::npos);
+  EXPECT_EQ(scalar_section[0].line, 4);
+}
+
+TEST(Config, KeyWithoutValue) {
+  const auto issues = issuesOf(editLine(simYaml(), "seed:", "seed:"));
+  ASSERT_EQ(issues.size(), 1U);
+  EXPECT_EQ(issues[0].key, "simulation.seed");
+  EXPECT_NE(issues[0].message.find("no value"), std::string::npos);
+}
+
+TEST(Config, ContradictoryValues) {
+  const auto issues = issuesOf(editLine(simYaml(), "min_celsius:", "min_celsius: 45"));
+  ASSERT_EQ(issues.size(), 1U);
+  EXPECT_EQ(issues[0].key, "detection.thermal.min_celsius");
+  EXPECT_NE(issues[0].message.find("below max_celsius"), std::string::npos);
+}
+
+TEST(Config, HardwareBackendNeedsRealModeAndAnEndpoint) {
+  const std::string text = editLine(simYaml(), "backend: sim", "backend: hokuyo-serial");
+  const auto issues = issuesOf(text);
+  ASSERT_EQ(issues.size(), 2U);
+  EXPECT_EQ(issues[0].key, "devices.laser.endpoint");
+  EXPECT_EQ(issues[1].key, "devices");
+  EXPECT_NE(issues[1].message.find("mode 'real'"), std::string::npos);
+}
+
+TEST(Config, SimulatedBackendTakesNoEndpoint) {
+  const auto issues = issuesOf(editLine(simYaml(), "id: laser0", "id: laser0\n    endpoint: /dev/ttyACM0"));
+  ASSERT_EQ(issues.size(), 1U);
+  EXPECT_EQ(issues[0].key, "devices.laser.endpoint");
+}
+
+TEST(Config, DuplicateDeviceIds) {
+  const auto issues = issuesOf(editLine(simYaml(), "id: imu0", "id: laser0"));
+  ASSERT_EQ(issues.size(), 1U);
+  EXPECT_NE(issues[0].message.find("used twice"), std::string::npos);
+}
+
+TEST(Config, RealModeRefusesSimulationSpeed) {
+  std::string robot = readFile(std::string(USARD_SOURCE_DIR) + "/config/robot.yaml");
+  robot += "simulation:\n  speed: 0\n";
+  const auto issues = issuesOf(robot);
+  ASSERT_EQ(issues.size(), 1U);
+  EXPECT_EQ(issues[0].key, "simulation.speed");
+}
+
+TEST(Config, ReportsEveryProblemNotJustTheFirst) {
+  std::string text = editLine(simYaml(), "rate_hz: 40", "rate_hz: -1");
+  text = editLine(text, "width: 640", "width: big");
+  text = editLine(text, "queue: 128", "qeueu: 128");
+  EXPECT_EQ(issuesOf(text).size(), 3U);
+}
+
+TEST(Config, MissingFile) {
+  auto r = loadConfigFile("/nonexistent/usard.yaml");
+  ASSERT_FALSE(r.has_value());
+  EXPECT_NE(r.error().at(0).format().find("cannot open"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace usard::daemon

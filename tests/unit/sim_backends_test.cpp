@@ -1,0 +1,159 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <vector>
+
+#include "usard/core/diff_drive_odometry.hpp"
+#include "usard/hal/sim/sim_backends.hpp"
+
+namespace usard::hal::sim {
+namespace {
+
+/// Runs one simulated device until its mission ends and returns what it sent.
+template <typename Iface, typename Msg>
+std::vector<Msg> runDevice(typename Iface::Options options, std::uint64_t seed, double mission_s) {
+  BackendRegistry registry;
+  SimContext ctx;
+  ctx.world = std::make_shared<const SimWorld>(SimWorld::circleRoom());
+  ctx.seed = seed;
+  ctx.mission_end = TimePoint{} + durationFromSeconds(mission_s);
+  registerSimBackends(registry, ctx);
+  SimClock clock(0.0);
+  Doorbell bell;
+  SensorStream<Msg> stream(4096, bell);
+  DeviceHealth health;
+  SensorPublisher<Msg> pub(DeviceId::fromString(options.id), stream, health, clock, options.rate_hz);
+  auto device = registry.create<Iface>(options, pub);
+  EXPECT_TRUE(device.has_value());
+  if (!device) return {};
+  EXPECT_TRUE((*device)->open().has_value());
+  std::stop_source stop;
+  for (int guard = 0; guard < 1'000'000; ++guard) {
+    if ((*device)->step(stop.get_token()) == StepResult::kFinished) break;
+  }
+  EXPECT_TRUE(stream.progress.finished());
+  std::vector<Msg> out;
+  Msg m;
+  while (stream.ring.tryPop(m)) out.push_back(m);
+  return out;
+}
+
+LaserOptions laserOptions() {
+  LaserOptions o;
+  o.backend = "sim";
+  o.id = "laser0";
+  o.rate_hz = 40;
+  return o;
+}
+
+TEST(SimLaser, SameSeedSameScansDifferentSeedDifferentNoise) {
+  const auto a = runDevice<LaserScanner, LaserScan>(laserOptions(), 42, 0.5);
+  const auto b = runDevice<LaserScanner, LaserScan>(laserOptions(), 42, 0.5);
+  const auto c = runDevice<LaserScanner, LaserScan>(laserOptions(), 43, 0.5);
+  ASSERT_EQ(a.size(), 20U);  // 40 Hz for 0.5 s
+  ASSERT_EQ(b.size(), a.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a[i].header.sample_time, b[i].header.sample_time);
+    ASSERT_EQ(a[i].ranges, b[i].ranges) << "scan " << i;
+  }
+  EXPECT_NE(a[0].ranges, c[0].ranges);
+}
+
+TEST(SimLaser, RangesMatchTheRoomGeometry) {
+  const auto scans = runDevice<LaserScanner, LaserScan>(laserOptions(), 1, 0.1);
+  ASSERT_FALSE(scans.empty());
+  const LaserScan& s = scans.front();
+  ASSERT_EQ(s.beam_count, 1081U);
+  EXPECT_NEAR(s.angle_min_rad, -135.0 * std::numbers::pi / 180.0, 1e-6);
+  // At t = 0 the robot is at (7, 4) facing +y; the laser sits 0.2 m ahead.
+  // The middle beam looks straight at the wall y = 8: 3.8 m.
+  EXPECT_NEAR(s.ranges[540], 3.8, 0.05);
+  // 90 degrees to the right of +y is +x: the wall x = 10, 3 m away.
+  EXPECT_NEAR(s.ranges[540 - 360], 3.0, 0.05);
+}
+
+TEST(SimWheelEncoders, TicksIntegrateToTheGroundTruthPath) {
+  WheelEncoderOptions o;
+  o.backend = "sim";
+  o.id = "wheels0";
+  o.rate_hz = 50;
+  o.wheel_radius_m = 0.1;
+  o.track_width_m = 0.5;
+  o.ticks_per_revolution = 4096;
+  o.slip_noise = 0.0;
+  const auto samples = runDevice<WheelEncoders, WheelEncoderSample>(o, 7, 10.0);
+  ASSERT_EQ(samples.size(), 500U);
+  DiffDriveParameters p{0.1, 0.5, 4096, 0.02};
+  DiffDriveOdometry odo(p);
+  for (const auto& s : samples) odo.update(s.left_ticks, s.right_ticks);
+  // The robot drives 0.4 m/s on a 2 m circle: after 9.98 s it has turned
+  // 1.996 rad; in the start frame it is at R*(sin(a), 1 - cos(a)).
+  const double a = 0.2 * 9.98;
+  EXPECT_NEAR(odo.estimate().pose.x, 2.0 * std::sin(a), 0.01);
+  EXPECT_NEAR(odo.estimate().pose.y, 2.0 * (1 - std::cos(a)), 0.01);
+  EXPECT_NEAR(odo.estimate().pose.yaw, a, 0.01);
+}
+
+TEST(SimWheelEncoders, SlipMakesTheTicksSeedDependent) {
+  WheelEncoderOptions o;
+  o.backend = "sim";
+  o.id = "wheels0";
+  o.rate_hz = 50;
+  o.slip_noise = 0.01;
+  const auto a = runDevice<WheelEncoders, WheelEncoderSample>(o, 1, 2.0);
+  const auto b = runDevice<WheelEncoders, WheelEncoderSample>(o, 2, 2.0);
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_NE(a.back().left_ticks, b.back().left_ticks);
+  EXPECT_NEAR(static_cast<double>(a.back().left_ticks), static_cast<double>(b.back().left_ticks),
+              0.01 * static_cast<double>(a.back().left_ticks));
+}
+
+TEST(SimImu, CompassAndGyroFollowTheRobot) {
+  ImuOptions o;
+  o.backend = "sim";
+  o.id = "imu0";
+  o.rate_hz = 100;
+  const auto samples = runDevice<Imu, ImuSample>(o, 3, 1.0);
+  ASSERT_EQ(samples.size(), 100U);
+  double mean_rate = 0;
+  for (const auto& s : samples) mean_rate += s.angular_velocity_rad_s[2];
+  EXPECT_NEAR(mean_rate / 100.0, 0.2, 0.002);
+  EXPECT_NEAR(samples[0].linear_acceleration_m_s2[2], 9.80665, 0.2);
+}
+
+TEST(SimBackends, RejectsANonPositiveRate) {
+  BackendRegistry registry;
+  SimContext ctx;
+  ctx.world = std::make_shared<const SimWorld>(SimWorld::circleRoom());
+  registerSimBackends(registry, ctx);
+  SimClock clock(0.0);
+  Doorbell bell;
+  SensorStream<LaserScan> stream(4, bell);
+  DeviceHealth health;
+  SensorPublisher<LaserScan> pub(DeviceId::fromString("l"), stream, health, clock, 1.0);
+  auto o = laserOptions();
+  o.rate_hz = 0;
+  EXPECT_FALSE(registry.create<LaserScanner>(o, pub).has_value());
+  o.rate_hz = 40;
+  o.backend = "hokuyo-serial";
+  auto missing = registry.create<LaserScanner>(o, pub);
+  ASSERT_FALSE(missing.has_value());
+  EXPECT_NE(missing.error().message.find("hokuyo-serial"), std::string::npos);
+  EXPECT_NE(missing.error().message.find("available: sim"), std::string::npos);
+}
+
+TEST(SimWorld, UnknownScenarioNamesTheKnownOnes) {
+  auto w = SimWorld::fromScenarioName("warehouse");
+  ASSERT_FALSE(w.has_value());
+  EXPECT_NE(w.error().message.find("builtin:circle-room"), std::string::npos);
+}
+
+TEST(DeviceSeed, DependsOnRunSeedAndDevice) {
+  EXPECT_EQ(deviceSeed(1, "laser0"), deviceSeed(1, "laser0"));
+  EXPECT_NE(deviceSeed(1, "laser0"), deviceSeed(2, "laser0"));
+  EXPECT_NE(deviceSeed(1, "laser0"), deviceSeed(1, "imu0"));
+}
+
+}  // namespace
+}  // namespace usard::hal::sim
