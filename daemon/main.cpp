@@ -1,3 +1,5 @@
 #include "usard/daemon/app.hpp"
 
-int main(int argc, char** argv) { return usard::daemon::runUsard(argc, argv); }
+int main(int argc, char** argv) {
+  return usard::daemon::runUsard(argc, argv);
+}

@@ -68,3 +68,8 @@ add_test(NAME systemd_unit_verify
 set_tests_properties(systemd_unit_verify PROPERTIES LABELS functional TIMEOUT 120)
 
 add_subdirectory(fuzz)
+
+# The unit's hardening must not regress: exposure score at most 2.0.
+add_test(NAME systemd_unit_security
+  COMMAND ${PROJECT_SOURCE_DIR}/tools/systemd-security ${PROJECT_BINARY_DIR}/systemd/usard.service 2.0)
+set_tests_properties(systemd_unit_security PROPERTIES LABELS functional TIMEOUT 120)

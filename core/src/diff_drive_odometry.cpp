@@ -25,8 +25,8 @@ void DiffDriveOdometry::update(std::int64_t left_ticks, std::int64_t right_ticks
     last_right_ = right_ticks;
     return;
   }
-  const double metres_per_tick = 2.0 * std::numbers::pi * params_.wheel_radius_m /
-                                 static_cast<double>(params_.ticks_per_revolution);
+  const double metres_per_tick =
+      2.0 * std::numbers::pi * params_.wheel_radius_m / static_cast<double>(params_.ticks_per_revolution);
   const double d_left = static_cast<double>(wrappedDelta32(*last_left_, left_ticks)) * metres_per_tick;
   const double d_right = static_cast<double>(wrappedDelta32(*last_right_, right_ticks)) * metres_per_tick;
   last_left_ = left_ticks;
@@ -52,8 +52,8 @@ void DiffDriveOdometry::update(std::int64_t left_ticks, std::int64_t right_ticks
   wheel_cov(0, 0) = k * k * std::fabs(d_left);
   wheel_cov(1, 1) = k * k * std::fabs(d_right);
 
-  estimate_.covariance = f_pose * estimate_.covariance * f_pose.transpose() +
-                         f_wheels * wheel_cov * f_wheels.transpose();
+  estimate_.covariance =
+      f_pose * estimate_.covariance * f_pose.transpose() + f_wheels * wheel_cov * f_wheels.transpose();
   p.x += d_centre * c;
   p.y += d_centre * s;
   p.yaw = normalizeAngle(p.yaw + d_yaw);

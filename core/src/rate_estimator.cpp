@@ -3,8 +3,7 @@
 namespace usard {
 
 RateEstimator::RateEstimator(Duration window, std::size_t max_events)
-    : window_(window), capacity_(max_events < 2 ? 2 : max_events),
-      times_(std::make_unique<TimePoint[]>(capacity_)) {}
+    : window_(window), capacity_(max_events < 2 ? 2 : max_events), times_(std::make_unique<TimePoint[]>(capacity_)) {}
 
 void RateEstimator::addEvent(TimePoint t) noexcept {
   times_[next_] = t;

@@ -14,7 +14,9 @@ std::uint16_t celsiusToCentiKelvin(double celsius) {
 }  // namespace
 
 ThermalBlobDetector::ThermalBlobDetector(int max_width, int max_height, ThermalBlobOptions options)
-    : max_width_(max_width), max_height_(max_height), options_(options),
+    : max_width_(max_width),
+      max_height_(max_height),
+      options_(options),
       visited_(static_cast<std::size_t>(max_width) * static_cast<std::size_t>(max_height)),
       stack_(static_cast<std::size_t>(max_width) * static_cast<std::size_t>(max_height)) {}
 

@@ -2,8 +2,7 @@
 
 namespace usard {
 
-std::optional<std::size_t> selectNextSource(std::span<const MergeSource> sources,
-                                            std::size_t* blocker) noexcept {
+std::optional<std::size_t> selectNextSource(std::span<const MergeSource> sources, std::size_t* blocker) noexcept {
   std::optional<std::size_t> best;
   for (std::size_t i = 0; i < sources.size(); ++i) {
     if (!sources[i].head) continue;

@@ -7,9 +7,9 @@
 #include <optional>
 #include <thread>
 
-#include <CLI/CLI.hpp>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
 
 #include "usard/daemon/config.hpp"
 #include "usard/daemon/daemon.hpp"
@@ -55,16 +55,24 @@ struct Overrides {
 
 std::vector<ConfigIssue> applyOverrides(DaemonConfig& c, const Overrides& o) {
   std::vector<ConfigIssue> issues;
-  auto bad = [&](const std::string& key, const std::string& msg) { issues.push_back({"command line", 0, 0, key, msg}); };
+  auto bad = [&](const std::string& key, const std::string& msg) {
+    issues.push_back({"command line", 0, 0, key, msg});
+  };
   if (o.speed) {
-    if (c.mode != RunMode::kSimulated) bad("--speed", "only simulated mode has a speed");
-    else if (!(*o.speed >= 0.0 && *o.speed <= 1000.0)) bad("--speed", "must be in [0, 1000] (0 = as fast as possible)");
-    else c.simulation.speed = *o.speed;
+    if (c.mode != RunMode::kSimulated)
+      bad("--speed", "only simulated mode has a speed");
+    else if (!(*o.speed >= 0.0 && *o.speed <= 1000.0))
+      bad("--speed", "must be in [0, 1000] (0 = as fast as possible)");
+    else
+      c.simulation.speed = *o.speed;
   }
   if (o.duration_s) {
-    if (c.mode != RunMode::kSimulated) bad("--duration", "only simulated mode has a mission length");
-    else if (!(*o.duration_s >= 0.0)) bad("--duration", "must be >= 0 (0 = no end)");
-    else c.simulation.duration_s = *o.duration_s;
+    if (c.mode != RunMode::kSimulated)
+      bad("--duration", "only simulated mode has a mission length");
+    else if (!(*o.duration_s >= 0.0))
+      bad("--duration", "must be >= 0 (0 = no end)");
+    else
+      c.simulation.duration_s = *o.duration_s;
   }
   if (o.seed) c.simulation.seed = *o.seed;
   if (o.outputs) c.outputs.directory = *o.outputs;

@@ -40,8 +40,8 @@ struct Context {
     issues.push_back({file, known ? mark.line + 1 : 0, known ? mark.column + 1 : 0, key, std::move(message)});
   }
   void report(const YAML::Mark& mark, const std::string& key, std::string message) {
-    issues.push_back({file, mark.line >= 0 ? mark.line + 1 : 0, mark.column >= 0 ? mark.column + 1 : 0, key,
-                      std::move(message)});
+    issues.push_back(
+        {file, mark.line >= 0 ? mark.line + 1 : 0, mark.column >= 0 ? mark.column + 1 : 0, key, std::move(message)});
   }
 };
 
@@ -174,8 +174,8 @@ class Section {
   std::set<std::string> consumed_;
 };
 
-void readCommonDevice(Section& s, hal::DeviceOptions& d, const std::vector<std::string_view>& backends,
-                      Range rate, Range queue, Context& ctx) {
+void readCommonDevice(Section& s, hal::DeviceOptions& d, const std::vector<std::string_view>& backends, Range rate,
+                      Range queue, Context& ctx) {
   s.string("backend", d.backend, backends, true);
   s.string("id", d.id, {}, true);
   s.string("endpoint", d.endpoint);
@@ -329,11 +329,10 @@ void readDocument(const YAML::Node& root, DaemonConfig& c, Context& ctx) {
     readDevices(devices, c, ctx);
   }
   if (c.mode == RunMode::kSimulated) {
-    for (const hal::DeviceOptions* d : {static_cast<const hal::DeviceOptions*>(&c.laser),
-                                         static_cast<const hal::DeviceOptions*>(&c.visual_camera),
-                                         static_cast<const hal::DeviceOptions*>(&c.thermal_camera),
-                                         static_cast<const hal::DeviceOptions*>(&c.imu),
-                                         static_cast<const hal::DeviceOptions*>(&c.wheel_encoders)}) {
+    for (const hal::DeviceOptions* d :
+         {static_cast<const hal::DeviceOptions*>(&c.laser), static_cast<const hal::DeviceOptions*>(&c.visual_camera),
+          static_cast<const hal::DeviceOptions*>(&c.thermal_camera), static_cast<const hal::DeviceOptions*>(&c.imu),
+          static_cast<const hal::DeviceOptions*>(&c.wheel_encoders)}) {
       if (!d->backend.empty() && drivers::isHardwareBackend(d->backend)) {
         ctx.report(root["devices"], "devices",
                    fmt::format("mode 'sim' runs on simulated time and cannot drive hardware backend '{}' of device "

@@ -39,9 +39,8 @@ std::string firstPathOf(const char* env) {
 }
 
 std::size_t trajectoryCapacity(const DaemonConfig& c) {
-  const double hours = c.mode == RunMode::kSimulated && c.simulation.duration_s > 0
-                           ? c.simulation.duration_s / 3600.0
-                           : c.outputs.max_mission_hours;
+  const double hours = c.mode == RunMode::kSimulated && c.simulation.duration_s > 0 ? c.simulation.duration_s / 3600.0
+                                                                                    : c.outputs.max_mission_hours;
   return static_cast<std::size_t>(std::ceil(hours * 3600.0 * c.outputs.trajectory_rate_hz)) + 16;
 }
 
@@ -50,7 +49,9 @@ std::unique_ptr<hal::Clock> makeClock(const DaemonConfig& c) {
   return std::make_unique<hal::MonotonicClock>();
 }
 
-double finiteOr(double v, double fallback) { return std::isfinite(v) ? v : fallback; }
+double finiteOr(double v, double fallback) {
+  return std::isfinite(v) ? v : fallback;
+}
 }  // namespace
 
 std::string resolveOutputDirectory(const DaemonConfig& config) {
@@ -75,7 +76,9 @@ struct DeviceEntry {
 
 struct Daemon::Parts {
   explicit Parts(const DaemonConfig& c)
-      : config(c), output_dir(resolveOutputDirectory(c)), socket_path(resolveSocketPath(c, output_dir)),
+      : config(c),
+        output_dir(resolveOutputDirectory(c)),
+        socket_path(resolveSocketPath(c, output_dir)),
         clock(makeClock(c)),
         laser_stream(c.laser.queue_capacity, fusion_bell),
         imu_stream(c.imu.queue_capacity, fusion_bell),
@@ -93,8 +96,7 @@ struct Daemon::Parts {
         visual_pub(hal::DeviceId::fromString(c.visual_camera.id), visual_exchange, visual_health, *clock,
                    c.visual_camera.rate_hz, hal::PixelFormat::kRgb8, c.visual_camera.width, c.visual_camera.height),
         thermal_pub(hal::DeviceId::fromString(c.thermal_camera.id), thermal_exchange, thermal_health, *clock,
-                    c.thermal_camera.rate_hz, hal::PixelFormat::kY16, c.thermal_camera.width,
-                    c.thermal_camera.height),
+                    c.thermal_camera.rate_hz, hal::PixelFormat::kY16, c.thermal_camera.width, c.thermal_camera.height),
         detection_pub(hal::DeviceId::fromString("detector"), detection_stream, detector_health, *clock,
                       c.visual_camera.rate_hz + c.thermal_camera.rate_hz),
         trajectory(trajectoryCapacity(c)) {
@@ -151,7 +153,9 @@ struct Daemon::Parts {
 
 Daemon::Daemon(std::unique_ptr<Parts> parts) : parts_(std::move(parts)) {}
 
-Daemon::~Daemon() { stop(); }
+Daemon::~Daemon() {
+  stop();
+}
 
 Expected<std::unique_ptr<Daemon>> Daemon::create(const DaemonConfig& config) {
   auto parts = std::make_unique<Parts>(config);
@@ -168,8 +172,8 @@ Expected<std::unique_ptr<Daemon>> Daemon::create(const DaemonConfig& config) {
   hal::sim::registerSimBackends(p.registry, sim);
   drivers::registerDriverBackends(p.registry);
 
-  auto add = [&](const std::string& name, auto created, const hal::DeviceOptions& options,
-                 hal::DeviceHealth& health, std::function<RingStats()> queue) -> Status {
+  auto add = [&](const std::string& name, auto created, const hal::DeviceOptions& options, hal::DeviceHealth& health,
+                 std::function<RingStats()> queue) -> Status {
     if (!created) return fail(Error::config("devices." + name + ": " + created.error().message));
     p.runners.push_back(std::make_unique<DeviceRunner>(name, std::move(*created), health));
     p.devices.push_back({name, &options, &health, std::move(queue)});
@@ -194,14 +198,14 @@ Expected<std::unique_ptr<Daemon>> Daemon::create(const DaemonConfig& config) {
              config.wheel_encoders, p.wheel_health, [&p] { return p.wheel_stream.ring.stats(); });
   }
   if (!ok) return fail(ok.error());
-  p.devices.push_back({"detector", &p.detector_options, &p.detector_health,
-                       [&p] { return p.detection_stream.ring.stats(); }});
+  p.devices.push_back(
+      {"detector", &p.detector_options, &p.detector_health, [&p] { return p.detection_stream.ring.stats(); }});
 
   p.detection = std::make_unique<DetectionStage>(p.visual_exchange, p.thermal_exchange, p.detection_pub,
                                                  config.detection, config.thermal_camera, p.detection_bell);
-  p.fusion = std::make_unique<Fusion>(
-      config, *p.clock, FusionInputs{p.wheel_stream, p.imu_stream, p.laser_stream, p.detection_stream},
-      p.fusion_bell, p.snapshots, p.trajectory);
+  p.fusion = std::make_unique<Fusion>(config, *p.clock,
+                                      FusionInputs{p.wheel_stream, p.imu_stream, p.laser_stream, p.detection_stream},
+                                      p.fusion_bell, p.snapshots, p.trajectory);
   return std::unique_ptr<Daemon>(new Daemon(std::move(parts)));
 }
 
@@ -212,8 +216,8 @@ Status Daemon::start() {
   if (!socket_dir.empty()) {
     if (auto made = ensureDirectory(socket_dir.string()); !made) return made;
   }
-  auto server = StatusServer::create(p.socket_path, p.config.status,
-                                     [this](const StatusRequest& r) { return handle(r); });
+  auto server =
+      StatusServer::create(p.socket_path, p.config.status, [this](const StatusRequest& r) { return handle(r); });
   if (!server) return fail(server.error());
   p.server = std::move(*server);
   p.server->start();
@@ -254,10 +258,18 @@ bool Daemon::devicesUp() const {
   return true;
 }
 
-bool Daemon::missionComplete() const { return parts_->fusion->missionComplete(); }
-std::uint64_t Daemon::fusionIterations() const { return parts_->fusion->iterations(); }
-const std::string& Daemon::socketPath() const noexcept { return parts_->socket_path; }
-const std::string& Daemon::outputDirectory() const noexcept { return parts_->output_dir; }
+bool Daemon::missionComplete() const {
+  return parts_->fusion->missionComplete();
+}
+std::uint64_t Daemon::fusionIterations() const {
+  return parts_->fusion->iterations();
+}
+const std::string& Daemon::socketPath() const noexcept {
+  return parts_->socket_path;
+}
+const std::string& Daemon::outputDirectory() const noexcept {
+  return parts_->output_dir;
+}
 
 void Daemon::sampleCpuLoad() {
   Parts& p = *parts_;
@@ -337,8 +349,8 @@ nlohmann::json Daemon::statusJson() const {
         {"state", std::string(hal::toString(h.state.load(std::memory_order_relaxed)))},
         {"configured_rate_hz", d.options->rate_hz},
         {"rate_hz", h.rate_hz.load(std::memory_order_relaxed)},
-        {"last_sample_age_s", samples == 0 ? nlohmann::json(nullptr)
-                                           : nlohmann::json(std::max(0.0, toSeconds(now - timeFromNanos(last))))},
+        {"last_sample_age_s",
+         samples == 0 ? nlohmann::json(nullptr) : nlohmann::json(std::max(0.0, toSeconds(now - timeFromNanos(last))))},
         {"samples", samples},
         {"errors", h.errors.load(std::memory_order_relaxed)},
         {"drops", h.drops.load(std::memory_order_relaxed)},
@@ -371,26 +383,26 @@ nlohmann::json Daemon::statusJson() const {
         {"wheel_samples", s.wheel_samples},
         {"detection_batches", s.detection_batches},
         {"late_samples", s.late_samples},
-        {"waiting_for", s.blocking_stream >= 0 ? nlohmann::json(kFusionInputNames[s.blocking_stream])
-                                               : nlohmann::json(nullptr)},
+        {"waiting_for",
+         s.blocking_stream >= 0 ? nlohmann::json(kFusionInputNames[s.blocking_stream]) : nlohmann::json(nullptr)},
         {"nearest_obstacle_m", finiteOr(s.nearest_obstacle_m, -1.0)},
         {"hotspots_latest", s.latest_hotspots},
         {"hotspots_seen", s.hotspots_seen}}},
       {"pose", poseJson()},
       {"distance_travelled_m", s.distance_travelled_m},
       {"map", {{"cells", 0}, {"resolution_m", nullptr}, {"built", false}}},
-      {"trajectory", {{"points", p.trajectory.size()}, {"capacity", p.trajectory.capacity()},
-                      {"dropped", p.trajectory.dropped()}}},
+      {"trajectory",
+       {{"points", p.trajectory.size()}, {"capacity", p.trajectory.capacity()}, {"dropped", p.trajectory.dropped()}}},
       {"victims", s.victim_count},
       {"hazmats", s.hazmat_count},
       {"mission_complete", s.mission_complete},
-      {"status_server",
-       p.server ? nlohmann::json{{"clients", p.server->counters().clients.load()},
-                                 {"connections", p.server->counters().connections.load()},
-                                 {"rejected_connections", p.server->counters().rejected_connections.load()},
-                                 {"requests", p.server->counters().requests.load()},
-                                 {"bad_requests", p.server->counters().bad_requests.load()}}
-                : nlohmann::json(nullptr)},
+      {"status_server", p.server
+                            ? nlohmann::json{{"clients", p.server->counters().clients.load()},
+                                             {"connections", p.server->counters().connections.load()},
+                                             {"rejected_connections", p.server->counters().rejected_connections.load()},
+                                             {"requests", p.server->counters().requests.load()},
+                                             {"bad_requests", p.server->counters().bad_requests.load()}}
+                            : nlohmann::json(nullptr)},
   };
   {
     std::lock_guard lock(p.note_mutex);
@@ -411,8 +423,8 @@ std::string Daemon::statusLine() const {
     }
   }
   return fmt::format("{} t={:.1f}s pose=({:.2f},{:.2f},{:.2f}) victims={} hazmats={}{}{}",
-                     p.config.mode == RunMode::kSimulated ? "sim" : "real", toSeconds(s.fused_until),
-                     s.pose.pose.x, s.pose.pose.y, s.pose.pose.yaw, s.victim_count, s.hazmat_count,
+                     p.config.mode == RunMode::kSimulated ? "sim" : "real", toSeconds(s.fused_until), s.pose.pose.x,
+                     s.pose.pose.y, s.pose.pose.yaw, s.victim_count, s.hazmat_count,
                      degraded.empty() ? " all devices ok" : " degraded:", degraded);
 }
 
@@ -464,9 +476,10 @@ std::string Daemon::handle(const StatusRequest& request) {
     requestShutdown();
     return okReply(request.id, {{"shutting_down", true}});
   }
-  return errorReply({"unknown_command",
-                     "unknown command '" + cmd + "'; this daemon answers: status, pose, victims, hazmats, save, shutdown",
-                     request.id});
+  return errorReply(
+      {"unknown_command",
+       "unknown command '" + cmd + "'; this daemon answers: status, pose, victims, hazmats, save, shutdown",
+       request.id});
 }
 
 }  // namespace usard::daemon

@@ -28,15 +28,18 @@ MergeSource DetectionStage::Input::view() noexcept {
 DetectionStage::DetectionStage(hal::FrameExchange& visual, hal::FrameExchange& thermal,
                                hal::SensorPublisher<hal::DetectionBatch>& out, const DetectionConfig& config,
                                const hal::ThermalCameraOptions& thermal_options, hal::Doorbell& doorbell)
-    : inputs_{{visual, std::nullopt}, {thermal, std::nullopt}}, out_(out),
-      thermal_detector_(thermal_options.width, thermal_options.height, config.thermal), doorbell_(doorbell) {}
+    : inputs_{{visual, std::nullopt}, {thermal, std::nullopt}},
+      out_(out),
+      thermal_detector_(thermal_options.width, thermal_options.height, config.thermal),
+      doorbell_(doorbell) {}
 
 void DetectionStage::analyseThermal(const hal::FrameRef& frame, const std::stop_token& stop) noexcept {
   const auto started = std::chrono::steady_clock::now();
   const auto* pixels = reinterpret_cast<const std::uint16_t*>(  // NOLINT: the pool buffer holds Y16 pixels
       inputs_[1].exchange.pixels(frame.buffer));
   std::array<ThermalBlob, hal::DetectionBatch::kMaxHotspots> blobs{};
-  const std::size_t found = thermal_detector_.detect({pixels, frame.width, frame.height, frame.stride_bytes / 2}, blobs);
+  const std::size_t found =
+      thermal_detector_.detect({pixels, frame.width, frame.height, frame.stride_bytes / 2}, blobs);
   hal::DetectionBatch& batch = out_.draft();
   batch.source = hal::DetectionBatch::Source::kThermal;
   batch.hotspot_count = static_cast<std::uint32_t>(found);

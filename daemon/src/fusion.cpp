@@ -17,8 +17,13 @@ constexpr int kBatch = 64;
 
 Fusion::Fusion(const DaemonConfig& config, hal::Clock& clock, FusionInputs inputs, hal::Doorbell& doorbell,
                SnapshotMailbox<FusionSnapshot>& snapshots, TrajectoryLog& trajectory)
-    : clock_(clock), inputs_(inputs), doorbell_(doorbell), snapshots_(snapshots), trajectory_(trajectory),
-      real_time_(!clock.isSimulated()), max_latency_(durationFromSeconds(config.fusion.max_sensor_latency_s)),
+    : clock_(clock),
+      inputs_(inputs),
+      doorbell_(doorbell),
+      snapshots_(snapshots),
+      trajectory_(trajectory),
+      real_time_(!clock.isSimulated()),
+      max_latency_(durationFromSeconds(config.fusion.max_sensor_latency_s)),
       snapshot_period_(durationFromSeconds(1.0 / config.fusion.snapshot_rate_hz)),
       trajectory_period_(durationFromSeconds(1.0 / config.outputs.trajectory_rate_hz)),
       odometry_(config.diffDrive()) {}
@@ -29,8 +34,8 @@ void Fusion::run(const std::stop_token& stop) noexcept {
     const std::uint32_t ticket = doorbell_.ticket();
     int fused = 0;
     while (fused < kBatch) {
-      std::array<MergeSource, 4> views{inputs_.wheels.mergeView(), inputs_.imu.mergeView(),
-                                       inputs_.laser.mergeView(), inputs_.detections.mergeView()};
+      std::array<MergeSource, 4> views{inputs_.wheels.mergeView(), inputs_.imu.mergeView(), inputs_.laser.mergeView(),
+                                       inputs_.detections.mergeView()};
       if (real_time_) {
         // A real sensor that is late (or gone) must not hold up the others
         // for longer than the latency bound.
@@ -39,12 +44,11 @@ void Fusion::run(const std::stop_token& stop) noexcept {
       }
       std::size_t blocker = std::numeric_limits<std::size_t>::max();
       const auto next = selectNextSource(views, &blocker);
-      state_.blocking_stream = next || blocker == std::numeric_limits<std::size_t>::max() ? -1
-                                                                                         : static_cast<int>(blocker);
+      state_.blocking_stream =
+          next || blocker == std::numeric_limits<std::size_t>::max() ? -1 : static_cast<int>(blocker);
       if (!next) {
-        const bool all_done = std::all_of(views.begin(), views.end(), [](const MergeSource& v) {
-          return v.finished && !v.head;
-        });
+        const bool all_done =
+            std::all_of(views.begin(), views.end(), [](const MergeSource& v) { return v.finished && !v.head; });
         if (all_done && !mission_complete_.load(std::memory_order_relaxed)) {
           state_.mission_complete = true;
           publishSnapshot();

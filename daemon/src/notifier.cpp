@@ -4,9 +4,15 @@
 
 namespace usard::daemon {
 
-void Notifier::ready() const { sd_notify(0, "READY=1"); }
-void Notifier::stopping() const { sd_notify(0, "STOPPING=1"); }
-void Notifier::watchdog() const { sd_notify(0, "WATCHDOG=1"); }
+void Notifier::ready() const {
+  sd_notify(0, "READY=1");
+}
+void Notifier::stopping() const {
+  sd_notify(0, "STOPPING=1");
+}
+void Notifier::watchdog() const {
+  sd_notify(0, "WATCHDOG=1");
+}
 
 void Notifier::status(const std::string& line) const {
   std::string one_line = line;

@@ -10,7 +10,9 @@
 
 namespace usard::daemon {
 namespace {
-std::string errnoText() { return std::strerror(errno); }
+std::string errnoText() {
+  return std::strerror(errno);
+}
 }  // namespace
 
 Status ensureDirectory(const std::string& dir) {

@@ -5,13 +5,15 @@ namespace usard::daemon {
 tl::expected<StatusRequest, ProtocolError> parseStatusRequest(std::string_view line) noexcept {
   try {
     if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-    if (line.empty()) return tl::unexpected(ProtocolError{"bad_request", "empty line; send one JSON object per line", {}});
+    if (line.empty())
+      return tl::unexpected(ProtocolError{"bad_request", "empty line; send one JSON object per line", {}});
     nlohmann::json doc = nlohmann::json::parse(line.begin(), line.end(), nullptr, /*allow_exceptions=*/false);
     if (doc.is_discarded()) {
       return tl::unexpected(ProtocolError{"bad_json", "the line is not valid JSON", {}});
     }
     if (!doc.is_object()) {
-      return tl::unexpected(ProtocolError{"bad_request", "a request must be a JSON object like {\"cmd\":\"status\"}", {}});
+      return tl::unexpected(
+          ProtocolError{"bad_request", "a request must be a JSON object like {\"cmd\":\"status\"}", {}});
     }
     StatusRequest req;
     if (auto it = doc.find("id"); it != doc.end()) req.id = *it;

@@ -11,8 +11,8 @@
 #include <deque>
 #include <list>
 
-#include <boost/asio.hpp>
 #include <spdlog/spdlog.h>
+#include <boost/asio.hpp>
 
 namespace usard::daemon {
 namespace asio = boost::asio;
@@ -56,16 +56,16 @@ struct StatusServer::Impl {
       if (reading_ || closed_) return;
       if (pending_bytes_ > server_.config.max_pending_reply_bytes) return;  // resumes once replies drain
       reading_ = true;
-      socket_.async_read_some(asio::buffer(buffer_), [self = shared_from_this()](const boost::system::error_code& ec,
-                                                                                  std::size_t n) {
-        self->reading_ = false;
-        if (ec) {
-          self->finish();
-          return;
-        }
-        self->consume(n);
-        self->read();
-      });
+      socket_.async_read_some(asio::buffer(buffer_),
+                              [self = shared_from_this()](const boost::system::error_code& ec, std::size_t n) {
+                                self->reading_ = false;
+                                if (ec) {
+                                  self->finish();
+                                  return;
+                                }
+                                self->consume(n);
+                                self->read();
+                              });
     }
 
     void consume(std::size_t n) {
@@ -160,10 +160,11 @@ struct StatusServer::Impl {
         spdlog::warn("status socket: accept failed: {}", ec.message());
       } else if (sessions.size() >= static_cast<std::size_t>(config.max_clients)) {
         counters.rejected_connections.fetch_add(1, std::memory_order_relaxed);
-        const std::string reply =
-            errorReply({"too_many_clients", "the daemon serves at most " + std::to_string(config.max_clients) +
-                                                " clients at once; try again later",
-                        {}}) + "\n";
+        const std::string reply = errorReply({"too_many_clients",
+                                              "the daemon serves at most " + std::to_string(config.max_clients) +
+                                                  " clients at once; try again later",
+                                              {}}) +
+                                  "\n";
         boost::system::error_code ignored;
         socket.non_blocking(true, ignored);
         socket.write_some(asio::buffer(reply), ignored);
@@ -195,10 +196,12 @@ struct StatusServer::Impl {
 StatusServer::StatusServer(std::string path, std::unique_ptr<Impl> impl)
     : path_(std::move(path)), impl_(std::move(impl)) {}
 
-StatusServer::~StatusServer() { stop(); }
+StatusServer::~StatusServer() {
+  stop();
+}
 
-Expected<std::unique_ptr<StatusServer>> StatusServer::create(const std::string& socket_path,
-                                                             const StatusConfig& config, StatusHandler handler) {
+Expected<std::unique_ptr<StatusServer>> StatusServer::create(const std::string& socket_path, const StatusConfig& config,
+                                                             StatusHandler handler) {
   if (socket_path.size() >= sizeof(sockaddr_un{}.sun_path)) {
     return fail(Error::config("status socket path '" + socket_path + "' is longer than " +
                               std::to_string(sizeof(sockaddr_un{}.sun_path) - 1) + " bytes"));

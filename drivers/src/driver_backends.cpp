@@ -19,6 +19,8 @@ const KnownBackendNames& knownBackendNames() {
   return names;
 }
 
-bool isHardwareBackend(std::string_view backend) { return backend != "sim" && backend != "replay"; }
+bool isHardwareBackend(std::string_view backend) {
+  return backend != "sim" && backend != "replay";
+}
 
 }  // namespace usard::drivers

@@ -46,8 +46,8 @@ void SimClock::advanceTo(TimePoint t) noexcept {
   const std::int64_t ns = toNanos(t);
   std::int64_t current = progress_ns_.load(std::memory_order_relaxed);
   // release: readers of now() see progress only after what led to it.
-  while (ns > current && !progress_ns_.compare_exchange_weak(current, ns, std::memory_order_release,
-                                                            std::memory_order_relaxed)) {
+  while (ns > current &&
+         !progress_ns_.compare_exchange_weak(current, ns, std::memory_order_release, std::memory_order_relaxed)) {
   }
 }
 

@@ -3,8 +3,11 @@
 namespace usard::hal {
 
 FrameExchange::FrameExchange(std::size_t ring_capacity, std::size_t buffer_bytes, Doorbell& consumer_doorbell)
-    : doorbell(consumer_doorbell), buffer_bytes_(buffer_bytes), buffer_count_(ring_capacity + 2),
-      pool_(std::make_unique<std::byte[]>(buffer_bytes * buffer_count_)), ring_(ring_capacity),
+    : doorbell(consumer_doorbell),
+      buffer_bytes_(buffer_bytes),
+      buffer_count_(ring_capacity + 2),
+      pool_(std::make_unique<std::byte[]>(buffer_bytes * buffer_count_)),
+      ring_(ring_capacity),
       returned_(buffer_count_) {
   free_.reserve(buffer_count_);
   for (std::size_t i = buffer_count_; i > 0; --i) free_.push_back(static_cast<std::uint32_t>(i - 1));

@@ -127,8 +127,10 @@ TEST(DaemonFunctional, SameSeedSameResultsAsFastAsPossible) {
     ASSERT_EQ(*rc, 0) << d.stderrText();
     const std::string csv = slurp(d.outputs() + "/trajectory.csv");
     ASSERT_GT(csv.size(), 1000U);
-    if (run == 0) first = csv;
-    else EXPECT_TRUE(csv == first) << "the trajectory differs between two runs with the same seed";
+    if (run == 0)
+      first = csv;
+    else
+      EXPECT_TRUE(csv == first) << "the trajectory differs between two runs with the same seed";
   }
   DaemonProcess other(DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "20", "--seed", "43"}));
   ASSERT_TRUE(other.waitExit(60s).has_value());
@@ -161,10 +163,9 @@ TEST(DaemonFunctional, BadConfigExits78NamingKeyAndLine) {
 
 TEST(DaemonFunctional, ABackendMissingFromTheBuildIsAConfigError) {
   TempDir dir;
-  const CommandResult run =
-      runCommand({USARD_BIN, "--config", std::string(USARD_SOURCE_DIR) + "/config/robot.yaml", "--outputs",
-                  dir.path(), "--socket", dir.path() + "/usard.sock"},
-                 10s);
+  const CommandResult run = runCommand({USARD_BIN, "--config", std::string(USARD_SOURCE_DIR) + "/config/robot.yaml",
+                                        "--outputs", dir.path(), "--socket", dir.path() + "/usard.sock"},
+                                       10s);
   EXPECT_EQ(run.exit_code, 78);
   EXPECT_NE(run.err.find("hokuyo-serial"), std::string::npos) << run.err;
 }
@@ -180,7 +181,8 @@ TEST(DaemonFunctional, UsarctlPrintsAHumanSummaryAndDistinctErrors) {
   ASSERT_TRUE(d.waitForSocket(10s));
   const CommandResult human = d.usarctl({"status"});
   EXPECT_EQ(human.exit_code, 0);
-  for (const char* s : {"usard", "Pose:", "Devices:", "laser0", "camera0", "thermal0", "imu0", "wheels0", "streaming"}) {
+  for (const char* s :
+       {"usard", "Pose:", "Devices:", "laser0", "camera0", "thermal0", "imu0", "wheels0", "streaming"}) {
     EXPECT_NE(human.out.find(s), std::string::npos) << s << " missing in:\n" << human.out;
   }
   const CommandResult victims = d.usarctl({"victims"});
@@ -195,10 +197,8 @@ TEST(DaemonFunctional, UsarctlPrintsAHumanSummaryAndDistinctErrors) {
 TEST(DaemonFunctional, ASecondDaemonDoesNotStealTheSocket) {
   DaemonProcess first({});
   ASSERT_TRUE(first.waitForSocket(10s));
-  const CommandResult second =
-      runCommand({USARD_BIN, "--config", std::string(USARD_SOURCE_DIR) + "/config/sim.yaml", "--outputs",
-                  first.outputs()},
-                 10s);
+  const CommandResult second = runCommand(
+      {USARD_BIN, "--config", std::string(USARD_SOURCE_DIR) + "/config/sim.yaml", "--outputs", first.outputs()}, 10s);
   EXPECT_NE(second.exit_code, 0);
   EXPECT_NE(second.err.find("another daemon"), std::string::npos) << second.err;
   EXPECT_TRUE(first.request({{"cmd", "status"}}).has_value()) << "the first daemon still answers";

@@ -124,9 +124,13 @@ std::optional<int> DaemonProcess::waitExit(std::chrono::milliseconds timeout) {
   return exit_status_;
 }
 
-void DaemonProcess::sendSignal(int sig) const { ::kill(pid_, sig); }
+void DaemonProcess::sendSignal(int sig) const {
+  ::kill(pid_, sig);
+}
 
-bool DaemonProcess::running() { return !waitExit(std::chrono::milliseconds(0)).has_value(); }
+bool DaemonProcess::running() {
+  return !waitExit(std::chrono::milliseconds(0)).has_value();
+}
 
 CommandResult DaemonProcess::usarctl(const std::vector<std::string>& args, std::chrono::milliseconds timeout) const {
   std::vector<std::string> argv{USARCTL_BIN, "--socket", socketPath()};
@@ -140,6 +144,8 @@ std::optional<nlohmann::json> DaemonProcess::request(const nlohmann::json& req) 
   return *r;
 }
 
-std::string DaemonProcess::stderrText() const { return slurp(dir_.path() + "/stderr.log"); }
+std::string DaemonProcess::stderrText() const {
+  return slurp(dir_.path() + "/stderr.log");
+}
 
 }  // namespace usard::testing

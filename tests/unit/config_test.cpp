@@ -17,7 +17,9 @@ std::string readFile(const std::string& path) {
   return s.str();
 }
 
-std::string simYaml() { return readFile(std::string(USARD_SOURCE_DIR) + "/config/sim.yaml"); }
+std::string simYaml() {
+  return readFile(std::string(USARD_SOURCE_DIR) + "/config/sim.yaml");
+}
 
 /// Replaces the first line that starts with `prefix` (after indentation).
 std::string editLine(const std::string& text, const std::string& prefix, const std::string& replacement) {
@@ -61,7 +63,8 @@ TEST(Config, EveryShippedConfigLoads) {
     ++files;
     auto r = loadConfigFile(entry.path().string());
     std::string why;
-    if (!r) for (const auto& i : r.error()) why += i.format() + "\n";
+    if (!r)
+      for (const auto& i : r.error()) why += i.format() + "\n";
     EXPECT_TRUE(r.has_value()) << entry.path() << ":\n" << why;
   }
   EXPECT_GE(files, 3) << "sim.yaml, robot.yaml and bench.yaml must exist";

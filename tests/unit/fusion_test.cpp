@@ -9,7 +9,9 @@
 namespace usard::daemon {
 namespace {
 
-TimePoint ms(int v) { return timeFromNanos(static_cast<std::int64_t>(v) * 1'000'000); }
+TimePoint ms(int v) {
+  return timeFromNanos(static_cast<std::int64_t>(v) * 1'000'000);
+}
 
 struct Rig {
   DaemonConfig config;

@@ -5,7 +5,9 @@
 namespace usard {
 namespace {
 
-TimePoint sec(double s) { return TimePoint{durationFromSeconds(s)}; }
+TimePoint sec(double s) {
+  return TimePoint{durationFromSeconds(s)};
+}
 
 TEST(RateEstimator, MeasuresARegularRate) {
   RateEstimator r(std::chrono::seconds(2), 256);
@@ -30,7 +32,7 @@ TEST(RateEstimator, DropsToZeroWhenTheStreamGoesSilent) {
 TEST(RateEstimator, UsesOnlyTheWindow) {
   RateEstimator r(std::chrono::seconds(1), 512);
   for (int i = 0; i < 100; ++i) r.addEvent(sec(i * 0.1));          // 10 Hz for 10 s
-  for (int i = 1; i <= 100; ++i) r.addEvent(sec(9.9 + i * 0.01));   // then 100 Hz for 1 s
+  for (int i = 1; i <= 100; ++i) r.addEvent(sec(9.9 + i * 0.01));  // then 100 Hz for 1 s
   EXPECT_NEAR(r.rateHz(sec(10.9)), 100.0, 2.0);
 }
 

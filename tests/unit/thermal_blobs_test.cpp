@@ -8,7 +8,9 @@
 namespace usard {
 namespace {
 
-std::uint16_t ck(double celsius) { return static_cast<std::uint16_t>((celsius + 273.15) * 100.0 + 0.5); }
+std::uint16_t ck(double celsius) {
+  return static_cast<std::uint16_t>((celsius + 273.15) * 100.0 + 0.5);
+}
 
 struct Image {
   int w, h;
@@ -37,7 +39,7 @@ TEST(ThermalBlobs, FindsABodyTemperatureRegion) {
 
 TEST(ThermalBlobs, IgnoresHeatSourcesOutsideTheBand) {
   Image img(160, 120, 20.0);
-  img.fill(0, 0, 20, 20, 70.0);  // a radiator
+  img.fill(0, 0, 20, 20, 70.0);        // a radiator
   img.fill(100, 100, 110, 110, 15.0);  // a cold window
   ThermalBlobDetector det(160, 120, {});
   std::array<ThermalBlob, 4> out{};
@@ -46,9 +48,9 @@ TEST(ThermalBlobs, IgnoresHeatSourcesOutsideTheBand) {
 
 TEST(ThermalBlobs, SeparatesBlobsAndSortsLargestFirst) {
   Image img(160, 120, 20.0);
-  img.fill(10, 10, 12, 12, 33.0);    // 9 px
-  img.fill(50, 50, 69, 69, 36.0);    // 400 px
-  img.fill(100, 10, 109, 19, 31.0);  // 100 px
+  img.fill(10, 10, 12, 12, 33.0);      // 9 px
+  img.fill(50, 50, 69, 69, 36.0);      // 400 px
+  img.fill(100, 10, 109, 19, 31.0);    // 100 px
   img.fill(150, 110, 150, 110, 35.0);  // 1 px: below min area
   ThermalBlobDetector det(160, 120, {});
   std::array<ThermalBlob, 2> out{};  // room for two only

@@ -7,11 +7,19 @@
 namespace usard {
 namespace {
 
-TimePoint ms(int v) { return timeFromNanos(static_cast<std::int64_t>(v) * 1'000'000); }
+TimePoint ms(int v) {
+  return timeFromNanos(static_cast<std::int64_t>(v) * 1'000'000);
+}
 
-MergeSource head(int t, int watermark = 0) { return {ms(t), ms(watermark), false}; }
-MergeSource empty(int watermark) { return {std::nullopt, ms(watermark), false}; }
-MergeSource done() { return {std::nullopt, ms(0), true}; }
+MergeSource head(int t, int watermark = 0) {
+  return {ms(t), ms(watermark), false};
+}
+MergeSource empty(int watermark) {
+  return {std::nullopt, ms(watermark), false};
+}
+MergeSource done() {
+  return {std::nullopt, ms(0), true};
+}
 
 TEST(TimeOrderedMerge, PicksTheOldestHead) {
   std::vector<MergeSource> s{head(30), head(10), head(20)};
@@ -58,8 +66,10 @@ TEST(TimeOrderedMerge, ProducesAGlobalTimeOrderFromInterleavedStreams) {
   while (true) {
     std::vector<MergeSource> s;
     for (std::size_t i = 0; i < streams.size(); ++i) {
-      if (next[i] < streams[i].size()) s.push_back(head(streams[i][next[i]]));
-      else s.push_back(done());
+      if (next[i] < streams[i].size())
+        s.push_back(head(streams[i][next[i]]));
+      else
+        s.push_back(done());
     }
     const auto pick = selectNextSource(s);
     if (!pick) break;

@@ -61,8 +61,11 @@ class PeriodicSimDevice : public Iface {
  public:
   PeriodicSimDevice(const typename Iface::Options& options, typename Iface::Publisher& publisher,
                     const SimContext& context)
-      : publisher_(publisher), context_(context), period_(durationFromSeconds(1.0 / options.rate_hz)),
-        rng_(deviceSeed(context.seed, options.id)), device_clock_(makeDeviceClock(rng_)) {}
+      : publisher_(publisher),
+        context_(context),
+        period_(durationFromSeconds(1.0 / options.rate_hz)),
+        rng_(deviceSeed(context.seed, options.id)),
+        device_clock_(makeDeviceClock(rng_)) {}
 
   std::string_view backendName() const noexcept override { return "sim"; }
 

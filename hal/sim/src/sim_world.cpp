@@ -15,15 +15,17 @@ void addBox(std::vector<WallSegment>& out, double x0, double y0, double x1, doub
 }
 }  // namespace
 
-std::vector<std::string> knownScenarios() { return {"builtin:circle-room"}; }
+std::vector<std::string> knownScenarios() {
+  return {"builtin:circle-room"};
+}
 
 SimWorld SimWorld::circleRoom() {
   SimWorld w;
   w.name_ = "builtin:circle-room";
-  addBox(w.segments_, 0.0, 0.0, 10.0, 8.0);   // the room
-  addBox(w.segments_, 1.2, 1.0, 2.6, 1.8);    // a desk
-  addBox(w.segments_, 7.8, 6.2, 9.4, 7.6);    // a cabinet
-  addBox(w.segments_, 8.5, 1.0, 8.9, 1.4);    // a pillar
+  addBox(w.segments_, 0.0, 0.0, 10.0, 8.0);  // the room
+  addBox(w.segments_, 1.2, 1.0, 2.6, 1.8);   // a desk
+  addBox(w.segments_, 7.8, 6.2, 9.4, 7.6);   // a cabinet
+  addBox(w.segments_, 8.5, 1.0, 8.9, 1.4);   // a pillar
   w.circle_centre_ = Eigen::Vector2d(5.0, 4.0);
   w.circle_radius_m_ = 2.0;
   w.speed_m_s_ = 0.4;
@@ -57,7 +59,7 @@ double SimWorld::castRay(const Eigen::Vector2d& origin, double angle_rad, double
     const double denom = dir.x() * e.y() - dir.y() * e.x();
     if (std::fabs(denom) < 1e-12) continue;  // parallel
     const Eigen::Vector2d d = s.a - origin;
-    const double t = (d.x() * e.y() - d.y() * e.x()) / denom;  // along the ray
+    const double t = (d.x() * e.y() - d.y() * e.x()) / denom;      // along the ray
     const double u = (d.x() * dir.y() - d.y() * dir.x()) / denom;  // along the segment
     if (t > 0.0 && u >= 0.0 && u <= 1.0 && t < best) best = t;
   }

@@ -50,8 +50,8 @@ tl::expected<nlohmann::json, ClientError> request(const std::string& socket_path
   addr.sun_family = AF_UNIX;
   std::memcpy(addr.sun_path, socket_path.c_str(), socket_path.size() + 1);
   if (::connect(fd.get(), reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) {  // NOLINT
-    return tl::unexpected(ClientError{kNotRunning, "usard is not running (cannot connect to " + socket_path +
-                                                       ": " + std::strerror(errno) + ")"});
+    return tl::unexpected(ClientError{
+        kNotRunning, "usard is not running (cannot connect to " + socket_path + ": " + std::strerror(errno) + ")"});
   }
   const std::string line = req.dump() + "\n";
   std::size_t sent = 0;
@@ -67,8 +67,9 @@ tl::expected<nlohmann::json, ClientError> request(const std::string& socket_path
     pollfd p{fd.get(), POLLIN, 0};
     const int ready = ::poll(&p, 1, remainingMs(deadline));
     if (ready < 0 && errno == EINTR) continue;
-    if (ready == 0) return tl::unexpected(ClientError{kTimeout, "no reply from usard within " +
-                                                                    std::to_string(timeout.count()) + " ms"});
+    if (ready == 0)
+      return tl::unexpected(
+          ClientError{kTimeout, "no reply from usard within " + std::to_string(timeout.count()) + " ms"});
     const ssize_t n = ::recv(fd.get(), buf, sizeof buf, 0);
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0) return tl::unexpected(ClientError{kBadReply, "usard closed the connection without a reply"});

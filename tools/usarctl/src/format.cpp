@@ -51,14 +51,14 @@ std::string formatStatus(const nlohmann::json& s, bool color) {
                      "Pose:", num(pose, "x_m"), num(pose, "y_m"), num(pose, "yaw_rad"), sx, sy, syaw,
                      str(pose, "source"));
   const auto map = s.value("map", nlohmann::json::object());
-  out << fmt::format("{:>12} {}\n", "Map:",
-                     map.value("built", false) ? fmt::format("{} cells", count(map, "cells")) : "not built");
+  out << fmt::format("{:>12} {}\n",
+                     "Map:", map.value("built", false) ? fmt::format("{} cells", count(map, "cells")) : "not built");
   out << fmt::format("{:>12} {} victims, {} hazmats\n", "World:", count(s, "victims"), count(s, "hazmats"));
   out << fmt::format("{:>12} {:.0f}%\n", "CPU:", 100.0 * num(s, "cpu_load"));
   const auto fusion = s.value("fusion", nlohmann::json::object());
-  out << fmt::format("{:>12} fused until {:.2f} s, {} scans, {} IMU, {} wheel, {} detection batches\n", "Fusion:",
-                     num(fusion, "fused_until_s"), count(fusion, "laser_scans"), count(fusion, "imu_samples"),
-                     count(fusion, "wheel_samples"), count(fusion, "detection_batches"));
+  out << fmt::format("{:>12} fused until {:.2f} s, {} scans, {} IMU, {} wheel, {} detection batches\n",
+                     "Fusion:", num(fusion, "fused_until_s"), count(fusion, "laser_scans"),
+                     count(fusion, "imu_samples"), count(fusion, "wheel_samples"), count(fusion, "detection_batches"));
   out << fmt::format("{:>12} {} overflows in all\n", "Queues:", count(s, "overflows_total"));
   out << fmt::format("{:>12}\n", "Devices:");
   out << fmt::format("    {:<15} {:<10} {:<8} {:<10} {:>15} {:>9} {:>7} {:>7} {:>7}\n", "DEVICE", "ID", "BACKEND",

@@ -13,10 +13,11 @@ using usard::usarctl::ExitCode;
 
 namespace {
 volatile std::sig_atomic_t g_interrupted = 0;
-void onInterrupt(int) { g_interrupted = 1; }
+void onInterrupt(int) {
+  g_interrupted = 1;
+}
 
-int run(const std::string& socket, const std::string& cmd, bool json, std::chrono::milliseconds timeout,
-        bool color) {
+int run(const std::string& socket, const std::string& cmd, bool json, std::chrono::milliseconds timeout, bool color) {
   auto reply = usard::usarctl::request(socket, {{"cmd", cmd}}, timeout);
   if (!reply) {
     std::cerr << "usarctl: " << reply.error().message << "\n";
@@ -26,8 +27,8 @@ int run(const std::string& socket, const std::string& cmd, bool json, std::chron
   if (!r.value("ok", false)) {
     const auto err = r.value("error", nlohmann::json::object());
     if (json) std::cout << r.dump() << "\n";
-    std::cerr << "usarctl: usard answered with an error: " << err.value("code", "?") << ": "
-              << err.value("message", "") << "\n";
+    std::cerr << "usarctl: usard answered with an error: " << err.value("code", "?") << ": " << err.value("message", "")
+              << "\n";
     return ExitCode::kDaemonError;
   }
   if (json) {

@@ -29,8 +29,7 @@ namespace usard {
 /// standard's hardware_destructive_interference_size is not ABI-stable in GCC.
 inline constexpr std::size_t kCacheLineBytes = 64;
 
-static_assert(std::atomic<std::uint64_t>::is_always_lock_free,
-              "the rings need lock-free 64-bit atomics");
+static_assert(std::atomic<std::uint64_t>::is_always_lock_free, "the rings need lock-free 64-bit atomics");
 
 namespace detail {
 inline std::size_t roundUpToPowerOfTwo(std::size_t n) {
@@ -138,8 +137,7 @@ class SpscFifo {
     // may be off by the items in flight.
     const std::uint64_t write = write_.load(std::memory_order_relaxed);
     const std::uint64_t read = read_.load(std::memory_order_relaxed);
-    return RingStats{pushed_.load(std::memory_order_relaxed),
-                     overflows_.load(std::memory_order_relaxed), capacity_,
+    return RingStats{pushed_.load(std::memory_order_relaxed), overflows_.load(std::memory_order_relaxed), capacity_,
                      static_cast<std::size_t>(write >= read ? write - read : 0)};
   }
 
@@ -213,8 +211,7 @@ class SpscLatestRing {
       // acq_rel on success: acquire as above; release so a consumer whose
       // exchange now fails re-reads a consistent index. acquire on failure:
       // the consumer took the item itself, which frees a slot.
-      if (read_.compare_exchange_weak(read, read + 1, std::memory_order_acq_rel,
-                                      std::memory_order_acquire)) {
+      if (read_.compare_exchange_weak(read, read + 1, std::memory_order_acq_rel, std::memory_order_acquire)) {
         // Only this thread writes slots, so reading our own words back is
         // exact: this is the item we dropped.
         if (dropped != nullptr) load(read % storage_slots_, *dropped);
@@ -247,8 +244,7 @@ class SpscLatestRing {
       // moves (the producer reuses the slot only after seeing it); the copy is
       // intact because the producer had not dropped this item. acquire on
       // failure: the producer dropped it; `read` now holds the newer index.
-      if (read_.compare_exchange_strong(read, read + 1, std::memory_order_acq_rel,
-                                        std::memory_order_acquire)) {
+      if (read_.compare_exchange_strong(read, read + 1, std::memory_order_acq_rel, std::memory_order_acquire)) {
         out = copy;
         return true;
       }
@@ -259,8 +255,7 @@ class SpscLatestRing {
     // relaxed: reported numbers only.
     const std::uint64_t write = write_.load(std::memory_order_relaxed);
     const std::uint64_t read = read_.load(std::memory_order_relaxed);
-    return RingStats{pushed_.load(std::memory_order_relaxed),
-                     overflows_.load(std::memory_order_relaxed), capacity_,
+    return RingStats{pushed_.load(std::memory_order_relaxed), overflows_.load(std::memory_order_relaxed), capacity_,
                      static_cast<std::size_t>(write >= read ? write - read : 0)};
   }
 

@@ -19,10 +19,18 @@ struct DaemonClock {
 using TimePoint = DaemonClock::time_point;
 using Duration = DaemonClock::duration;
 
-constexpr TimePoint timeFromNanos(std::int64_t ns) { return TimePoint{Duration{ns}}; }
-constexpr std::int64_t toNanos(TimePoint t) { return t.time_since_epoch().count(); }
-constexpr double toSeconds(Duration d) { return std::chrono::duration<double>(d).count(); }
-constexpr double toSeconds(TimePoint t) { return toSeconds(t.time_since_epoch()); }
+constexpr TimePoint timeFromNanos(std::int64_t ns) {
+  return TimePoint{Duration{ns}};
+}
+constexpr std::int64_t toNanos(TimePoint t) {
+  return t.time_since_epoch().count();
+}
+constexpr double toSeconds(Duration d) {
+  return std::chrono::duration<double>(d).count();
+}
+constexpr double toSeconds(TimePoint t) {
+  return toSeconds(t.time_since_epoch());
+}
 constexpr Duration durationFromSeconds(double s) {
   return std::chrono::duration_cast<Duration>(std::chrono::duration<double>(s));
 }

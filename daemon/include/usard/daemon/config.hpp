@@ -76,8 +76,8 @@ struct DaemonConfig {
 /// One thing wrong with a config file, located as precisely as YAML allows.
 struct ConfigIssue {
   std::string file;
-  int line{0};    ///< 1-based; 0 when unknown
-  int column{0};  ///< 1-based; 0 when unknown
+  int line{0};      ///< 1-based; 0 when unknown
+  int column{0};    ///< 1-based; 0 when unknown
   std::string key;  ///< dotted path, e.g. devices.laser.rate_hz
   std::string message;
 

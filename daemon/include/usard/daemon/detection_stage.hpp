@@ -5,10 +5,10 @@
 #include <stop_token>
 
 #include "usard/core/thermal_blobs.hpp"
+#include "usard/daemon/config.hpp"
 #include "usard/hal/doorbell.hpp"
 #include "usard/hal/frame_exchange.hpp"
 #include "usard/hal/publisher.hpp"
-#include "usard/daemon/config.hpp"
 
 namespace usard::daemon {
 

@@ -22,8 +22,7 @@ struct Backoff {
 /// "error" with its last message in the status.
 class DeviceRunner {
  public:
-  DeviceRunner(std::string name, std::unique_ptr<hal::Device> device, hal::DeviceHealth& health,
-               Backoff backoff = {});
+  DeviceRunner(std::string name, std::unique_ptr<hal::Device> device, hal::DeviceHealth& health, Backoff backoff = {});
 
   void run(const std::stop_token& stop) noexcept;
   /// Any thread: the first open attempt has been made (successful or not).

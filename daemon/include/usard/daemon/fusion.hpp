@@ -4,13 +4,13 @@
 #include <stop_token>
 
 #include "usard/core/diff_drive_odometry.hpp"
+#include "usard/daemon/config.hpp"
+#include "usard/daemon/snapshot.hpp"
+#include "usard/daemon/trajectory_log.hpp"
 #include "usard/hal/clock.hpp"
 #include "usard/hal/doorbell.hpp"
 #include "usard/hal/messages.hpp"
 #include "usard/hal/sensor_stream.hpp"
-#include "usard/daemon/config.hpp"
-#include "usard/daemon/snapshot.hpp"
-#include "usard/daemon/trajectory_log.hpp"
 
 namespace usard::daemon {
 

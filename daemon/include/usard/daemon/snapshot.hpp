@@ -40,7 +40,7 @@ struct FusionSnapshot {
   std::uint64_t detection_batches{0};
   std::uint64_t late_samples{0};  ///< real mode: arrived after newer samples were fused
 
-  PoseWithCovariance2D pose;         ///< robot pose in the map frame
+  PoseWithCovariance2D pose;  ///< robot pose in the map frame
   double distance_travelled_m{0};
   double roll_rad{0}, pitch_rad{0};  ///< from the IMU
   double compass_heading_rad{0};     ///< from the magnetometer, clockwise from magnetic north

@@ -18,8 +18,8 @@ namespace usard::hal {
 class BackendRegistry {
  public:
   template <typename Iface>
-  using Factory = std::function<Expected<std::unique_ptr<Iface>>(const typename Iface::Options&,
-                                                                 typename Iface::Publisher&)>;
+  using Factory =
+      std::function<Expected<std::unique_ptr<Iface>>(const typename Iface::Options&, typename Iface::Publisher&)>;
 
   template <typename Iface>
   void add(const std::string& name, Factory<Iface> factory) {

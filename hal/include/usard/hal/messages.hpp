@@ -30,12 +30,12 @@ struct DeviceId {
 
 /// Common to every sample.
 struct SampleHeader {
-  TimePoint sample_time{};           ///< when the sample was taken, on the daemon clock
-  std::int64_t device_time_ns{0};    ///< the device's own timestamp, unwrapped, in its own epoch
-  std::uint64_t sequence{0};         ///< per device, +1 per published sample
+  TimePoint sample_time{};         ///< when the sample was taken, on the daemon clock
+  std::int64_t device_time_ns{0};  ///< the device's own timestamp, unwrapped, in its own epoch
+  std::uint64_t sequence{0};       ///< per device, +1 per published sample
   DeviceId device{};
-  std::uint64_t error_count{0};      ///< device errors so far (corrupt frames, timeouts, ...)
-  std::uint64_t drop_count{0};       ///< samples the device or the ring lost so far
+  std::uint64_t error_count{0};  ///< device errors so far (corrupt frames, timeouts, ...)
+  std::uint64_t drop_count{0};   ///< samples the device or the ring lost so far
 };
 
 /// One laser sweep, as ROS sensor_msgs/LaserScan lays it out.
@@ -79,7 +79,9 @@ enum class PixelFormat : std::uint8_t {
   kY16,   ///< 16-bit; thermal: centi-kelvin (TLinear)
 };
 
-inline constexpr int bytesPerPixel(PixelFormat f) { return f == PixelFormat::kRgb8 ? 3 : 2; }
+inline constexpr int bytesPerPixel(PixelFormat f) {
+  return f == PixelFormat::kRgb8 ? 3 : 2;
+}
 
 /// An image whose pixels live in a frame pool buffer (see FrameExchange).
 /// Trivially copyable, so it can travel through a keep-newest ring.
@@ -90,7 +92,7 @@ struct FrameRef {
   std::int32_t height{0};
   std::int32_t stride_bytes{0};
   PixelFormat format{PixelFormat::kRgb8};
-  float exposure_s{0};         ///< visual: exposure time, 0 when unknown
+  float exposure_s{0};                       ///< visual: exposure time, 0 when unknown
   std::uint32_t telemetry_frame_counter{0};  ///< thermal: Lepton telemetry counter
 };
 

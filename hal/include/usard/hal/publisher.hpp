@@ -106,8 +106,8 @@ class SensorPublisher {
 /// detector falls behind, the oldest queued frame is dropped and counted.
 class FramePublisher {
  public:
-  FramePublisher(DeviceId id, FrameExchange& exchange, DeviceHealth& health, const Clock& clock,
-                 double nominal_rate_hz, PixelFormat format, int width, int height);
+  FramePublisher(DeviceId id, FrameExchange& exchange, DeviceHealth& health, const Clock& clock, double nominal_rate_hz,
+                 PixelFormat format, int width, int height);
 
   /// Starts a frame: the pixel buffer to fill (width * height * bpp bytes,
   /// rows back to back), or nullptr if no buffer is free.

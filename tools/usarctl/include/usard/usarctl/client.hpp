@@ -11,11 +11,11 @@ namespace usard::usarctl {
 /// Exit codes of usarctl, after sysexits.h where one fits.
 enum ExitCode : int {
   kOk = 0,
-  kDaemonError = 1,    ///< the daemon answered with an error
-  kUsage = 64,         ///< EX_USAGE
-  kNotRunning = 69,    ///< EX_UNAVAILABLE: nobody listens on the socket
-  kTimeout = 75,       ///< EX_TEMPFAIL: no answer in time
-  kBadReply = 76,      ///< EX_PROTOCOL: the answer is not a reply
+  kDaemonError = 1,  ///< the daemon answered with an error
+  kUsage = 64,       ///< EX_USAGE
+  kNotRunning = 69,  ///< EX_UNAVAILABLE: nobody listens on the socket
+  kTimeout = 75,     ///< EX_TEMPFAIL: no answer in time
+  kBadReply = 76,    ///< EX_PROTOCOL: the answer is not a reply
 };
 
 struct ClientError {

@@ -20,8 +20,8 @@ struct WallSegment {
 
 /// The robot's ground-truth motion at one instant.
 struct RobotMotion {
-  Pose2D pose;             ///< base frame in the world
-  double speed_m_s{0};     ///< forward
+  Pose2D pose;          ///< base frame in the world
+  double speed_m_s{0};  ///< forward
   double yaw_rate_rad_s{0};
 };
 
