@@ -3,7 +3,8 @@
 # split them.
 install(TARGETS usard usarctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)
 
-set(USARD_SYSCONF_DIR "${CMAKE_INSTALL_FULL_SYSCONFDIR}/usard" CACHE PATH "Where the configs go")
+# A system daemon reads its config from /etc whatever the prefix (usard --config defaults to it).
+set(USARD_SYSCONF_DIR "/etc/usard" CACHE PATH "Where the configs go")
 set(USARD_SYSTEMD_UNIT_DIR "/lib/systemd/system" CACHE PATH "Where the systemd unit goes")
 set(USARD_UDEV_RULES_DIR "/lib/udev/rules.d" CACHE PATH "Where the udev rules go")
 
@@ -14,7 +15,8 @@ install(FILES config/sim.yaml config/robot.yaml config/bench.yaml
 install(CODE "
   set(dest \"\$ENV{DESTDIR}${USARD_SYSCONF_DIR}/usard.yaml\")
   if(NOT EXISTS \"\${dest}\")
-    file(INSTALL \"${PROJECT_SOURCE_DIR}/config/robot.yaml\" DESTINATION \"\$ENV{DESTDIR}${USARD_SYSCONF_DIR}\"
+    # file(INSTALL) prepends DESTDIR itself.
+    file(INSTALL \"${PROJECT_SOURCE_DIR}/config/robot.yaml\" DESTINATION \"${USARD_SYSCONF_DIR}\"
          RENAME usard.yaml)
   endif()" COMPONENT config)
 

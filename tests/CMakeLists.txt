@@ -45,6 +45,11 @@ usard_add_test(unit_daemon LABELS unit
     unit/fusion_test.cpp
   LIBS usard::daemon)
 
+# Its own binary: it replaces the global operator new.
+usard_add_test(unit_fusion_nomalloc LABELS unit
+  SOURCES unit/fusion_nomalloc_test.cpp
+  LIBS usard::daemon)
+
 usard_add_test(stress_rings LABELS stress TIMEOUT 600
   SOURCES stress/spsc_ring_stress_test.cpp
   LIBS usard::core)
@@ -73,3 +78,8 @@ add_subdirectory(fuzz)
 add_test(NAME systemd_unit_security
   COMMAND ${PROJECT_SOURCE_DIR}/tools/systemd-security ${PROJECT_BINARY_DIR}/systemd/usard.service 2.0)
 set_tests_properties(systemd_unit_security PROPERTIES LABELS functional TIMEOUT 120)
+
+# cmake --install lays out the FHS tree: binaries, configs, unit, udev rules.
+add_test(NAME install_layout
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/check-install.sh ${PROJECT_BINARY_DIR})
+set_tests_properties(install_layout PROPERTIES LABELS functional TIMEOUT 120)

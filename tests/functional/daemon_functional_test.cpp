@@ -170,6 +170,32 @@ TEST(DaemonFunctional, ABackendMissingFromTheBuildIsAConfigError) {
   EXPECT_NE(run.err.find("hokuyo-serial"), std::string::npos) << run.err;
 }
 
+TEST(DaemonFunctional, RealModeRunsSimulatedDevicesOnTheMonotonicClock) {
+  // A bench run: mode real, here with every device simulated.
+  TempDir dir;
+  std::string text = slurp(std::string(USARD_SOURCE_DIR) + "/config/sim.yaml");
+  for (const auto& [from, to] : std::vector<std::pair<std::string, std::string>>{
+           {"mode: sim", "mode: real"}, {"speed: 1.0", "speed: 1"}, {"duration_s: 30", "duration_s: 0"}}) {
+    const auto pos = text.find(from);
+    ASSERT_NE(pos, std::string::npos) << from;
+    text.replace(pos, from.size(), to);
+  }
+  const std::string config = dir.path() + "/real.yaml";
+  std::ofstream(config) << text;
+  DaemonProcess::Options options;
+  options.config = config;
+  DaemonProcess d(options);
+  ASSERT_TRUE(d.waitForSocket(10s)) << d.stderrText();
+  std::this_thread::sleep_for(3s);
+  const auto status = statusViaUsarctl(d);
+  EXPECT_EQ(status.at("mode"), "real");
+  EXPECT_FALSE(status.at("clock").at("simulated").get<bool>());
+  expectHealthyStreams(status);
+  EXPECT_EQ(status.at("fusion").at("late_samples"), 0);
+  d.sendSignal(SIGTERM);
+  EXPECT_EQ(d.waitExit(5s), 0);
+}
+
 TEST(DaemonFunctional, UsarctlReportsADaemonThatIsNotRunning) {
   const CommandResult r = runCommand({USARCTL_BIN, "--socket", "/tmp/usard-test-nobody.sock", "status"}, 10s);
   EXPECT_EQ(r.exit_code, 69);

@@ -71,6 +71,11 @@ class PeriodicSimDevice : public Iface {
 
   Status open() override {
     publisher_.core().setState(DeviceState::kOpening);
+    // Simulated time starts at 0 for every device. On the monotonic clock (a
+    // bench run mixing simulated and real devices) the stream starts now.
+    const Clock& clock = publisher_.core().clock();
+    start_ = clock.isSimulated() ? TimePoint{} : clock.now();
+    index_ = 0;
     publisher_.advanceWatermark(nextTime());
     return {};
   }
@@ -82,7 +87,7 @@ class PeriodicSimDevice : public Iface {
       return StepResult::kFinished;
     }
     if (!publisher_.core().clock().sleepUntil(t, stop)) return StepResult::kOk;  // stopping
-    if (produce(t)) {
+    if (produce(t, TimePoint{} + (t - start_))) {
       (void)publisher_.publish(t, device_clock_.at(t), stop);
     }
     ++index_;
@@ -93,10 +98,11 @@ class PeriodicSimDevice : public Iface {
   void close() noexcept override {}
 
  protected:
-  /// Fills the publisher's draft for time `t`; false to skip the sample.
-  virtual bool produce(TimePoint t) noexcept = 0;
+  /// Fills the publisher's draft for the sample at daemon time `t`, which
+  /// is `world_time` into the scenario; false to skip the sample.
+  virtual bool produce(TimePoint t, TimePoint world_time) noexcept = 0;
 
-  TimePoint nextTime() const noexcept { return TimePoint{} + period_ * static_cast<std::int64_t>(index_); }
+  TimePoint nextTime() const noexcept { return start_ + period_ * static_cast<std::int64_t>(index_); }
 
   typename Iface::Publisher& publisher_;
   SimContext context_;
@@ -104,6 +110,7 @@ class PeriodicSimDevice : public Iface {
   std::mt19937_64 rng_;
   DeviceClockModel device_clock_;
   std::uint64_t index_{0};
+  TimePoint start_{};
   std::normal_distribution<double> gauss_{0.0, 1.0};
 };
 
@@ -112,9 +119,9 @@ class SimLaser final : public PeriodicSimDevice<LaserScanner> {
   SimLaser(const LaserOptions& o, Publisher& p, const SimContext& c) : PeriodicSimDevice(o, p, c), options_(o) {}
 
  protected:
-  bool produce(TimePoint t) noexcept override {
+  bool produce(TimePoint, TimePoint world_time) noexcept override {
     constexpr double kMountForwardM = 0.2;  // laser ahead of the base centre
-    const RobotMotion m = context_.world->robotAt(t);
+    const RobotMotion m = context_.world->robotAt(world_time);
     const Eigen::Vector2d origin(m.pose.x + kMountForwardM * std::cos(m.pose.yaw),
                                  m.pose.y + kMountForwardM * std::sin(m.pose.yaw));
     LaserScan& scan = publisher_.draft();
@@ -148,8 +155,8 @@ class SimImu final : public PeriodicSimDevice<Imu> {
   SimImu(const ImuOptions& o, Publisher& p, const SimContext& c) : PeriodicSimDevice(o, p, c), options_(o) {}
 
  protected:
-  bool produce(TimePoint t) noexcept override {
-    const RobotMotion m = context_.world->robotAt(t);
+  bool produce(TimePoint, TimePoint world_time) noexcept override {
+    const RobotMotion m = context_.world->robotAt(world_time);
     ImuSample& s = publisher_.draft();
     const double roll = options_.attitude_noise_rad * gauss_(rng_);
     const double pitch = options_.attitude_noise_rad * gauss_(rng_);
@@ -186,8 +193,8 @@ class SimWheelEncoders final : public PeriodicSimDevice<WheelEncoders> {
       : PeriodicSimDevice(o, p, c), options_(o) {}
 
  protected:
-  bool produce(TimePoint t) noexcept override {
-    const RobotMotion m = context_.world->robotAt(t);
+  bool produce(TimePoint, TimePoint world_time) noexcept override {
+    const RobotMotion m = context_.world->robotAt(world_time);
     const double half_track = options_.track_width_m / 2.0;
     const double v_left = m.speed_m_s - m.yaw_rate_rad_s * half_track;
     const double v_right = m.speed_m_s + m.yaw_rate_rad_s * half_track;
@@ -219,13 +226,13 @@ class SimVisualCamera final : public PeriodicSimDevice<VisualCamera> {
  protected:
   // A coarse stand-in rendering: wall and floor shades whose vertical stripes
   // move with the robot's heading, plus pixel noise.
-  bool produce(TimePoint t) noexcept override {
+  bool produce(TimePoint, TimePoint world_time) noexcept override {
     std::byte* pixels = publisher_.beginFrame();
     if (pixels == nullptr) {
       publisher_.core().countDeviceDrops(1);
       return false;
     }
-    const RobotMotion m = context_.world->robotAt(t);
+    const RobotMotion m = context_.world->robotAt(world_time);
     const int w = options_.width, h = options_.height;
     const int shift = static_cast<int>(m.pose.yaw / (2.0 * std::numbers::pi) * 4.0 * w);
     for (int y = 0; y < h; ++y) {
@@ -257,7 +264,7 @@ class SimThermalCamera final : public PeriodicSimDevice<ThermalCamera> {
 
  protected:
   // Room temperature background (20 °C) with sensor noise, in centi-kelvin.
-  bool produce(TimePoint) noexcept override {
+  bool produce(TimePoint, TimePoint) noexcept override {
     std::byte* pixels = publisher_.beginFrame();
     if (pixels == nullptr) {
       publisher_.core().countDeviceDrops(1);
