@@ -4,7 +4,9 @@
 install(TARGETS usard usarctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)
 
 # A system daemon reads its config from /etc whatever the prefix (usard --config defaults to it).
-set(USARD_SYSCONF_DIR "/etc/usard" CACHE PATH "Where the configs go")
+if(NOT DEFINED USARD_SYSCONF_DIR)
+  set(USARD_SYSCONF_DIR "/etc/usard")
+endif()
 set(USARD_SYSTEMD_UNIT_DIR "/lib/systemd/system" CACHE PATH "Where the systemd unit goes")
 set(USARD_UDEV_RULES_DIR "/lib/udev/rules.d" CACHE PATH "Where the udev rules go")
 

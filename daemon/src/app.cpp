@@ -59,20 +59,22 @@ std::vector<ConfigIssue> applyOverrides(DaemonConfig& c, const Overrides& o) {
     issues.push_back({"command line", 0, 0, key, msg});
   };
   if (o.speed) {
-    if (c.mode != RunMode::kSimulated)
+    if (c.mode != RunMode::kSimulated) {
       bad("--speed", "only simulated mode has a speed");
-    else if (!(*o.speed >= 0.0 && *o.speed <= 1000.0))
+    } else if (!(*o.speed >= 0.0 && *o.speed <= 1000.0)) {
       bad("--speed", "must be in [0, 1000] (0 = as fast as possible)");
-    else
+    } else {
       c.simulation.speed = *o.speed;
+    }
   }
   if (o.duration_s) {
-    if (c.mode != RunMode::kSimulated)
+    if (c.mode != RunMode::kSimulated) {
       bad("--duration", "only simulated mode has a mission length");
-    else if (!(*o.duration_s >= 0.0))
+    } else if (!(*o.duration_s >= 0.0)) {
       bad("--duration", "must be >= 0 (0 = no end)");
-    else
+    } else {
       c.simulation.duration_s = *o.duration_s;
+    }
   }
   if (o.seed) c.simulation.seed = *o.seed;
   if (o.outputs) c.outputs.directory = *o.outputs;

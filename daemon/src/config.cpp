@@ -49,8 +49,8 @@ struct Context {
 /// at finish() reports every key that nobody asked for.
 class Section {
  public:
-  Section(Context& ctx, YAML::Node node, std::string path, YAML::Mark parent_mark)
-      : ctx_(ctx), node_(std::move(node)), path_(std::move(path)), mark_(parent_mark) {
+  Section(Context& ctx, const YAML::Node& node, std::string path, YAML::Mark parent_mark)
+      : ctx_(ctx), node_(node), path_(std::move(path)), mark_(parent_mark) {
     if (node_.IsDefined() && !node_.IsNull() && !node_.IsMap()) {
       ctx_.report(node_, path_, "expected a mapping of keys to values");
       valid_ = false;
@@ -100,7 +100,7 @@ class Section {
       ctx_.report(v, full(key), "expected a string");
       return;
     }
-    const std::string value = v.Scalar();
+    const std::string& value = v.Scalar();
     if (!allowed.empty()) {
       bool ok = false;
       for (const auto& a : allowed) ok = ok || value == a;

@@ -7,11 +7,13 @@
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
+#include <system_error>
 
 namespace usard::daemon {
 namespace {
+// strerror() is not thread-safe; the error category's message is.
 std::string errnoText() {
-  return std::strerror(errno);
+  return std::error_code(errno, std::generic_category()).message();
 }
 }  // namespace
 

@@ -5,8 +5,9 @@ namespace usard::daemon {
 tl::expected<StatusRequest, ProtocolError> parseStatusRequest(std::string_view line) noexcept {
   try {
     if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-    if (line.empty())
+    if (line.empty()) {
       return tl::unexpected(ProtocolError{"bad_request", "empty line; send one JSON object per line", {}});
+    }
     nlohmann::json doc = nlohmann::json::parse(line.begin(), line.end(), nullptr, /*allow_exceptions=*/false);
     if (doc.is_discarded()) {
       return tl::unexpected(ProtocolError{"bad_json", "the line is not valid JSON", {}});

@@ -225,7 +225,8 @@ Expected<std::unique_ptr<StatusServer>> StatusServer::create(const std::string& 
   if (!ec) acceptor.bind(endpoint, ec);
   if (ec) return fail(Error::io("cannot bind status socket '" + socket_path + "': " + ec.message()));
   if (::chmod(socket_path.c_str(), 0660) != 0) {
-    return fail(Error::io("cannot set mode 0660 on '" + socket_path + "': " + std::strerror(errno)));
+    return fail(Error::io("cannot set mode 0660 on '" + socket_path +
+                          "': " + std::error_code(errno, std::generic_category()).message()));
   }
   acceptor.listen(asio::socket_base::max_listen_connections, ec);
   if (ec) return fail(Error::io("cannot listen on '" + socket_path + "': " + ec.message()));

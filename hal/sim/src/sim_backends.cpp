@@ -297,7 +297,7 @@ BackendRegistry::Factory<Iface> makeFactory(const SimContext& context) {
 
 }  // namespace
 
-void registerSimBackends(BackendRegistry& registry, SimContext context) {
+void registerSimBackends(BackendRegistry& registry, const SimContext& context) {
   registry.add<LaserScanner>("sim", makeFactory<SimLaser, LaserScanner>(context));
   registry.add<Imu>("sim", makeFactory<SimImu, Imu>(context));
   registry.add<WheelEncoders>("sim", makeFactory<SimWheelEncoders, WheelEncoders>(context));

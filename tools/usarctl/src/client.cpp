@@ -8,6 +8,7 @@
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
+#include <system_error>
 
 namespace usard::usarctl {
 namespace {
@@ -26,6 +27,10 @@ class Fd {
  private:
   int fd_;
 };
+
+std::string errnoText() {
+  return std::error_code(errno, std::generic_category()).message();
+}
 
 int remainingMs(std::chrono::steady_clock::time_point deadline) {
   const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
@@ -46,19 +51,19 @@ tl::expected<nlohmann::json, ClientError> request(const std::string& socket_path
     return tl::unexpected(ClientError{kUsage, "socket path too long: " + socket_path});
   }
   Fd fd(::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0));
-  if (fd.get() < 0) return tl::unexpected(ClientError{kNotRunning, std::string("socket: ") + std::strerror(errno)});
+  if (fd.get() < 0) return tl::unexpected(ClientError{kNotRunning, std::string("socket: ") + errnoText()});
   addr.sun_family = AF_UNIX;
   std::memcpy(addr.sun_path, socket_path.c_str(), socket_path.size() + 1);
   if (::connect(fd.get(), reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) {  // NOLINT
-    return tl::unexpected(ClientError{
-        kNotRunning, "usard is not running (cannot connect to " + socket_path + ": " + std::strerror(errno) + ")"});
+    return tl::unexpected(
+        ClientError{kNotRunning, "usard is not running (cannot connect to " + socket_path + ": " + errnoText() + ")"});
   }
   const std::string line = req.dump() + "\n";
   std::size_t sent = 0;
   while (sent < line.size()) {
     const ssize_t n = ::send(fd.get(), line.data() + sent, line.size() - sent, MSG_NOSIGNAL);
     if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) return tl::unexpected(ClientError{kNotRunning, std::string("send: ") + std::strerror(errno)});
+    if (n <= 0) return tl::unexpected(ClientError{kNotRunning, std::string("send: ") + errnoText()});
     sent += static_cast<std::size_t>(n);
   }
   std::string reply;
@@ -67,9 +72,10 @@ tl::expected<nlohmann::json, ClientError> request(const std::string& socket_path
     pollfd p{fd.get(), POLLIN, 0};
     const int ready = ::poll(&p, 1, remainingMs(deadline));
     if (ready < 0 && errno == EINTR) continue;
-    if (ready == 0)
+    if (ready == 0) {
       return tl::unexpected(
           ClientError{kTimeout, "no reply from usard within " + std::to_string(timeout.count()) + " ms"});
+    }
     const ssize_t n = ::recv(fd.get(), buf, sizeof buf, 0);
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0) return tl::unexpected(ClientError{kBadReply, "usard closed the connection without a reply"});

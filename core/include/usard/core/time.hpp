@@ -13,7 +13,7 @@ struct DaemonClock {
   using period = std::nano;
   using duration = std::chrono::nanoseconds;
   using time_point = std::chrono::time_point<DaemonClock, duration>;
-  static constexpr bool is_steady = true;
+  static constexpr bool is_steady = true;  // NOLINT(readability-identifier-naming): the chrono Clock interface
 };
 
 using TimePoint = DaemonClock::time_point;

@@ -18,7 +18,7 @@ struct SimContext {
 };
 
 /// Registers the "sim" backend of every sensor class.
-void registerSimBackends(BackendRegistry& registry, SimContext context);
+void registerSimBackends(BackendRegistry& registry, const SimContext& context);
 
 /// A reproducible 64-bit seed for one device from the run's seed and the
 /// device id, so adding a device does not change the others' noise.
