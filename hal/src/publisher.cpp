@@ -46,7 +46,8 @@ void PublisherCore::countDeviceDrops(std::uint64_t n) noexcept {
 
 FramePublisher::FramePublisher(DeviceId id, FrameExchange& exchange, DeviceHealth& health, const Clock& clock,
                                double nominal_rate_hz, PixelFormat format, int width, int height)
-    : core_(id, health, clock, nominal_rate_hz),
+    : ProgressNotifier(exchange.progress, exchange.doorbell),
+      core_(id, health, clock, nominal_rate_hz),
       exchange_(exchange),
       frame_bytes_(static_cast<std::size_t>(width) * static_cast<std::size_t>(height) *
                    static_cast<std::size_t>(bytesPerPixel(format))) {

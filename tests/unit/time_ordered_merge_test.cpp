@@ -43,7 +43,7 @@ TEST(TimeOrderedMerge, IgnoresFinishedStreams) {
   EXPECT_EQ(selectNextSource(s), 1U);
 }
 
-TEST(TimeOrderedMerge, NothingQueuedMeansNothingToDo) {
+TEST(TimeOrderedMerge, NothingQueuedMeansNothingToDispatch) {
   std::vector<MergeSource> s{empty(100), done()};
   EXPECT_FALSE(selectNextSource(s).has_value());
 }

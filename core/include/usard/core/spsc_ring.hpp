@@ -48,6 +48,19 @@ struct RingStats {
   std::size_t size{0};
 };
 
+namespace detail {
+inline RingStats snapshotStats(const std::atomic<std::uint64_t>& write_index,
+                               const std::atomic<std::uint64_t>& read_index, const std::atomic<std::uint64_t>& pushed,
+                               const std::atomic<std::uint64_t>& overflows, std::size_t capacity) noexcept {
+  // relaxed everywhere: the numbers are reported, not acted upon; `size` may
+  // be off by the items in flight.
+  const std::uint64_t write = write_index.load(std::memory_order_relaxed);
+  const std::uint64_t read = read_index.load(std::memory_order_relaxed);
+  return RingStats{pushed.load(std::memory_order_relaxed), overflows.load(std::memory_order_relaxed), capacity,
+                   static_cast<std::size_t>(write >= read ? write - read : 0)};
+}
+}  // namespace detail
+
 /// FIFO that rejects the newest item when full.
 ///
 /// Thread contract: tryPush() only from the producer thread; front(), pop()
@@ -132,14 +145,7 @@ class SpscFifo {
   }
 
   /// Any thread: a consistent-enough view for reporting.
-  RingStats stats() const noexcept {
-    // relaxed everywhere: the numbers are reported, not acted upon; `size`
-    // may be off by the items in flight.
-    const std::uint64_t write = write_.load(std::memory_order_relaxed);
-    const std::uint64_t read = read_.load(std::memory_order_relaxed);
-    return RingStats{pushed_.load(std::memory_order_relaxed), overflows_.load(std::memory_order_relaxed), capacity_,
-                     static_cast<std::size_t>(write >= read ? write - read : 0)};
-  }
+  RingStats stats() const noexcept { return detail::snapshotStats(write_, read_, pushed_, overflows_, capacity_); }
 
   std::size_t capacity() const noexcept { return capacity_; }
 
@@ -251,13 +257,7 @@ class SpscLatestRing {
     }
   }
 
-  RingStats stats() const noexcept {
-    // relaxed: reported numbers only.
-    const std::uint64_t write = write_.load(std::memory_order_relaxed);
-    const std::uint64_t read = read_.load(std::memory_order_relaxed);
-    return RingStats{pushed_.load(std::memory_order_relaxed), overflows_.load(std::memory_order_relaxed), capacity_,
-                     static_cast<std::size_t>(write >= read ? write - read : 0)};
-  }
+  RingStats stats() const noexcept { return detail::snapshotStats(write_, read_, pushed_, overflows_, capacity_); }
 
   std::size_t capacity() const noexcept { return capacity_; }
 

@@ -48,6 +48,27 @@ class PublisherCore {
   std::uint64_t device_drops_{0};
 };
 
+/// Tells a stream's consumer how far the stream has got, and wakes it.
+class ProgressNotifier {
+ public:
+  ProgressNotifier(StreamProgress& progress, Doorbell& doorbell) : progress_(progress), doorbell_(doorbell) {}
+
+  /// No sample older than `t` will follow.
+  void advanceWatermark(TimePoint t) noexcept {
+    progress_.advanceWatermark(t);
+    doorbell_.ring();
+  }
+  /// No sample at all will follow.
+  void finish() noexcept {
+    progress_.finish();
+    doorbell_.ring();
+  }
+
+ private:
+  StreamProgress& progress_;
+  Doorbell& doorbell_;
+};
+
 /// How long a free-running simulation waits between checks for room.
 inline constexpr auto kBackpressurePoll = std::chrono::microseconds(50);
 
@@ -55,11 +76,13 @@ inline constexpr auto kBackpressurePoll = std::chrono::microseconds(50);
 /// that never drops silently: when the ring is full the sample is counted as
 /// an overflow, except in a free-running simulation, which waits instead.
 template <typename Msg>
-class SensorPublisher {
+class SensorPublisher : public ProgressNotifier {
  public:
   SensorPublisher(DeviceId id, SensorStream<Msg>& stream, DeviceHealth& health, const Clock& clock,
                   double nominal_rate_hz)
-      : core_(id, health, clock, nominal_rate_hz), stream_(stream) {}
+      : ProgressNotifier(stream.progress, stream.doorbell),
+        core_(id, health, clock, nominal_rate_hz),
+        stream_(stream) {}
 
   /// The message to fill before publish(). Reused: no allocation per sample.
   Msg& draft() noexcept { return draft_; }
@@ -84,16 +107,6 @@ class SensorPublisher {
     return pushed;
   }
 
-  /// No sample older than `t` will follow.
-  void advanceWatermark(TimePoint t) noexcept {
-    stream_.progress.advanceWatermark(t);
-    stream_.doorbell.ring();
-  }
-  void finish() noexcept {
-    stream_.progress.finish();
-    stream_.doorbell.ring();
-  }
-
   PublisherCore& core() noexcept { return core_; }
 
  private:
@@ -104,7 +117,7 @@ class SensorPublisher {
 
 /// Publisher for camera frames into a keep-newest FrameExchange. When the
 /// detector falls behind, the oldest queued frame is dropped and counted.
-class FramePublisher {
+class FramePublisher : public ProgressNotifier {
  public:
   FramePublisher(DeviceId id, FrameExchange& exchange, DeviceHealth& health, const Clock& clock, double nominal_rate_hz,
                  PixelFormat format, int width, int height);
@@ -117,15 +130,6 @@ class FramePublisher {
   bool publish(TimePoint sample_time, std::int64_t device_time_ns, const std::stop_token& stop) noexcept;
   /// Drops the frame begun by beginFrame() (e.g. it arrived corrupt).
   void abandonFrame() noexcept;
-
-  void advanceWatermark(TimePoint t) noexcept {
-    exchange_.progress.advanceWatermark(t);
-    exchange_.doorbell.ring();
-  }
-  void finish() noexcept {
-    exchange_.progress.finish();
-    exchange_.doorbell.ring();
-  }
 
   PublisherCore& core() noexcept { return core_; }
   std::size_t frameBytes() const noexcept { return frame_bytes_; }
