@@ -220,6 +220,34 @@ TEST(DaemonFunctional, UsarctlPrintsAHumanSummaryAndDistinctErrors) {
   EXPECT_EQ(d.usarctl({"bogus"}).exit_code, 64) << "unknown subcommand is a usage error";
 }
 
+TEST(DaemonFunctional, AFailedSaveIsReportedAndTheDaemonCarriesOn) {
+  TempDir socket_dir;
+  const std::string socket = socket_dir.path() + "/usard.sock";
+  DaemonProcess d(DaemonProcess::Options::withArgs({"--socket", socket, "--duration", "0"}));
+  const auto ask = [&](const std::vector<std::string>& args) {
+    std::vector<std::string> argv{USARCTL_BIN, "--socket", socket};
+    argv.insert(argv.end(), args.begin(), args.end());
+    return runCommand(argv, 10s);
+  };
+  const auto deadline = std::chrono::steady_clock::now() + 10s;
+  while (ask({"status"}).exit_code != 0 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(50ms);
+  // The output folder vanishes under the daemon (a full or pulled disk looks alike).
+  std::filesystem::remove_all(d.outputs());
+  const CommandResult save = ask({"save"});
+  EXPECT_EQ(save.exit_code, 1) << "an error answer is exit code 1";
+  EXPECT_NE(save.err.find("save_failed"), std::string::npos) << save.err;
+  const CommandResult status = ask({"--json", "status"});
+  ASSERT_EQ(status.exit_code, 0);
+  const auto reply = nlohmann::json::parse(status.out);
+  EXPECT_FALSE(reply["result"]["persistence"]["last_error"].get<std::string>().empty());
+  EXPECT_EQ(reply["result"]["devices"]["laser"]["state"], "streaming") << "the pipeline carries on";
+  // Once the folder is back, saving works again.
+  std::filesystem::create_directories(d.outputs());
+  EXPECT_EQ(ask({"save"}).exit_code, 0);
+  EXPECT_TRUE(std::filesystem::exists(d.outputs() + "/trajectory.csv"));
+}
+
 TEST(DaemonFunctional, ASecondDaemonDoesNotStealTheSocket) {
   DaemonProcess first({});
   ASSERT_TRUE(first.waitForSocket(10s));
