@@ -8,3 +8,10 @@ usard_add_library(core
     src/thermal_blobs.cpp
     src/time_ordered_merge.cpp
   PUBLIC_DEPS Eigen3::Eigen tl::expected)
+
+# Schema-checked YAML reading (config and scenario files). Kept apart from
+# usard_core so the algorithms do not pull in yaml-cpp.
+add_library(usard_yaml_schema INTERFACE)
+add_library(usard::yaml_schema ALIAS usard_yaml_schema)
+target_include_directories(usard_yaml_schema INTERFACE $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(usard_yaml_schema INTERFACE yaml-cpp fmt::fmt)

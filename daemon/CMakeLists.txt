@@ -11,7 +11,7 @@ usard_add_library(daemon
     src/persistence.cpp
     src/status_protocol.cpp
     src/status_server.cpp
-  PUBLIC_DEPS usard::hal usard::hal_sim usard::drivers nlohmann_json::nlohmann_json
+  PUBLIC_DEPS usard::hal usard::hal_sim usard::drivers usard::yaml_schema nlohmann_json::nlohmann_json
   PRIVATE_DEPS yaml-cpp spdlog::spdlog fmt::fmt CLI11::CLI11 Boost::headers PkgConfig::SYSTEMD)
 target_compile_definitions(usard_daemon PRIVATE USARD_VERSION="${PROJECT_VERSION}")
 target_link_libraries(usard_daemon PUBLIC fmt::fmt)

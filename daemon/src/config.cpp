@@ -9,170 +9,18 @@
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
+#include "usard/core/yaml_schema.hpp"
+
 #include "usard/drivers/driver_backends.hpp"
 
 namespace usard::daemon {
 namespace {
 
-struct Range {
-  double min;
-  double max;
-  const char* unit;
-};
-
-std::string describe(const Range& r) {
-  return fmt::format("[{}, {}]{}{}", r.min, r.max, r.unit[0] != '\0' ? " " : "", r.unit);
-}
-
-std::string join(const std::vector<std::string_view>& items) {
-  std::string out;
-  for (const auto& i : items) out += (out.empty() ? "" : ", ") + std::string(i);
-  return out;
-}
-
-struct Context {
-  std::string file;
-  std::vector<ConfigIssue> issues;
-
-  void report(const YAML::Node& where, const std::string& key, std::string message) {
-    const YAML::Mark mark = where.Mark();
-    const bool known = mark.line >= 0 && where.IsDefined();
-    issues.push_back({file, known ? mark.line + 1 : 0, known ? mark.column + 1 : 0, key, std::move(message)});
-  }
-  void report(const YAML::Mark& mark, const std::string& key, std::string message) {
-    issues.push_back(
-        {file, mark.line >= 0 ? mark.line + 1 : 0, mark.column >= 0 ? mark.column + 1 : 0, key, std::move(message)});
-  }
-};
-
-/// Reads one YAML mapping into typed values, checking types and ranges, and
-/// at finish() reports every key that nobody asked for.
-class Section {
- public:
-  Section(Context& ctx, const YAML::Node& node, std::string path, YAML::Mark parent_mark)
-      : ctx_(ctx), node_(node), path_(std::move(path)), mark_(parent_mark) {
-    if (node_.IsDefined() && !node_.IsNull() && !node_.IsMap()) {
-      ctx_.report(node_, path_, "expected a mapping of keys to values");
-      valid_ = false;
-    }
-  }
-
-  bool present() const { return node_.IsDefined() && !node_.IsNull(); }
-  const std::string& path() const { return path_; }
-  YAML::Mark mark() const { return present() ? node_.Mark() : mark_; }
-
-  void number(const char* key, double& out, Range range, bool required = false) {
-    const YAML::Node v = take(key, required);
-    if (!v.IsDefined()) return;
-    double value = 0;
-    if (!v.IsScalar() || !YAML::convert<double>::decode(v, value) || !std::isfinite(value)) {
-      ctx_.report(v, full(key), fmt::format("expected a number in {}, got '{}'", describe(range), text(v)));
-      return;
-    }
-    if (value < range.min || value > range.max) {
-      ctx_.report(v, full(key), fmt::format("{} is out of range {}", text(v), describe(range)));
-      return;
-    }
-    out = value;
-  }
-
-  template <typename Int>
-  void integer(const char* key, Int& out, Range range, bool required = false) {
-    const YAML::Node v = take(key, required);
-    if (!v.IsDefined()) return;
-    long long value = 0;
-    if (!v.IsScalar() || !YAML::convert<long long>::decode(v, value)) {
-      ctx_.report(v, full(key), fmt::format("expected an integer in {}, got '{}'", describe(range), text(v)));
-      return;
-    }
-    if (static_cast<double>(value) < range.min || static_cast<double>(value) > range.max) {
-      ctx_.report(v, full(key), fmt::format("{} is out of range {}", value, describe(range)));
-      return;
-    }
-    out = static_cast<Int>(value);
-  }
-
-  void string(const char* key, std::string& out, const std::vector<std::string_view>& allowed = {},
-              bool required = false) {
-    const YAML::Node v = take(key, required);
-    if (!v.IsDefined()) return;
-    if (!v.IsScalar()) {
-      ctx_.report(v, full(key), "expected a string");
-      return;
-    }
-    const std::string& value = v.Scalar();
-    if (!allowed.empty()) {
-      bool ok = false;
-      for (const auto& a : allowed) ok = ok || value == a;
-      if (!ok) {
-        ctx_.report(v, full(key), fmt::format("'{}' is not one of: {}", value, join(allowed)));
-        return;
-      }
-    }
-    out = value;
-  }
-
-  void boolean(const char* key, bool& out, bool required = false) {
-    const YAML::Node v = take(key, required);
-    if (!v.IsDefined()) return;
-    bool value = false;
-    if (!v.IsScalar() || !YAML::convert<bool>::decode(v, value)) {
-      ctx_.report(v, full(key), fmt::format("expected true or false, got '{}'", text(v)));
-      return;
-    }
-    out = value;
-  }
-
-  Section child(const char* key, bool required = false) {
-    const YAML::Node v = take(key, required);
-    return Section(ctx_, v, full(key), mark());
-  }
-
-  bool has(const char* key) const { return valid_ && present() && node_[key].IsDefined(); }
-
-  /// Reports keys that were never read: typos must not silently become defaults.
-  void finish() {
-    if (!valid_ || !present()) return;
-    for (auto it = node_.begin(); it != node_.end(); ++it) {
-      const std::string key = it->first.IsScalar() ? it->first.Scalar() : "?";
-      if (consumed_.count(key) == 0) {
-        std::string allowed;
-        for (const auto& k : consumed_) allowed += (allowed.empty() ? "" : ", ") + k;
-        ctx_.report(it->first, full(key.c_str()),
-                    allowed.empty() ? "unknown key" : fmt::format("unknown key (allowed here: {})", allowed));
-      }
-    }
-  }
-
- private:
-  YAML::Node take(const char* key, bool required) {
-    consumed_.insert(key);
-    if (!valid_ || !present()) {
-      if (required) ctx_.report(mark(), full(key), "missing required key");
-      return YAML::Node(YAML::NodeType::Undefined);
-    }
-    const YAML::Node& map = node_;
-    YAML::Node v = map[key];
-    if (!v.IsDefined()) {
-      if (required) ctx_.report(mark(), full(key), "missing required key");
-      return YAML::Node(YAML::NodeType::Undefined);
-    }
-    if (v.IsNull()) {
-      ctx_.report(v, full(key), "has no value");
-      return YAML::Node(YAML::NodeType::Undefined);
-    }
-    return v;
-  }
-  static std::string text(const YAML::Node& v) { return v.IsScalar() ? v.Scalar() : std::string("<not a scalar>"); }
-  std::string full(const char* key) const { return path_.empty() ? key : path_ + "." + key; }
-
-  Context& ctx_;
-  YAML::Node node_;
-  std::string path_;
-  YAML::Mark mark_;
-  bool valid_{true};
-  std::set<std::string> consumed_;
-};
+using schema::Context;
+using schema::describe;
+using schema::join;
+using schema::Range;
+using schema::Section;
 
 void readCommonDevice(Section& s, hal::DeviceOptions& d, const std::vector<std::string_view>& backends, Range rate,
                       Range queue, Context& ctx) {
@@ -359,13 +207,6 @@ DiffDriveParameters DaemonConfig::diffDrive() const {
   p.ticks_per_revolution = wheel_encoders.ticks_per_revolution;
   p.wheel_noise_per_m = fusion.wheel_noise_per_m;
   return p;
-}
-
-std::string ConfigIssue::format() const {
-  std::string where = file;
-  if (line > 0) where += fmt::format(":{}", line);
-  if (line > 0 && column > 0) where += fmt::format(":{}", column);
-  return key.empty() ? fmt::format("{}: {}", where, message) : fmt::format("{}: {}: {}", where, key, message);
 }
 
 ConfigResult loadConfigText(const std::string& text, const std::string& file) {

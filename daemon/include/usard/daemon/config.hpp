@@ -8,6 +8,7 @@
 
 #include "usard/core/diff_drive_odometry.hpp"
 #include "usard/core/thermal_blobs.hpp"
+#include "usard/core/yaml_schema.hpp"
 #include "usard/hal/sensors.hpp"
 
 namespace usard::daemon {
@@ -74,16 +75,7 @@ struct DaemonConfig {
 };
 
 /// One thing wrong with a config file, located as precisely as YAML allows.
-struct ConfigIssue {
-  std::string file;
-  int line{0};      ///< 1-based; 0 when unknown
-  int column{0};    ///< 1-based; 0 when unknown
-  std::string key;  ///< dotted path, e.g. devices.laser.rate_hz
-  std::string message;
-
-  /// "file:line:column: key: message", the form compilers use.
-  std::string format() const;
-};
+using ConfigIssue = schema::Issue;
 
 using ConfigResult = tl::expected<DaemonConfig, std::vector<ConfigIssue>>;
 
