@@ -36,6 +36,7 @@ usard_add_test(unit_hal LABELS unit
     unit/publisher_test.cpp
     unit/sim_backends_test.cpp
     unit/clock_test.cpp
+    unit/scenario_test.cpp
   LIBS usard::hal usard::hal_sim)
 
 usard_add_test(unit_daemon LABELS unit

@@ -1,6 +1,7 @@
 #include "usard/daemon/config.hpp"
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <set>
@@ -117,6 +118,17 @@ void readDocument(const YAML::Node& root, DaemonConfig& c, Context& ctx) {
   {
     Section s = top.child("simulation", c.mode == RunMode::kSimulated);
     s.string("scenario", c.simulation.scenario);
+    if (c.simulation.scenario.rfind("builtin:", 0) != 0) {
+      // A scenario file, relative to the config file; its problems are the config's.
+      std::filesystem::path path(c.simulation.scenario);
+      if (path.is_relative()) path = std::filesystem::path(ctx.file).parent_path() / path;
+      auto scenario = hal::sim::loadScenarioFile(path.string());
+      if (scenario) {
+        c.simulation.scenario_file = std::make_shared<const hal::sim::Scenario>(std::move(*scenario));
+      } else {
+        for (auto& issue : scenario.error()) ctx.issues.push_back(std::move(issue));
+      }
+    }
     s.integer("seed", c.simulation.seed, {0, 9.007199254740992e15, ""});
     s.number("speed", c.simulation.speed, {0, 1000, "x real time (0 = as fast as possible)"});
     s.number("duration_s", c.simulation.duration_s, {0, 30 * 24 * 3600.0, "s (0 = no end)"});

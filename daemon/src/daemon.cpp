@@ -162,9 +162,18 @@ Expected<std::unique_ptr<Daemon>> Daemon::create(const DaemonConfig& config) {
   Parts& p = *parts;
 
   hal::sim::SimContext sim;
-  auto world = hal::sim::SimWorld::fromScenarioName(config.simulation.scenario);
-  if (!world) return fail(world.error());
-  sim.world = std::make_shared<const hal::sim::SimWorld>(std::move(*world));
+  if (config.simulation.scenario_file) {
+    // Ground truth for the whole mission, or an hour of an endless run.
+    const Duration horizon = config.mode == RunMode::kSimulated && config.simulation.duration_s > 0
+                                 ? durationFromSeconds(config.simulation.duration_s + 1.0)
+                                 : Duration(std::chrono::hours(1));
+    sim.world = std::make_shared<const hal::sim::SimWorld>(
+        hal::sim::SimWorld::fromScenario(*config.simulation.scenario_file, horizon));
+  } else {
+    auto world = hal::sim::SimWorld::fromScenarioName(config.simulation.scenario);
+    if (!world) return fail(world.error());
+    sim.world = std::make_shared<const hal::sim::SimWorld>(std::move(*world));
+  }
   sim.seed = config.simulation.seed;
   if (config.mode == RunMode::kSimulated && config.simulation.duration_s > 0) {
     sim.mission_end = TimePoint{} + durationFromSeconds(config.simulation.duration_s);

@@ -118,6 +118,19 @@ TEST(DaemonFunctional, MissionEndStopsTheDaemonByItself) {
   EXPECT_EQ(status.at("overflows_total"), 0);
 }
 
+TEST(DaemonFunctional, RunsAScenarioFileToTheEnd) {
+  DaemonProcess::Options options = DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "20"});
+  options.config = std::string(USARD_SOURCE_DIR) + "/config/sim-room.yaml";
+  DaemonProcess d(options);
+  const auto rc = d.waitExit(60s);
+  ASSERT_TRUE(rc.has_value());
+  EXPECT_EQ(*rc, 0) << d.stderrText();
+  const auto status = nlohmann::json::parse(slurp(d.outputs() + "/status.json"));
+  EXPECT_EQ(status.at("fusion").at("laser_scans"), 800);
+  EXPECT_GT(status.at("distance_travelled_m").get<double>(), 7.0) << "the robot drove the room's loop";
+  EXPECT_LT(status.at("fusion").at("nearest_obstacle_m").get<double>(), 3.0);
+}
+
 TEST(DaemonFunctional, SameSeedSameResultsAsFastAsPossible) {
   std::string first;
   for (int run = 0; run < 2; ++run) {

@@ -19,3 +19,4 @@ endfunction()
 
 usard_add_fuzz_target(status_request LIBS usard::daemon)
 usard_add_fuzz_target(config LIBS usard::daemon)
+usard_add_fuzz_target(scenario LIBS usard::hal_sim)

@@ -1,5 +1,7 @@
 #include "usard/hal/sim/sim_world.hpp"
 
+#include "usard/hal/sim/scenario.hpp"
+
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -39,7 +41,22 @@ Expected<SimWorld> SimWorld::fromScenarioName(const std::string& name) {
   return fail(Error::config("unknown scenario '" + name + "' (known: " + known + ")"));
 }
 
+SimWorld SimWorld::fromScenario(const Scenario& scenario, Duration horizon) {
+  SimWorld w;
+  w.name_ = scenario.name;
+  for (const auto& wall : scenario.walls) w.segments_.push_back({wall.from, wall.to});
+  for (const auto& f : scenario.furniture) addBox(w.segments_, f.min.x(), f.min.y(), f.max.x(), f.max.y());
+  const WaypointPath path(scenario.robot.waypoints, scenario.robot.closed);
+  w.motion_ =
+      simulatePathFollowing(path, scenario.robot.start, scenario.robot.limits, std::chrono::milliseconds(10), horizon);
+  return w;
+}
+
 RobotMotion SimWorld::robotAt(TimePoint t) const noexcept {
+  if (!motion_.empty()) {
+    const MotionSample s = interpolateMotion(motion_, t);
+    return {s.pose, s.speed_m_s, s.yaw_rate_rad_s};
+  }
   const double omega = speed_m_s_ / circle_radius_m_;
   const double phase = omega * toSeconds(t);
   RobotMotion m;

@@ -205,10 +205,9 @@ class Section {
  private:
   YAML::Node take(const char* key, bool required) {
     consumed_.insert(key);
-    if (!valid_ || !present()) {
-      if (required) ctx_.report(mark(), full(key), "missing required key");
-      return YAML::Node(YAML::NodeType::Undefined);
-    }
+    // A section that is missing or not a mapping was reported once already;
+    // its keys are not reported again.
+    if (!valid_ || !present()) return YAML::Node(YAML::NodeType::Undefined);
     const YAML::Node& map = node_;
     YAML::Node v = map[key];
     if (!v.IsDefined()) {

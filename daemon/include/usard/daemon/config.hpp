@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -10,6 +11,7 @@
 #include "usard/core/thermal_blobs.hpp"
 #include "usard/core/yaml_schema.hpp"
 #include "usard/hal/sensors.hpp"
+#include "usard/hal/sim/scenario.hpp"
 
 namespace usard::daemon {
 
@@ -23,7 +25,10 @@ inline constexpr int kConfigVersion = 1;
 enum class RunMode { kSimulated, kReal };
 
 struct SimulationConfig {
+  /// "builtin:<name>", or a scenario file (relative to the config file).
   std::string scenario{"builtin:circle-room"};
+  /// The parsed scenario file; null for a built-in scenario.
+  std::shared_ptr<const hal::sim::Scenario> scenario_file;
   std::uint64_t seed{1};
   double speed{1.0};        ///< 1 = real time, 0 = as fast as possible
   double duration_s{30.0};  ///< simulated mission length; 0 = no end

@@ -8,9 +8,12 @@
 
 #include "usard/core/error.hpp"
 #include "usard/core/pose.hpp"
+#include "usard/core/pure_pursuit.hpp"
 #include "usard/core/time.hpp"
 
 namespace usard::hal::sim {
+
+struct Scenario;
 
 /// A wall or furniture edge, for ray casting.
 struct WallSegment {
@@ -37,6 +40,12 @@ class SimWorld {
   /// Builds a world by scenario name; the names it knows are listed in the error.
   static Expected<SimWorld> fromScenarioName(const std::string& name);
 
+  /// Builds the world a scenario file describes. The robot's path is driven
+  /// once, here, by the pure-pursuit controller, for `horizon` of simulated
+  /// time (it stands still after that), so every device thread reads the same
+  /// ground truth.
+  static SimWorld fromScenario(const Scenario& scenario, Duration horizon);
+
   RobotMotion robotAt(TimePoint t) const noexcept;
 
   /// Distance from `origin` along `angle_rad` (world frame) to the nearest
@@ -49,6 +58,7 @@ class SimWorld {
  private:
   std::string name_;
   std::vector<WallSegment> segments_;
+  std::vector<MotionSample> motion_;  ///< empty: the analytic circle below
   Eigen::Vector2d circle_centre_{0, 0};
   double circle_radius_m_{1.0};
   double speed_m_s_{0.4};
