@@ -2,6 +2,7 @@
 usard_add_library(core
   SOURCES
     src/diff_drive_odometry.cpp
+    src/fault_schedule.cpp
     src/pose.cpp
     src/pure_pursuit.cpp
     src/rate_estimator.cpp

@@ -28,6 +28,7 @@ usard_add_test(unit_core LABELS unit
     unit/diff_drive_odometry_test.cpp
     unit/thermal_blobs_test.cpp
     unit/pure_pursuit_test.cpp
+    unit/fault_schedule_test.cpp
   LIBS usard::core)
 
 usard_add_test(unit_hal LABELS unit

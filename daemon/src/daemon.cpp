@@ -52,6 +52,15 @@ std::unique_ptr<hal::Clock> makeClock(const DaemonConfig& c) {
 double finiteOr(double v, double fallback) {
   return std::isfinite(v) ? v : fallback;
 }
+
+/// A streaming device that has sent nothing for five periods (at least
+/// half a second) is reported as stalled.
+hal::DeviceState reportedState(const hal::DeviceHealth& h, double rate_hz, TimePoint now) {
+  const hal::DeviceState state = h.state.load(std::memory_order_relaxed);
+  if (state != hal::DeviceState::kStreaming || rate_hz <= 0) return state;
+  const double age = toSeconds(now - timeFromNanos(h.last_sample_arrival_ns.load(std::memory_order_relaxed)));
+  return age > std::max(0.5, 5.0 / rate_hz) ? hal::DeviceState::kStalled : state;
+}
 }  // namespace
 
 std::string resolveOutputDirectory(const DaemonConfig& config) {
@@ -169,6 +178,8 @@ Expected<std::unique_ptr<Daemon>> Daemon::create(const DaemonConfig& config) {
                                  : Duration(std::chrono::hours(1));
     sim.world = std::make_shared<const hal::sim::SimWorld>(
         hal::sim::SimWorld::fromScenario(*config.simulation.scenario_file, horizon));
+    sim.faults = config.simulation.scenario_file->faults;
+    sim.fault_horizon = horizon;
   } else {
     auto world = hal::sim::SimWorld::fromScenarioName(config.simulation.scenario);
     if (!world) return fail(world.error());
@@ -355,7 +366,8 @@ nlohmann::json Daemon::statusJson() const {
     devices[d.name] = {
         {"id", d.options->id},
         {"backend", d.options->backend},
-        {"state", std::string(hal::toString(h.state.load(std::memory_order_relaxed)))},
+        {"state", std::string(hal::toString(reportedState(h, d.options->rate_hz, now)))},
+        {"injected_fault", std::string(toString(h.injected_fault.load(std::memory_order_relaxed)))},
         {"configured_rate_hz", d.options->rate_hz},
         {"rate_hz", h.rate_hz.load(std::memory_order_relaxed)},
         {"last_sample_age_s",
@@ -426,7 +438,7 @@ std::string Daemon::statusLine() const {
   p.snapshots.read(s);
   std::string degraded;
   for (const auto& d : p.devices) {
-    const auto state = d.health->state.load(std::memory_order_relaxed);
+    const auto state = reportedState(*d.health, d.options->rate_hz, p.clock->now());
     if (state == hal::DeviceState::kError || state == hal::DeviceState::kStalled) {
       degraded += fmt::format(" {} {}", d.name, hal::toString(state));
     }

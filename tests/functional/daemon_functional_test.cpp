@@ -131,6 +131,37 @@ TEST(DaemonFunctional, RunsAScenarioFileToTheEnd) {
   EXPECT_LT(status.at("fusion").at("nearest_obstacle_m").get<double>(), 3.0);
 }
 
+TEST(DaemonFunctional, ALaserThatGoesOffShowsStalledAndTheRestCarriesOn) {
+  TempDir dir;
+  std::string scenario = slurp(std::string(USARD_SOURCE_DIR) + "/config/scenarios/room.yaml");
+  scenario += "sensors:\n  laser:\n    faults: [{mode: off, at_s: 1.0, duration_s: 600}]\n";
+  std::ofstream(dir.path() + "/room-faulty.yaml") << scenario;
+  std::string config = slurp(std::string(USARD_SOURCE_DIR) + "/config/sim-room.yaml");
+  const auto pos = config.find("scenario: scenarios/room.yaml");
+  ASSERT_NE(pos, std::string::npos);
+  config.replace(pos, 29, "scenario: room-faulty.yaml");
+  std::ofstream(dir.path() + "/sim.yaml") << config;
+  DaemonProcess::Options options = DaemonProcess::Options::withArgs({"--duration", "0"});
+  options.config = dir.path() + "/sim.yaml";
+  DaemonProcess d(options);
+  ASSERT_TRUE(d.waitForSocket(10s)) << d.stderrText();
+  std::this_thread::sleep_for(3s);
+  const auto first = statusViaUsarctl(d);
+  const auto& laser = first.at("devices").at("laser");
+  EXPECT_EQ(laser.at("state"), "stalled");
+  EXPECT_EQ(laser.at("injected_fault"), "off");
+  EXPECT_EQ(first.at("devices").at("imu").at("state"), "streaming");
+  std::this_thread::sleep_for(1s);
+  const auto second = statusViaUsarctl(d);
+  EXPECT_GT(second.at("fusion").at("imu_samples").get<int>(), first.at("fusion").at("imu_samples").get<int>() + 50)
+      << "fusion does not wait for the silent laser";
+  EXPECT_EQ(second.at("fusion").at("laser_scans"), first.at("fusion").at("laser_scans"));
+  const CommandResult human = d.usarctl({"status"});
+  EXPECT_NE(human.out.find("degraded"), std::string::npos) << human.out;
+  d.sendSignal(SIGTERM);
+  EXPECT_EQ(d.waitExit(5s), 0);
+}
+
 TEST(DaemonFunctional, SameSeedSameResultsAsFastAsPossible) {
   std::string first;
   for (int run = 0; run < 2; ++run) {

@@ -112,6 +112,33 @@ TEST(Scenario, VersionAndRequiredSections) {
   EXPECT_EQ(missing[1].key, "robot");
 }
 
+TEST(Scenario, SensorFaults) {
+  std::string text = roomYaml() +
+                     "sensors:\n"
+                     "  laser:\n"
+                     "    faults:\n"
+                     "      - {mode: off, at_s: 10, duration_s: 5}\n"
+                     "      - {mode: intermittent, per_hour: 20, duration_s: 2, drop_probability: 0.3}\n"
+                     "  imu:\n"
+                     "    faults: [{mode: stuck, at_s: 3, duration_s: 1}]\n";
+  auto r = loadScenarioText(text, "room.yaml");
+  ASSERT_TRUE(r.has_value()) << r.error().at(0).format();
+  ASSERT_EQ(r->faults["laser"].size(), 2U);
+  EXPECT_EQ(r->faults["laser"][0].mode, FaultMode::kOff);
+  EXPECT_EQ(*r->faults["laser"][0].at_s, 10.0);
+  EXPECT_EQ(r->faults["laser"][1].per_hour, 20.0);
+  EXPECT_EQ(r->faults["imu"][0].mode, FaultMode::kStuck);
+
+  const auto both =
+      issuesOf(roomYaml() + "sensors:\n  laser:\n    faults: [{mode: off, at_s: 1, per_hour: 2, duration_s: 1}]\n");
+  ASSERT_EQ(both.size(), 1U);
+  EXPECT_EQ(both[0].key, "sensors.laser.faults[0]");
+  const auto mode = issuesOf(roomYaml() + "sensors:\n  laser:\n    faults: [{mode: wobbly, at_s: 1, duration_s: 1}]\n");
+  ASSERT_EQ(mode.size(), 1U);
+  EXPECT_EQ(mode[0].key, "sensors.laser.faults[0].mode");
+  EXPECT_EQ(issuesOf(roomYaml() + "sensors:\n  lidar: {}\n").at(0).key, "sensors.lidar");
+}
+
 TEST(ScenarioWorld, RaysHitTheRoomAndTheRobotDrivesTheLoop) {
   auto r = loadScenarioText(roomYaml(), "room.yaml");
   ASSERT_TRUE(r.has_value());

@@ -12,17 +12,20 @@ namespace {
 
 /// Runs one simulated device until its mission ends and returns what it sent.
 template <typename Iface, typename Msg>
-std::vector<Msg> runDevice(typename Iface::Options options, std::uint64_t seed, double mission_s) {
+std::vector<Msg> runDevice(typename Iface::Options options, std::uint64_t seed, double mission_s,
+                           std::vector<FaultSpec> faults = {}, DeviceHealth* health_out = nullptr) {
   BackendRegistry registry;
   SimContext ctx;
+  ctx.faults["laser"] = std::move(faults);
   ctx.world = std::make_shared<const SimWorld>(SimWorld::circleRoom());
   ctx.seed = seed;
   ctx.mission_end = TimePoint{} + durationFromSeconds(mission_s);
   registerSimBackends(registry, ctx);
   SimClock clock(0.0);
   Doorbell bell;
-  SensorStream<Msg> stream(4096, bell);
-  DeviceHealth health;
+  SensorStream<Msg> stream(1024, bell);
+  DeviceHealth local_health;
+  DeviceHealth& health = health_out != nullptr ? *health_out : local_health;
   SensorPublisher<Msg> pub(DeviceId::fromString(options.id), stream, health, clock, options.rate_hz);
   auto device = registry.create<Iface>(options, pub);
   EXPECT_TRUE(device.has_value());
@@ -58,6 +61,73 @@ TEST(SimLaser, SameSeedSameScansDifferentSeedDifferentNoise) {
     ASSERT_EQ(a[i].ranges, b[i].ranges) << "scan " << i;
   }
   EXPECT_NE(a[0].ranges, c[0].ranges);
+}
+
+FaultSpec faultAt(FaultMode mode, double at_s, double duration_s) {
+  FaultSpec f;
+  f.mode = mode;
+  f.at_s = at_s;
+  f.duration_s = duration_s;
+  return f;
+}
+
+std::size_t countIn(const std::vector<LaserScan>& scans, double from_s, double to_s) {
+  std::size_t n = 0;
+  for (const auto& s : scans) {
+    const double t = toSeconds(s.header.sample_time);
+    if (t >= from_s && t < to_s) ++n;
+  }
+  return n;
+}
+
+TEST(SimFaults, OffSendsNothingInItsWindow) {
+  const auto scans = runDevice<LaserScanner, LaserScan>(laserOptions(), 1, 3.0, {faultAt(FaultMode::kOff, 1.0, 1.0)});
+  EXPECT_EQ(countIn(scans, 1.0, 2.0), 0U);
+  EXPECT_EQ(countIn(scans, 0.0, 1.0), 40U);
+  EXPECT_EQ(countIn(scans, 2.0, 3.0), 40U);
+}
+
+TEST(SimFaults, StuckRepeatsTheLastScan) {
+  const auto scans = runDevice<LaserScanner, LaserScan>(laserOptions(), 1, 2.0, {faultAt(FaultMode::kStuck, 1.0, 0.5)});
+  ASSERT_EQ(scans.size(), 80U);
+  for (std::size_t i = 40; i < 60; ++i) EXPECT_EQ(scans[i].ranges, scans[39].ranges) << i;
+  EXPECT_NE(scans[61].ranges, scans[39].ranges) << "fresh data after the fault";
+  EXPECT_LT(scans[40].header.sample_time, scans[41].header.sample_time) << "timestamps still advance";
+}
+
+TEST(SimFaults, GarbageIsCountedAsErrorsAndDropped) {
+  DeviceHealth health;
+  const auto scans =
+      runDevice<LaserScanner, LaserScan>(laserOptions(), 1, 2.0, {faultAt(FaultMode::kGarbage, 0.5, 0.5)}, &health);
+  EXPECT_EQ(countIn(scans, 0.5, 1.0), 0U);
+  EXPECT_EQ(health.errors.load(), 20U);
+  EXPECT_EQ(health.drops.load(), 20U);
+  EXPECT_NE(health.lastError().find("garbage"), std::string::npos);
+}
+
+TEST(SimFaults, SlowSendsEveryNthScan) {
+  auto slow = faultAt(FaultMode::kSlow, 0.0, 1.0);
+  slow.slow_factor = 4;
+  const auto scans = runDevice<LaserScanner, LaserScan>(laserOptions(), 1, 2.0, {slow});
+  EXPECT_EQ(countIn(scans, 0.0, 1.0), 10U);
+  EXPECT_EQ(countIn(scans, 1.0, 2.0), 40U);
+}
+
+TEST(SimFaults, IntermittentLosesAboutItsShare) {
+  DeviceHealth health;
+  auto flaky = faultAt(FaultMode::kIntermittent, 0.0, 10.0);
+  flaky.drop_probability = 0.5;
+  const auto scans = runDevice<LaserScanner, LaserScan>(laserOptions(), 1, 10.0, {flaky}, &health);
+  EXPECT_NEAR(static_cast<double>(scans.size()), 200.0, 40.0);
+  EXPECT_EQ(scans.size() + health.drops.load(), 400U);
+}
+
+TEST(SimFaults, DelayedKeepsEverySampleAndItsTime) {
+  auto late = faultAt(FaultMode::kDelayed, 0.0, 1.0);
+  late.delay_s = 0.3;
+  const auto scans = runDevice<LaserScanner, LaserScan>(laserOptions(), 1, 1.0, {late});
+  ASSERT_EQ(scans.size(), 40U);
+  EXPECT_EQ(scans[10].header.sample_time, timeFromNanos(250'000'000));
 }
 
 TEST(SimLaser, RangesMatchTheRoomGeometry) {

@@ -111,6 +111,38 @@ void readRobot(Section& robot, Scenario& sc, schema::Context& ctx) {
   robot.finish();
 }
 
+void readSensors(Section& sensors, Scenario& sc, schema::Context& ctx) {
+  static const std::vector<std::string_view> kModes{"off", "stuck", "garbage", "slow", "delayed", "intermittent"};
+  for (const char* device : {"laser", "visual_camera", "thermal_camera", "imu", "wheel_encoders"}) {
+    Section dev = sensors.child(device);
+    std::size_t i = 0;
+    for (const auto& node : dev.sequence("faults")) {
+      Section f(ctx, node, fmt::format("{}.faults[{}]", dev.path(), i++), dev.mark());
+      FaultSpec spec;
+      std::string mode;
+      f.string("mode", mode, kModes, true);
+      spec.mode = faultModeFromString(mode).value_or(FaultMode::kOff);
+      if (f.has("at_s")) {
+        double at = 0;
+        f.number("at_s", at, {0, 30 * 24 * 3600.0, "s"});
+        spec.at_s = at;
+      }
+      f.number("per_hour", spec.per_hour, {0, 3600, "per hour"});
+      f.number("duration_s", spec.duration_s, {0.001, 24 * 3600.0, "s"}, true);
+      f.number("delay_s", spec.delay_s, {0, 60, "s"});
+      f.integer("slow_factor", spec.slow_factor, {2, 1000, ""});
+      f.number("drop_probability", spec.drop_probability, {0, 1, ""});
+      if (f.has("at_s") == (spec.per_hour > 0)) {
+        ctx.report(node, f.path(), "give either at_s (a fixed time) or per_hour (at random), not both or neither");
+      }
+      f.finish();
+      sc.faults[device].push_back(spec);
+    }
+    dev.finish();
+  }
+  sensors.finish();
+}
+
 /// The robot's path must not run through a wall or a piece of furniture.
 void checkPathClearance(const Scenario& sc, const YAML::Node& root, schema::Context& ctx) {
   const auto& wp = sc.robot.waypoints;
@@ -160,6 +192,8 @@ ScenarioResult loadScenarioText(const std::string& text, const std::string& file
       readWorld(world, sc, ctx);
       Section robot = top.child("robot", true);
       readRobot(robot, sc, ctx);
+      Section sensors = top.child("sensors");
+      readSensors(sensors, sc, ctx);
       top.finish();
       if (ctx.issues.empty()) checkPathClearance(sc, root, ctx);
     }

@@ -5,6 +5,7 @@
 #include <cstring>
 #include <numbers>
 #include <random>
+#include <vector>
 
 namespace usard::hal::sim {
 
@@ -60,12 +61,19 @@ template <typename Iface>
 class PeriodicSimDevice : public Iface {
  public:
   PeriodicSimDevice(const typename Iface::Options& options, typename Iface::Publisher& publisher,
-                    const SimContext& context)
+                    const SimContext& context, std::string_view device_class)
       : publisher_(publisher),
         context_(context),
         period_(durationFromSeconds(1.0 / options.rate_hz)),
         rng_(deviceSeed(context.seed, options.id)),
-        device_clock_(makeDeviceClock(rng_)) {}
+        device_clock_(makeDeviceClock(rng_)),
+        fault_rng_(deviceSeed(context.seed, options.id + "/faults")) {
+    const auto it = context.faults.find(std::string(device_class));
+    if (it != context.faults.end()) {
+      faults_ = FaultSchedule(it->second, deviceSeed(context.seed, options.id + "/schedule"), context.fault_horizon);
+    }
+    for (const auto& w : faults_.windows()) keep_last_ = keep_last_ || w.mode == FaultMode::kStuck;
+  }
 
   std::string_view backendName() const noexcept override { return "sim"; }
 
@@ -87,9 +95,11 @@ class PeriodicSimDevice : public Iface {
       return StepResult::kFinished;
     }
     if (!publisher_.core().clock().sleepUntil(t, stop)) return StepResult::kOk;  // stopping
-    if (produce(t, TimePoint{} + (t - start_))) {
-      (void)publisher_.publish(t, device_clock_.at(t), stop);
-    }
+    const TimePoint world_time = TimePoint{} + (t - start_);
+    const FaultWindow* fault = faults_.activeAt(world_time.time_since_epoch());
+    publisher_.core().health().injected_fault.store(fault != nullptr ? fault->mode : FaultMode::kNone,
+                                                    std::memory_order_relaxed);
+    sample(t, world_time, fault, stop);
     ++index_;
     publisher_.advanceWatermark(nextTime());
     return StepResult::kOk;
@@ -98,6 +108,43 @@ class PeriodicSimDevice : public Iface {
   void close() noexcept override {}
 
  protected:
+  /// Produces and publishes the sample at `t`, as the active fault allows.
+  void sample(TimePoint t, TimePoint world_time, const FaultWindow* fault, const std::stop_token& stop) noexcept {
+    const FaultMode mode = fault != nullptr ? fault->mode : FaultMode::kNone;
+    switch (mode) {
+      case FaultMode::kOff: return;
+      case FaultMode::kGarbage:
+        // What a real driver does with a sample that fails its checks.
+        publisher_.core().noteError("corrupt sample (injected fault: garbage)");
+        publisher_.core().countDeviceDrops(1);
+        return;
+      case FaultMode::kSlow:
+        if (index_ % static_cast<std::uint64_t>(fault->slow_factor) != 0) return;
+        break;
+      case FaultMode::kIntermittent:
+        if (std::uniform_real_distribution<double>(0.0, 1.0)(fault_rng_) < fault->drop_probability) {
+          publisher_.core().countDeviceDrops(1);
+          return;
+        }
+        break;
+      default: break;
+    }
+    const bool ready = mode == FaultMode::kStuck && has_last_ ? repeatLast() : produce(t, world_time);
+    if (!ready) return;
+    if (keep_last_ && mode != FaultMode::kStuck) rememberLast();
+    has_last_ = true;
+    if (mode == FaultMode::kDelayed) {
+      if (!publisher_.core().clock().sleepUntil(t + durationFromSeconds(fault->delay_s), stop)) return;
+    }
+    (void)publisher_.publish(t, device_clock_.at(t), stop);
+  }
+
+  /// Refills the draft with the last sample's content. Fixed-size messages
+  /// still hold it; cameras override this to copy their last frame.
+  virtual bool repeatLast() noexcept { return true; }
+  /// Keeps what repeatLast() needs (only called when a stuck fault is scheduled).
+  virtual void rememberLast() noexcept {}
+
   /// Fills the publisher's draft for the sample at daemon time `t`, which
   /// is `world_time` into the scenario; false to skip the sample.
   virtual bool produce(TimePoint t, TimePoint world_time) noexcept = 0;
@@ -111,12 +158,17 @@ class PeriodicSimDevice : public Iface {
   DeviceClockModel device_clock_;
   std::uint64_t index_{0};
   TimePoint start_{};
+  std::mt19937_64 fault_rng_;
+  FaultSchedule faults_;
+  bool keep_last_{false};
+  bool has_last_{false};
   std::normal_distribution<double> gauss_{0.0, 1.0};
 };
 
 class SimLaser final : public PeriodicSimDevice<LaserScanner> {
  public:
-  SimLaser(const LaserOptions& o, Publisher& p, const SimContext& c) : PeriodicSimDevice(o, p, c), options_(o) {}
+  SimLaser(const LaserOptions& o, Publisher& p, const SimContext& c)
+      : PeriodicSimDevice(o, p, c, "laser"), options_(o) {}
 
  protected:
   bool produce(TimePoint, TimePoint world_time) noexcept override {
@@ -152,7 +204,7 @@ class SimLaser final : public PeriodicSimDevice<LaserScanner> {
 
 class SimImu final : public PeriodicSimDevice<Imu> {
  public:
-  SimImu(const ImuOptions& o, Publisher& p, const SimContext& c) : PeriodicSimDevice(o, p, c), options_(o) {}
+  SimImu(const ImuOptions& o, Publisher& p, const SimContext& c) : PeriodicSimDevice(o, p, c, "imu"), options_(o) {}
 
  protected:
   bool produce(TimePoint, TimePoint world_time) noexcept override {
@@ -190,7 +242,7 @@ class SimImu final : public PeriodicSimDevice<Imu> {
 class SimWheelEncoders final : public PeriodicSimDevice<WheelEncoders> {
  public:
   SimWheelEncoders(const WheelEncoderOptions& o, Publisher& p, const SimContext& c)
-      : PeriodicSimDevice(o, p, c), options_(o) {}
+      : PeriodicSimDevice(o, p, c, "wheel_encoders"), options_(o) {}
 
  protected:
   bool produce(TimePoint, TimePoint world_time) noexcept override {
@@ -218,10 +270,40 @@ class SimWheelEncoders final : public PeriodicSimDevice<WheelEncoders> {
   double right_m_{0.0};
 };
 
-class SimVisualCamera final : public PeriodicSimDevice<VisualCamera> {
+/// A camera keeps a copy of its last frame when a stuck fault is scheduled,
+/// since the published buffer belongs to the consumer.
+template <typename Iface>
+class SimCameraDevice : public PeriodicSimDevice<Iface> {
+ public:
+  SimCameraDevice(const typename Iface::Options& o, typename Iface::Publisher& p, const SimContext& c,
+                  std::string_view device_class)
+      : PeriodicSimDevice<Iface>(o, p, c, device_class) {
+    if (this->keep_last_) last_frame_.resize(p.frameBytes());
+  }
+
+ protected:
+  bool repeatLast() noexcept override {
+    std::byte* pixels = this->publisher_.beginFrame();
+    if (pixels == nullptr) return false;
+    std::memcpy(pixels, last_frame_.data(), last_frame_.size());
+    return true;
+  }
+  void rememberLast() noexcept override {
+    if (const std::byte* pixels = this->publisher_.beginFrame()) {  // the frame just produced
+      std::memcpy(last_frame_.data(), pixels, last_frame_.size());
+    }
+  }
+
+ private:
+  std::vector<std::byte> last_frame_;  // sized once, at construction
+};
+
+class SimVisualCamera final : public SimCameraDevice<VisualCamera> {
  public:
   SimVisualCamera(const VisualCameraOptions& o, Publisher& p, const SimContext& c)
-      : PeriodicSimDevice(o, p, c), options_(o), noise_(static_cast<std::uint32_t>(deviceSeed(c.seed, o.id))) {}
+      : SimCameraDevice(o, p, c, "visual_camera"),
+        options_(o),
+        noise_(static_cast<std::uint32_t>(deviceSeed(c.seed, o.id))) {}
 
  protected:
   // A coarse stand-in rendering: wall and floor shades whose vertical stripes
@@ -257,10 +339,12 @@ class SimVisualCamera final : public PeriodicSimDevice<VisualCamera> {
   XorShift32 noise_;
 };
 
-class SimThermalCamera final : public PeriodicSimDevice<ThermalCamera> {
+class SimThermalCamera final : public SimCameraDevice<ThermalCamera> {
  public:
   SimThermalCamera(const ThermalCameraOptions& o, Publisher& p, const SimContext& c)
-      : PeriodicSimDevice(o, p, c), options_(o), noise_(static_cast<std::uint32_t>(deviceSeed(c.seed, o.id))) {}
+      : SimCameraDevice(o, p, c, "thermal_camera"),
+        options_(o),
+        noise_(static_cast<std::uint32_t>(deviceSeed(c.seed, o.id))) {}
 
  protected:
   // Room temperature background (20 °C) with sensor noise, in centi-kelvin.

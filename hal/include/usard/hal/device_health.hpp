@@ -7,6 +7,8 @@
 #include <string>
 #include <string_view>
 
+#include "usard/core/fault_schedule.hpp"
+
 namespace usard::hal {
 
 enum class DeviceState : std::uint8_t {
@@ -30,8 +32,9 @@ struct DeviceHealth {
   std::atomic<std::uint64_t> drops{0};      ///< lost by the device (sequence gaps, bad frames)
   std::atomic<std::uint64_t> overflows{0};  ///< lost because the ring to the consumer was full
   std::atomic<std::uint64_t> reconnects{0};
-  std::atomic<std::int64_t> last_sample_arrival_ns{0};  ///< daemon clock
-  std::atomic<double> rate_hz{0.0};                     ///< measured, on the daemon clock
+  std::atomic<std::int64_t> last_sample_arrival_ns{0};      ///< daemon clock
+  std::atomic<double> rate_hz{0.0};                         ///< measured, on the daemon clock
+  std::atomic<FaultMode> injected_fault{FaultMode::kNone};  ///< simulation: the fault active now
   static_assert(std::atomic<double>::is_always_lock_free);
 
   /// The last error, in words. The device thread never waits for the lock:

@@ -1,12 +1,14 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
 #include <tl/expected.hpp>
 
+#include "usard/core/fault_schedule.hpp"
 #include "usard/core/pose.hpp"
 #include "usard/core/pure_pursuit.hpp"
 #include "usard/core/yaml_schema.hpp"
@@ -46,6 +48,9 @@ struct Scenario {
   std::vector<Wall> walls;
   std::vector<Furniture> furniture;
   RobotPlan robot;
+  /// Injected faults per sensor class: laser, visual_camera, thermal_camera,
+  /// imu, wheel_encoders.
+  std::map<std::string, std::vector<FaultSpec>> faults;
 };
 
 /// The only scenario file version this build reads.

@@ -1,7 +1,12 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <memory>
+#include <string>
+#include <vector>
+
+#include "usard/core/fault_schedule.hpp"
 
 #include "usard/core/time.hpp"
 #include "usard/hal/backend_registry.hpp"
@@ -15,6 +20,10 @@ struct SimContext {
   std::uint64_t seed{0};
   /// Devices stop producing at this simulated time; TimePoint::max() for never.
   TimePoint mission_end{TimePoint::max()};
+  /// Injected faults per sensor class (see Scenario::faults).
+  std::map<std::string, std::vector<FaultSpec>> faults;
+  /// How far random faults are drawn ahead.
+  Duration fault_horizon{std::chrono::hours(24)};
 };
 
 /// Registers the "sim" backend of every sensor class.
