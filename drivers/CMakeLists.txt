@@ -3,8 +3,17 @@
 # codec (bytes <-> messages, no I/O), a session state machine under the
 # injected clock, and a transport; each registers its backend names with
 # hal::BackendRegistry through registerDriverBackends().
+
+# The CANopen codec on its own: the simulated wheel encoders speak CAN
+# through it too, so the real decoder runs in every simulated mission.
+add_library(usard_canopen_codec src/canopen/codec.cpp)
+add_library(usard::canopen_codec ALIAS usard_canopen_codec)
+target_include_directories(usard_canopen_codec PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(usard_canopen_codec PUBLIC usard::hal)
+usard_target_warnings(usard_canopen_codec)
+
 add_library(usard_drivers src/driver_backends.cpp)
 add_library(usard::drivers ALIAS usard_drivers)
 target_include_directories(usard_drivers PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
-target_link_libraries(usard_drivers PUBLIC usard::hal)
+target_link_libraries(usard_drivers PUBLIC usard::hal usard::canopen_codec)
 usard_target_warnings(usard_drivers)

@@ -40,6 +40,10 @@ usard_add_test(unit_hal LABELS unit
     unit/scenario_test.cpp
   LIBS usard::hal usard::hal_sim)
 
+usard_add_test(unit_drivers LABELS unit
+  SOURCES unit/canopen_codec_test.cpp
+  LIBS usard::canopen_codec)
+
 usard_add_test(unit_daemon LABELS unit
   SOURCES
     unit/config_test.cpp

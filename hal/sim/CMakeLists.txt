@@ -3,4 +3,5 @@ usard_add_library(hal_sim
     src/scenario.cpp
     src/sim_backends.cpp
     src/sim_world.cpp
-  PUBLIC_DEPS usard::hal usard::yaml_schema)
+  PUBLIC_DEPS usard::hal usard::yaml_schema
+  PRIVATE_DEPS usard_canopen_codec)

@@ -174,9 +174,38 @@ TEST(SimWheelEncoders, SlipMakesTheTicksSeedDependent) {
   const auto a = runDevice<WheelEncoders, WheelEncoderSample>(o, 1, 2.0);
   const auto b = runDevice<WheelEncoders, WheelEncoderSample>(o, 2, 2.0);
   ASSERT_EQ(a.size(), b.size());
-  EXPECT_NE(a.back().left_ticks, b.back().left_ticks);
-  EXPECT_NEAR(static_cast<double>(a.back().left_ticks), static_cast<double>(b.back().left_ticks),
-              0.01 * static_cast<double>(a.back().left_ticks));
+  const double travel_a = static_cast<double>(a.back().left_ticks - a.front().left_ticks);
+  const double travel_b = static_cast<double>(b.back().left_ticks - b.front().left_ticks);
+  EXPECT_NE(travel_a, travel_b);
+  EXPECT_NEAR(travel_a, travel_b, 0.01 * travel_a);
+}
+
+TEST(SimWheelEncoders, CanFramesDecodeBackToTheTrueTicks) {
+  WheelEncoderOptions o;
+  o.backend = "sim";
+  o.id = "wheels0";
+  o.rate_hz = 50;
+  o.wheel_radius_m = 0.1;
+  o.track_width_m = 0.5;
+  o.ticks_per_revolution = 4096;
+  o.slip_noise = 0.0;
+  const auto samples = runDevice<WheelEncoders, WheelEncoderSample>(o, 11, 4.0);
+  ASSERT_EQ(samples.size(), 200U);
+  // The registers start at arbitrary values; the travel since the first
+  // sample must be the ground truth: 0.4 m/s on a 2 m circle at 0.2 rad/s.
+  const double ticks_per_m = 4096 / (2 * std::numbers::pi * 0.1);
+  for (std::size_t i = 1; i < samples.size(); ++i) {
+    const double t = 0.02 * static_cast<double>(i);
+    const auto expected_left = static_cast<std::int64_t>(std::floor((0.4 - 0.2 * 0.25) * t * ticks_per_m));
+    const auto expected_right = static_cast<std::int64_t>(std::floor((0.4 + 0.2 * 0.25) * t * ticks_per_m));
+    ASSERT_NEAR(static_cast<double>(samples[i].left_ticks - samples[0].left_ticks), static_cast<double>(expected_left),
+                1.0)
+        << i;
+    ASSERT_NEAR(static_cast<double>(samples[i].right_ticks - samples[0].right_ticks),
+                static_cast<double>(expected_right), 1.0)
+        << i;
+  }
+  EXPECT_NEAR(samples[100].right_ticks_per_s, 0.45 * ticks_per_m, 1.0);
 }
 
 TEST(SimImu, CompassAndGyroFollowTheRobot) {

@@ -1,8 +1,11 @@
 #include "usard/hal/sim/sim_backends.hpp"
 
+#include "usard/drivers/canopen/codec.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <numbers>
 #include <random>
 #include <vector>
@@ -239,10 +242,22 @@ class SimImu final : public PeriodicSimDevice<Imu> {
   ImuOptions options_;
 };
 
+/// Two CANopen motor controllers (node 1 left, node 2 right) sending TPDO1
+/// (position, velocity) on every SYNC and a heartbeat each second. The frames
+/// go through the CANopen codec the SocketCAN driver uses.
 class SimWheelEncoders final : public PeriodicSimDevice<WheelEncoders> {
  public:
+  static constexpr std::uint8_t kLeftNode = 1;
+  static constexpr std::uint8_t kRightNode = 2;
+
   SimWheelEncoders(const WheelEncoderOptions& o, Publisher& p, const SimContext& c)
-      : PeriodicSimDevice(o, p, c, "wheel_encoders"), options_(o) {}
+      : PeriodicSimDevice(o, p, c, "wheel_encoders"), options_(o) {
+    // The position registers start anywhere, as real controllers' do.
+    std::uniform_int_distribution<std::int32_t> any(std::numeric_limits<std::int32_t>::min(),
+                                                    std::numeric_limits<std::int32_t>::max());
+    left_offset_ = any(rng_);
+    right_offset_ = any(rng_);
+  }
 
  protected:
   bool produce(TimePoint, TimePoint world_time) noexcept override {
@@ -256,18 +271,58 @@ class SimWheelEncoders final : public PeriodicSimDevice<WheelEncoders> {
     const double dt = index_ == 0 ? 0.0 : toSeconds(period_);
     left_m_ += v_left * dt * (1.0 + options_.slip_noise * gauss_(rng_));
     right_m_ += v_right * dt * (1.0 + options_.slip_noise * gauss_(rng_));
+    const auto left_ticks = static_cast<std::int64_t>(std::floor(left_m_ * ticks_per_m));
+    const auto right_ticks = static_cast<std::int64_t>(std::floor(right_m_ * ticks_per_m));
+
+    namespace co = drivers::canopen;
+    const hal::CanFrame frames[2] = {
+        co::encode(co::PositionVelocity{kLeftNode, wrap(left_offset_, left_ticks),
+                                        static_cast<std::int32_t>(std::lround(v_left * ticks_per_m))}),
+        co::encode(co::PositionVelocity{kRightNode, wrap(right_offset_, right_ticks),
+                                        static_cast<std::int32_t>(std::lround(v_right * ticks_per_m))})};
+    if (index_ % static_cast<std::uint64_t>(std::max(1.0, options_.rate_hz)) == 0) {
+      // Once a second: both controllers' heartbeats must say operational.
+      for (const std::uint8_t node : {kLeftNode, kRightNode}) {
+        const auto beat = co::decode(co::encode(co::Heartbeat{node, co::NmtState::kOperational}));
+        const auto* msg = std::get_if<co::Message>(&beat);
+        const auto* hb = msg != nullptr ? std::get_if<co::Heartbeat>(msg) : nullptr;
+        if (hb == nullptr || hb->state != co::NmtState::kOperational) {
+          publisher_.core().noteError("wheel controller heartbeat missing or not operational");
+        }
+      }
+    }
     WheelEncoderSample& s = publisher_.draft();
-    s.left_ticks = static_cast<std::int64_t>(std::floor(left_m_ * ticks_per_m));
-    s.right_ticks = static_cast<std::int64_t>(std::floor(right_m_ * ticks_per_m));
-    s.left_ticks_per_s = v_left * ticks_per_m;
-    s.right_ticks_per_s = v_right * ticks_per_m;
+    for (const hal::CanFrame& frame : frames) {
+      const auto decoded = co::decode(frame);
+      const auto* msg = std::get_if<co::Message>(&decoded);
+      const auto* pv = msg != nullptr ? std::get_if<co::PositionVelocity>(msg) : nullptr;
+      if (pv == nullptr) {
+        publisher_.core().noteError("undecodable wheel encoder frame");
+        return false;
+      }
+      if (pv->node == kLeftNode) {
+        s.left_ticks = left_unwrap_.update(pv->position);
+        s.left_ticks_per_s = pv->velocity;
+      } else {
+        s.right_ticks = right_unwrap_.update(pv->position);
+        s.right_ticks_per_s = pv->velocity;
+      }
+    }
     return true;
   }
 
  private:
+  static std::int32_t wrap(std::int32_t offset, std::int64_t ticks) {
+    return static_cast<std::int32_t>(static_cast<std::uint32_t>(offset) + static_cast<std::uint32_t>(ticks));
+  }
+
   WheelEncoderOptions options_;
   double left_m_{0.0};
   double right_m_{0.0};
+  std::int32_t left_offset_{0};
+  std::int32_t right_offset_{0};
+  drivers::canopen::PositionUnwrapper left_unwrap_;
+  drivers::canopen::PositionUnwrapper right_unwrap_;
 };
 
 /// A camera keeps a copy of its last frame when a stuck fault is scheduled,
