@@ -2,10 +2,8 @@
 
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <limits>
 #include <set>
-#include <sstream>
 
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
@@ -222,30 +220,19 @@ DiffDriveParameters DaemonConfig::diffDrive() const {
 }
 
 ConfigResult loadConfigText(const std::string& text, const std::string& file) {
-  Context ctx{file, {}};
   DaemonConfig config;
   config.source_file = file;
-  try {
-    const YAML::Node root = YAML::Load(text);
-    readDocument(root, config, ctx);
-  } catch (const YAML::ParserException& e) {
-    ctx.report(e.mark, "", "YAML syntax error: " + e.msg);
-  } catch (const YAML::Exception& e) {
-    ctx.report(e.mark, "", "cannot read YAML: " + e.msg);
-  }
-  if (!ctx.issues.empty()) return tl::unexpected(std::move(ctx.issues));
+  auto issues =
+      schema::parseDocument(text, file, [&](const YAML::Node& root, Context& ctx) { readDocument(root, config, ctx); });
+  if (!issues.empty()) return tl::unexpected(std::move(issues));
   return config;
 }
 
 ConfigResult loadConfigFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    return tl::unexpected(std::vector<ConfigIssue>{{path, 0, 0, "", "cannot open the config file"}});
-  }
-  std::ostringstream buffer;
-  buffer << in.rdbuf();
-  if (in.bad()) return tl::unexpected(std::vector<ConfigIssue>{{path, 0, 0, "", "cannot read the config file"}});
-  return loadConfigText(buffer.str(), path);
+  std::string text;
+  std::vector<ConfigIssue> issues;
+  if (!schema::readTextFile(path, "config file", text, issues)) return tl::unexpected(std::move(issues));
+  return loadConfigText(text, path);
 }
 
 }  // namespace usard::daemon

@@ -143,7 +143,8 @@ TEST(SimLaser, RangesMatchTheRoomGeometry) {
   EXPECT_NEAR(s.ranges[540 - 360], 3.0, 0.05);
 }
 
-TEST(SimWheelEncoders, TicksIntegrateToTheGroundTruthPath) {
+/// 50 Hz encoders on 0.1 m wheels, 0.5 m apart, 4096 ticks per turn.
+WheelEncoderOptions wheelOptions(double slip_noise) {
   WheelEncoderOptions o;
   o.backend = "sim";
   o.id = "wheels0";
@@ -151,7 +152,12 @@ TEST(SimWheelEncoders, TicksIntegrateToTheGroundTruthPath) {
   o.wheel_radius_m = 0.1;
   o.track_width_m = 0.5;
   o.ticks_per_revolution = 4096;
-  o.slip_noise = 0.0;
+  o.slip_noise = slip_noise;
+  return o;
+}
+
+TEST(SimWheelEncoders, TicksIntegrateToTheGroundTruthPath) {
+  const WheelEncoderOptions o = wheelOptions(0.0);
   const auto samples = runDevice<WheelEncoders, WheelEncoderSample>(o, 7, 10.0);
   ASSERT_EQ(samples.size(), 500U);
   DiffDriveParameters p{0.1, 0.5, 4096, 0.02};
@@ -166,11 +172,7 @@ TEST(SimWheelEncoders, TicksIntegrateToTheGroundTruthPath) {
 }
 
 TEST(SimWheelEncoders, SlipMakesTheTicksSeedDependent) {
-  WheelEncoderOptions o;
-  o.backend = "sim";
-  o.id = "wheels0";
-  o.rate_hz = 50;
-  o.slip_noise = 0.01;
+  const WheelEncoderOptions o = wheelOptions(0.01);
   const auto a = runDevice<WheelEncoders, WheelEncoderSample>(o, 1, 2.0);
   const auto b = runDevice<WheelEncoders, WheelEncoderSample>(o, 2, 2.0);
   ASSERT_EQ(a.size(), b.size());
@@ -181,14 +183,7 @@ TEST(SimWheelEncoders, SlipMakesTheTicksSeedDependent) {
 }
 
 TEST(SimWheelEncoders, CanFramesDecodeBackToTheTrueTicks) {
-  WheelEncoderOptions o;
-  o.backend = "sim";
-  o.id = "wheels0";
-  o.rate_hz = 50;
-  o.wheel_radius_m = 0.1;
-  o.track_width_m = 0.5;
-  o.ticks_per_revolution = 4096;
-  o.slip_noise = 0.0;
+  const WheelEncoderOptions o = wheelOptions(0.0);
   const auto samples = runDevice<WheelEncoders, WheelEncoderSample>(o, 11, 4.0);
   ASSERT_EQ(samples.size(), 200U);
   // The registers start at arbitrary values; the travel since the first

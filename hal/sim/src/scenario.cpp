@@ -1,9 +1,7 @@
 #include "usard/hal/sim/scenario.hpp"
 
 #include <cmath>
-#include <fstream>
 #include <numbers>
-#include <sstream>
 
 namespace usard::hal::sim {
 namespace {
@@ -170,11 +168,9 @@ void checkPathClearance(const Scenario& sc, const YAML::Node& root, schema::Cont
 }  // namespace
 
 ScenarioResult loadScenarioText(const std::string& text, const std::string& file) {
-  schema::Context ctx{file, {}};
   Scenario sc;
   sc.source_file = file;
-  try {
-    const YAML::Node root = YAML::Load(text);
+  auto issues = schema::parseDocument(text, file, [&](const YAML::Node& root, schema::Context& ctx) {
     if (!root.IsMap()) {
       ctx.report(YAML::Mark(), "", root.IsDefined() && !root.IsNull() ? "expected a mapping" : "the file is empty");
     } else {
@@ -197,21 +193,16 @@ ScenarioResult loadScenarioText(const std::string& text, const std::string& file
       top.finish();
       if (ctx.issues.empty()) checkPathClearance(sc, root, ctx);
     }
-  } catch (const YAML::ParserException& e) {
-    ctx.report(e.mark, "", "YAML syntax error: " + e.msg);
-  } catch (const YAML::Exception& e) {
-    ctx.report(e.mark, "", "cannot read YAML: " + e.msg);
-  }
-  if (!ctx.issues.empty()) return tl::unexpected(std::move(ctx.issues));
+  });
+  if (!issues.empty()) return tl::unexpected(std::move(issues));
   return sc;
 }
 
 ScenarioResult loadScenarioFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return tl::unexpected(std::vector<schema::Issue>{{path, 0, 0, "", "cannot open the scenario file"}});
-  std::ostringstream buffer;
-  buffer << in.rdbuf();
-  return loadScenarioText(buffer.str(), path);
+  std::string text;
+  std::vector<schema::Issue> issues;
+  if (!schema::readTextFile(path, "scenario file", text, issues)) return tl::unexpected(std::move(issues));
+  return loadScenarioText(text, path);
 }
 
 }  // namespace usard::hal::sim

@@ -243,8 +243,8 @@ class SimImu final : public PeriodicSimDevice<Imu> {
 };
 
 /// Two CANopen motor controllers (node 1 left, node 2 right) sending TPDO1
-/// (position, velocity) on every SYNC and a heartbeat each second. The frames
-/// go through the CANopen codec the SocketCAN driver uses.
+/// (position, velocity) on every SYNC. The frames go through the CANopen
+/// codec the SocketCAN driver uses.
 class SimWheelEncoders final : public PeriodicSimDevice<WheelEncoders> {
  public:
   static constexpr std::uint8_t kLeftNode = 1;
@@ -280,17 +280,6 @@ class SimWheelEncoders final : public PeriodicSimDevice<WheelEncoders> {
                                         static_cast<std::int32_t>(std::lround(v_left * ticks_per_m))}),
         co::encode(co::PositionVelocity{kRightNode, wrap(right_offset_, right_ticks),
                                         static_cast<std::int32_t>(std::lround(v_right * ticks_per_m))})};
-    if (index_ % static_cast<std::uint64_t>(std::max(1.0, options_.rate_hz)) == 0) {
-      // Once a second: both controllers' heartbeats must say operational.
-      for (const std::uint8_t node : {kLeftNode, kRightNode}) {
-        const auto beat = co::decode(co::encode(co::Heartbeat{node, co::NmtState::kOperational}));
-        const auto* msg = std::get_if<co::Message>(&beat);
-        const auto* hb = msg != nullptr ? std::get_if<co::Heartbeat>(msg) : nullptr;
-        if (hb == nullptr || hb->state != co::NmtState::kOperational) {
-          publisher_.core().noteError("wheel controller heartbeat missing or not operational");
-        }
-      }
-    }
     WheelEncoderSample& s = publisher_.draft();
     for (const hal::CanFrame& frame : frames) {
       const auto decoded = co::decode(frame);

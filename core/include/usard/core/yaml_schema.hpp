@@ -7,7 +7,9 @@
 // first. Used for the daemon config and the simulator's scenario files.
 
 #include <cmath>
+#include <fstream>
 #include <set>
+#include <sstream>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -230,5 +232,40 @@ class Section {
   bool valid_{true};
   std::set<std::string> consumed_;
 };
+
+/// Parses `text` and hands the root to `read(root, ctx)`; YAML syntax errors
+/// become issues too. Returns every issue found.
+template <typename Read>
+std::vector<Issue> parseDocument(const std::string& text, const std::string& file, Read&& read) {
+  Context ctx{file, {}};
+  try {
+    const YAML::Node root = YAML::Load(text);
+    read(root, ctx);
+  } catch (const YAML::ParserException& e) {
+    ctx.report(e.mark, "", "YAML syntax error: " + e.msg);
+  } catch (const YAML::Exception& e) {
+    ctx.report(e.mark, "", "cannot read YAML: " + e.msg);
+  }
+  return std::move(ctx.issues);
+}
+
+/// The whole file, or the issue saying why it could not be read; `what`
+/// names it in the message ("config file", "scenario file").
+inline bool readTextFile(const std::string& path, std::string_view what, std::string& text,
+                         std::vector<Issue>& issues) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    issues.push_back({path, 0, 0, "", fmt::format("cannot open the {}", what)});
+    return false;
+  }
+  std::ostringstream buffer;
+  buffer << in.rdbuf();
+  if (in.bad()) {
+    issues.push_back({path, 0, 0, "", fmt::format("cannot read the {}", what)});
+    return false;
+  }
+  text = buffer.str();
+  return true;
+}
 
 }  // namespace usard::schema
