@@ -176,8 +176,9 @@ Expected<std::unique_ptr<Daemon>> Daemon::create(const DaemonConfig& config) {
     const Duration horizon = config.mode == RunMode::kSimulated && config.simulation.duration_s > 0
                                  ? durationFromSeconds(config.simulation.duration_s + 1.0)
                                  : Duration(std::chrono::hours(1));
-    sim.world = std::make_shared<const hal::sim::SimWorld>(
-        hal::sim::SimWorld::fromScenario(*config.simulation.scenario_file, horizon));
+    auto world = hal::sim::SimWorld::fromScenario(*config.simulation.scenario_file, horizon);
+    if (!world) return fail(world.error());
+    sim.world = std::make_shared<const hal::sim::SimWorld>(std::move(*world));
     sim.faults = config.simulation.scenario_file->faults;
     sim.fault_horizon = horizon;
   } else {

@@ -1,7 +1,12 @@
 usard_add_library(hal_sim
   SOURCES
+    src/camera_models.cpp
+    src/laser_caster.cpp
+    src/renderer.cpp
     src/scenario.cpp
+    src/scene.cpp
+    src/sign_images.cpp
     src/sim_backends.cpp
     src/sim_world.cpp
   PUBLIC_DEPS usard::hal usard::yaml_schema
-  PRIVATE_DEPS usard_canopen_codec)
+  PRIVATE_DEPS usard_canopen_codec opencv_core opencv_imgcodecs)

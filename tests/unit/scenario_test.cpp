@@ -142,7 +142,7 @@ TEST(Scenario, SensorFaults) {
 TEST(ScenarioWorld, RaysHitTheRoomAndTheRobotDrivesTheLoop) {
   auto r = loadScenarioText(roomYaml(), "room.yaml");
   ASSERT_TRUE(r.has_value());
-  const SimWorld world = SimWorld::fromScenario(*r, std::chrono::seconds(120));
+  const SimWorld world = *SimWorld::fromScenario(*r, std::chrono::seconds(120));
   // From (1.2, 1.2): the south wall 1.2 m down, the west wall 1.2 m left,
   // and the desk's west face 1.2 m to the east along y = 2.4.
   EXPECT_NEAR(world.castRay({1.2, 1.2}, -std::numbers::pi / 2, 30), 1.2, 1e-9);

@@ -4,6 +4,27 @@
 #include <numbers>
 
 namespace usard::hal::sim {
+
+const std::vector<std::string_view>& hazmatClassNames() {
+  static const std::vector<std::string_view> names{"explosive",
+                                                   "flammable_gas",
+                                                   "non_flammable_gas",
+                                                   "inhalation_hazard",
+                                                   "flammable_liquid",
+                                                   "combustible",
+                                                   "flammable_solid",
+                                                   "spontaneously_combustible",
+                                                   "dangerous_when_wet",
+                                                   "oxidizer",
+                                                   "organic_peroxide",
+                                                   "poison",
+                                                   "radioactive",
+                                                   "corrosive",
+                                                   "oxygen",
+                                                   "miscellaneous"};
+  return names;
+}
+
 namespace {
 
 using schema::Range;
@@ -11,15 +32,50 @@ using schema::Section;
 
 constexpr Range kCoordinate{-1000, 1000, "m"};
 
-Material materialFrom(const std::string& s) {
-  if (s == "wood") return Material::kWood;
-  if (s == "tiles") return Material::kTiles;
-  if (s == "metal") return Material::kMetal;
-  if (s == "glass") return Material::kGlass;
-  return Material::kPlaster;
+const std::vector<std::string_view> kMaterials{"plaster", "wood",    "tiles",  "metal",
+                                               "glass",   "plywood", "carpet", "concrete"};
+constexpr Range kAngleDeg{-360, 360, "deg"};
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+template <typename Enum>
+Enum enumFrom(const std::string& s, const std::vector<std::string_view>& names) {
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    if (names[i] == s) return static_cast<Enum>(i);
+  }
+  return static_cast<Enum>(0);
 }
 
-const std::vector<std::string_view> kMaterials{"plaster", "wood", "tiles", "metal", "glass"};
+Material materialFrom(const std::string& s) {
+  return enumFrom<Material>(s, kMaterials);
+}
+
+/// `key`: a material name, checked against the list.
+void readMaterial(Section& sec, const char* key, Material& out) {
+  std::string name(kMaterials[static_cast<std::size_t>(out)]);
+  sec.string(key, name, kMaterials);
+  out = materialFrom(name);
+}
+
+void readColour(Section& sec, const char* key, Colour& out) {
+  double rgb[3] = {out.r * 255, out.g * 255, out.b * 255};
+  if (sec.numbers(key, rgb, 3, {0, 255, "(8-bit sRGB)"})) {
+    // Scenario files give sRGB as a paint chart would; the renderer works in linear light.
+    auto linear = [](double v) { return std::pow(v / 255.0, 2.2); };
+    out = {linear(rgb[0]), linear(rgb[1]), linear(rgb[2])};
+  }
+}
+
+double readAngle(Section& sec, const char* key, double default_rad, bool required = false) {
+  double deg = default_rad / kDeg;
+  sec.number(key, deg, kAngleDeg, required);
+  return normalizeAngle(deg * kDeg);
+}
+
+std::string resolveFile(const std::string& scenario_file, const std::string& name) {
+  if (name.empty() || name.front() == '/') return name;
+  const auto slash = scenario_file.rfind('/');
+  return slash == std::string::npos ? name : scenario_file.substr(0, slash + 1) + name;
+}
 
 /// Whether segments ab and cd cross or touch.
 bool segmentsCross(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c,
@@ -47,10 +103,28 @@ void readWorld(Section& world, Scenario& sc, schema::Context& ctx) {
     w.point("from", wall.from.x(), wall.from.y(), kCoordinate, true);
     w.point("to", wall.to.x(), wall.to.y(), kCoordinate, true);
     w.number("height_m", wall.height_m, {0.1, 20, "m"});
-    std::string material = "plaster";
-    w.string("material", material, kMaterials);
-    wall.material = materialFrom(material);
-    if ((wall.to - wall.from).norm() < 0.01) ctx.report(walls[i], w.path(), "wall is shorter than 1 cm");
+    readMaterial(w, "material", wall.material);
+    const double length = (wall.to - wall.from).norm();
+    if (length < 0.01) ctx.report(walls[i], w.path(), "wall is shorter than 1 cm");
+    for (std::size_t k = 0; const auto& node : w.sequence("openings")) {
+      Section o(ctx, node, fmt::format("{}.openings[{}]", w.path(), k++), w.mark());
+      Opening opening;
+      opening.height_m = std::min(2.0, wall.height_m);
+      o.number("at_m", opening.at_m, {0, 1000, "m"}, true);
+      o.number("width_m", opening.width_m, {0.3, 100, "m"});
+      o.number("height_m", opening.height_m, {0.5, 20, "m"});
+      if (opening.at_m + opening.width_m > length + 1e-9) {
+        ctx.report(node, o.path(),
+                   fmt::format("the opening ends at {:.2f} m, beyond the wall's length {:.2f} m",
+                               opening.at_m + opening.width_m, length));
+      }
+      if (opening.height_m > wall.height_m) opening.height_m = wall.height_m;
+      if (!wall.openings.empty() && opening.at_m < wall.openings.back().at_m + wall.openings.back().width_m) {
+        ctx.report(node, o.path(), "openings must be listed in order along the wall and must not overlap");
+      }
+      o.finish();
+      wall.openings.push_back(opening);
+    }
     w.finish();
     sc.walls.push_back(wall);
   }
@@ -61,14 +135,139 @@ void readWorld(Section& world, Scenario& sc, schema::Context& ctx) {
     f.point("min", item.min.x(), item.min.y(), kCoordinate, true);
     f.point("max", item.max.x(), item.max.y(), kCoordinate, true);
     f.number("height_m", item.height_m, {0.05, 5, "m"});
-    std::string material = "wood";
-    f.string("material", material, kMaterials);
-    item.material = materialFrom(material);
+    readMaterial(f, "material", item.material);
     if (!(item.min.array() < item.max.array()).all()) ctx.report(node, f.path(), "min must be below max in x and y");
     f.finish();
     sc.furniture.push_back(item);
   }
+  readMaterial(world, "floor", sc.floor);
+  Section ceiling = world.child("ceiling");
+  ceiling.number("height_m", sc.ceiling_height_m, {0.5, 20, "m"});
+  readMaterial(ceiling, "material", sc.ceiling);
+  ceiling.finish();
+  world.number("ambient_c", sc.ambient_c, {-30, 50, "°C"});
+  Section lighting = world.child("lighting");
+  lighting.number("default_level", sc.default_light, {0, 1.5, ""});
+  for (std::size_t i = 0; const auto& node : lighting.sequence("areas")) {
+    Section a(ctx, node, fmt::format("{}.areas[{}]", lighting.path(), i++), lighting.mark());
+    LightingArea area;
+    a.point("min", area.min.x(), area.min.y(), kCoordinate, true);
+    a.point("max", area.max.x(), area.max.y(), kCoordinate, true);
+    a.number("level", area.level, {0, 1.5, ""}, true);
+    if (!(area.min.array() < area.max.array()).all()) ctx.report(node, a.path(), "min must be below max in x and y");
+    a.finish();
+    sc.lighting.push_back(area);
+  }
+  lighting.finish();
   world.finish();
+}
+
+void readFigure(Section& f, Figure& fig, bool victim) {
+  static const std::vector<std::string_view> kPostures{"standing", "sitting", "lying"};
+  static const std::vector<std::string_view> kBuilds{"slim", "average", "heavy"};
+  static const std::vector<std::string_view> kTextures{"plain", "striped", "checked"};
+  f.string("id", fig.id);
+  f.point("position", fig.position.x(), fig.position.y(), kCoordinate, true);
+  fig.heading_rad = readAngle(f, "heading_deg", 0.0);
+  std::string posture = "standing", build = "average", texture = "plain";
+  f.string("posture", posture, kPostures);
+  fig.posture = enumFrom<Posture>(posture, kPostures);
+  f.number("height_m", fig.height_m, {0.9, 2.2, "m"});
+  f.string("build", build, kBuilds);
+  fig.build = enumFrom<Build>(build, kBuilds);
+  Section clothing = f.child("clothing");
+  readColour(clothing, "upper", fig.upper);
+  readColour(clothing, "lower", fig.lower);
+  clothing.string("texture", texture, kTextures);
+  fig.texture = enumFrom<ClothingTexture>(texture, kTextures);
+  clothing.finish();
+  readColour(f, "skin", fig.skin);
+  readColour(f, "hair", fig.hair);
+  if (victim) {
+    f.number("skin_c", fig.skin_c, {20, 42, "°C"});
+    f.number("clothing_c", fig.clothing_c, {15, 42, "°C"});
+  }
+  fig.heated = victim;
+  f.finish();
+}
+
+void readWallSign(Section& s, WallSign& sign, const std::string& scenario_file) {
+  s.string("id", sign.id);
+  s.point("position", sign.position.x(), sign.position.y(), kCoordinate, true);
+  s.number("height_m", sign.height_m, {0.05, 10, "m"});
+  sign.facing_rad = readAngle(s, "facing_deg", 0.0, true);
+  s.string("image", sign.image_file);
+  sign.image_file = resolveFile(scenario_file, sign.image_file);
+}
+
+void readObjects(Section& top, Scenario& sc, schema::Context& ctx) {
+  for (std::size_t i = 0; const auto& node : top.sequence("victims")) {
+    Section f(ctx, node, fmt::format("victims[{}]", i), top.mark());
+    Figure fig;
+    fig.id = fmt::format("victim{}", i + 1);
+    readFigure(f, fig, true);
+    sc.victims.push_back(fig);
+    ++i;
+  }
+  for (std::size_t i = 0; const auto& node : top.sequence("heat_sources")) {
+    static const std::vector<std::string_view> kKinds{"radiator", "computer", "monitor",
+                                                      "lamp",     "heater",   "coffee_machine"};
+    Section h(ctx, node, fmt::format("heat_sources[{}]", i), top.mark());
+    HeatSource src;
+    src.id = fmt::format("heat{}", i + 1);
+    h.string("id", src.id);
+    std::string kind;
+    h.string("kind", kind, kKinds, true);
+    src.kind = enumFrom<HeatSourceKind>(kind, kKinds);
+    h.point("position", src.position.x(), src.position.y(), kCoordinate, true);
+    h.number("elevation_m", src.elevation_m, {0, 5, "m"});
+    double size[3] = {src.size_m.x(), src.size_m.y(), src.size_m.z()};
+    h.numbers("size_m", size, 3, {0.02, 5, "m"}, true);
+    src.size_m = {size[0], size[1], size[2]};
+    src.heading_rad = readAngle(h, "heading_deg", 0.0);
+    h.number("surface_c", src.surface_c, {-20, 300, "°C"}, true);
+    h.finish();
+    sc.heat_sources.push_back(src);
+    ++i;
+  }
+  for (std::size_t i = 0; const auto& node : top.sequence("hazmat_signs")) {
+    Section h(ctx, node, fmt::format("hazmat_signs[{}]", i), top.mark());
+    HazmatSign sign;
+    sign.sign.id = fmt::format("hazmat{}", i + 1);
+    std::string cls;
+    h.string("class", cls, hazmatClassNames(), true);
+    sign.hazmat = enumFrom<HazmatClass>(cls, hazmatClassNames());
+    readWallSign(h, sign.sign, sc.source_file);
+    h.number("size_m", sign.sign.size_m, {0.05, 2, "m"});
+    h.finish();
+    sc.hazmat_signs.push_back(sign);
+    ++i;
+  }
+  Section decoys = top.child("visual_decoys");
+  for (std::size_t i = 0; const auto& node : decoys.sequence("posters")) {
+    Section p(ctx, node, fmt::format("visual_decoys.posters[{}]", i), top.mark());
+    WallSign poster;
+    poster.id = fmt::format("poster{}", i + 1);
+    poster.size_m = 0.6;
+    poster.aspect = 1.4;
+    readWallSign(p, poster, sc.source_file);
+    p.number("width_m", poster.size_m, {0.1, 5, "m"});
+    p.number("aspect", poster.aspect, {0.2, 5, "height/width"});
+    p.finish();
+    sc.posters.push_back(poster);
+    ++i;
+  }
+  for (std::size_t i = 0; const auto& node : decoys.sequence("mannequins")) {
+    Section f(ctx, node, fmt::format("visual_decoys.mannequins[{}]", i), top.mark());
+    Figure fig;
+    fig.id = fmt::format("mannequin{}", i + 1);
+    fig.skin = {0.75, 0.72, 0.68};
+    fig.hair = fig.skin;
+    readFigure(f, fig, false);
+    sc.mannequins.push_back(fig);
+    ++i;
+  }
+  decoys.finish();
 }
 
 void readRobot(Section& robot, Scenario& sc, schema::Context& ctx) {
@@ -106,6 +305,40 @@ void readRobot(Section& robot, Scenario& sc, schema::Context& ctx) {
   start.number("yaw_deg", yaw_deg, {-360, 360, "deg"});
   sc.robot.start.yaw = normalizeAngle(yaw_deg * std::numbers::pi / 180.0);
   start.finish();
+
+  Section base = robot.child("base");
+  RobotBase& b = sc.robot.base;
+  b.given = base.present();
+  base.number("wheel_radius_m", b.wheel_radius_m, {0.01, 1, "m"});
+  base.number("track_width_m", b.track_width_m, {0.05, 3, "m"});
+  base.integer("ticks_per_revolution", b.ticks_per_revolution, {1, 1e7, "ticks"});
+  base.number("slip", b.slip, {0, 0.5, ""});
+  double roughness_deg = b.floor_roughness_rad / kDeg;
+  base.number("floor_roughness_deg", roughness_deg, {0, 15, "deg"});
+  b.floor_roughness_rad = roughness_deg * kDeg;
+  base.finish();
+
+  Section mounts = robot.child("sensors");
+  const std::pair<const char*, SensorMount*> all[] = {{"laser", &sc.robot.laser},
+                                                      {"visual_camera", &sc.robot.visual_camera},
+                                                      {"thermal_camera", &sc.robot.thermal_camera}};
+  for (const auto& [name, mount] : all) {
+    Section m = mounts.child(name);
+    double xyz[3] = {mount->position.x(), mount->position.y(), mount->position.z()};
+    m.numbers("position", xyz, 3, {-5, 5, "m"});
+    mount->position = {xyz[0], xyz[1], xyz[2]};
+    mount->yaw_rad = readAngle(m, "yaw_deg", mount->yaw_rad);
+    if (std::string_view(name) != "laser") {
+      double pitch_deg = mount->pitch_rad / kDeg;
+      m.number("pitch_deg", pitch_deg, {-90, 90, "deg"});
+      mount->pitch_rad = pitch_deg * kDeg;
+      double hfov_deg = mount->hfov_rad / kDeg;
+      m.number("hfov_deg", hfov_deg, {10, 170, "deg"});
+      mount->hfov_rad = hfov_deg * kDeg;
+    }
+    m.finish();
+  }
+  mounts.finish();
   robot.finish();
 }
 
@@ -190,6 +423,7 @@ ScenarioResult loadScenarioText(const std::string& text, const std::string& file
       readRobot(robot, sc, ctx);
       Section sensors = top.child("sensors");
       readSensors(sensors, sc, ctx);
+      readObjects(top, sc, ctx);
       top.finish();
       if (ctx.issues.empty()) checkPathClearance(sc, root, ctx);
     }

@@ -1,6 +1,8 @@
 #include "usard/hal/sim/sim_backends.hpp"
 
 #include "usard/drivers/canopen/codec.hpp"
+#include "usard/hal/sim/camera_models.hpp"
+#include "usard/hal/sim/laser_caster.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -23,21 +25,6 @@ std::uint64_t deviceSeed(std::uint64_t run_seed, std::string_view device_id) noe
 }
 
 namespace {
-
-/// Cheap deterministic per-pixel noise for rendered images.
-class XorShift32 {
- public:
-  explicit XorShift32(std::uint32_t seed) : state_(seed == 0 ? 0x1234567U : seed) {}
-  std::uint32_t next() noexcept {
-    state_ ^= state_ << 13U;
-    state_ ^= state_ >> 17U;
-    state_ ^= state_ << 5U;
-    return state_;
-  }
-
- private:
-  std::uint32_t state_;
-};
 
 /// A device clock that starts at a random offset and runs a few ppm off, as
 /// real devices' clocks do; the device time the drivers will map back.
@@ -171,14 +158,17 @@ class PeriodicSimDevice : public Iface {
 class SimLaser final : public PeriodicSimDevice<LaserScanner> {
  public:
   SimLaser(const LaserOptions& o, Publisher& p, const SimContext& c)
-      : PeriodicSimDevice(o, p, c, "laser"), options_(o) {}
+      : PeriodicSimDevice(o, p, c, "laser"),
+        options_(o),
+        caster_(c.world->scene(), c.world->robot().laser.position.z()) {}
 
  protected:
   bool produce(TimePoint, TimePoint world_time) noexcept override {
-    constexpr double kMountForwardM = 0.2;  // laser ahead of the base centre
-    const RobotMotion m = context_.world->robotAt(world_time);
-    const Eigen::Vector2d origin(m.pose.x + kMountForwardM * std::cos(m.pose.yaw),
-                                 m.pose.y + kMountForwardM * std::sin(m.pose.yaw));
+    const SensorMount& mount = context_.world->robot().laser;
+    const Eigen::Isometry3d pose = context_.world->sensorPose(world_time, mount);
+    const Eigen::Vector2d origin = pose.translation().head<2>();
+    const double heading = context_.world->robotAt(world_time).pose.yaw + mount.yaw_rad;
+    caster_.prepare(origin, options_.range_max_m);
     LaserScan& scan = publisher_.draft();
     const int beams = std::min<int>(options_.beams, static_cast<int>(LaserScan::kMaxBeams));
     const double fov = options_.fov_deg * std::numbers::pi / 180.0;
@@ -190,19 +180,52 @@ class SimLaser final : public PeriodicSimDevice<LaserScanner> {
     scan.time_increment_s = static_cast<float>(toSeconds(period_) / (fov / (2.0 * std::numbers::pi)) / beams);
     scan.range_min_m = static_cast<float>(options_.range_min_m);
     scan.range_max_m = static_cast<float>(options_.range_max_m);
+    const auto& materials = context_.world->scene().materials();
     for (int i = 0; i < beams; ++i) {
-      const double angle = m.pose.yaw - fov / 2.0 + increment * i;
-      double r = context_.world->castRay(origin, angle, options_.range_max_m);
-      if (std::isfinite(r)) r += options_.range_noise_m * gauss_(rng_);
+      const double angle = heading - fov / 2.0 + increment * i;
+      // The beam has a footprint: two rays across it. Where they disagree the
+      // beam straddles an edge and the range comes out mixed.
+      const LaserHit a = caster_.cast(angle - increment / 4);
+      const LaserHit b = caster_.cast(angle + increment / 4);
+      LaserHit hit = a.range <= b.range ? a : b;
+      double r = hit.range;
+      const double near = std::min(a.range, b.range), far = std::max(a.range, b.range);
+      if (std::isfinite(near) && far - near > 0.05 + 0.01 * near) {
+        const double u = uniform_(rng_);
+        if (!std::isfinite(far)) {
+          r = u < 0.5 ? near : std::numeric_limits<double>::infinity();
+        } else if (u < 0.2) {
+          r = near + (far - near) * uniform_(rng_);  // a phantom point between the two
+        } else {
+          r = u < 0.7 ? near : far;
+          if (r == far) hit = a.range <= b.range ? b : a;
+        }
+      } else if (std::isfinite(far)) {
+        r = (a.range + b.range) / 2;
+      }
+      float intensity = 0;
+      if (std::isfinite(r)) {
+        // Dark surfaces return only at short range, and very dark ones often not at all.
+        const double reflectivity = materials[hit.material].laser_reflectivity;
+        const double reach = options_.range_max_m * std::min(1.0, std::sqrt(reflectivity / 0.5));
+        if (r > reach || (reflectivity < 0.1 && uniform_(rng_) < 0.5)) {
+          r = std::numeric_limits<double>::infinity();
+        } else {
+          r += options_.range_noise_m * gauss_(rng_);
+          intensity = static_cast<float>(4000.0 * reflectivity / (1.0 + r));
+        }
+      }
       const bool valid = std::isfinite(r) && r >= options_.range_min_m && r <= options_.range_max_m;
       scan.ranges[static_cast<std::size_t>(i)] = valid ? static_cast<float>(r) : std::numeric_limits<float>::infinity();
-      scan.intensities[static_cast<std::size_t>(i)] = valid ? static_cast<float>(1000.0 / (1.0 + r)) : 0.0F;
+      scan.intensities[static_cast<std::size_t>(i)] = valid ? intensity : 0.0F;
     }
     return true;
   }
 
  private:
   LaserOptions options_;
+  LaserCaster caster_;
+  std::uniform_real_distribution<double> uniform_{0.0, 1.0};
 };
 
 class SimImu final : public PeriodicSimDevice<Imu> {
@@ -212,9 +235,10 @@ class SimImu final : public PeriodicSimDevice<Imu> {
  protected:
   bool produce(TimePoint, TimePoint world_time) noexcept override {
     const RobotMotion m = context_.world->robotAt(world_time);
+    const double dt = toSeconds(period_);
     ImuSample& s = publisher_.draft();
-    const double roll = options_.attitude_noise_rad * gauss_(rng_);
-    const double pitch = options_.attitude_noise_rad * gauss_(rng_);
+    const double roll = m.roll_rad + options_.attitude_noise_rad * gauss_(rng_);
+    const double pitch = m.pitch_rad + options_.attitude_noise_rad * gauss_(rng_);
     const double yaw = m.pose.yaw + options_.attitude_noise_rad * gauss_(rng_);
     // ZYX Euler angles to a quaternion.
     const double cr = std::cos(roll / 2), sr = std::sin(roll / 2);
@@ -222,17 +246,33 @@ class SimImu final : public PeriodicSimDevice<Imu> {
     const double cy = std::cos(yaw / 2), sy = std::sin(yaw / 2);
     s.orientation_wxyz = {cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
                           cr * cp * sy - sr * sp * cy};
-    s.angular_velocity_rad_s = {options_.gyro_noise_rad_s * gauss_(rng_), options_.gyro_noise_rad_s * gauss_(rng_),
-                                m.yaw_rate_rad_s + options_.gyro_noise_rad_s * gauss_(rng_)};
+    // The gyro's bias wanders (a random walk), as MEMS gyros' do.
+    constexpr double kBiasWalk = 2e-4;  // rad/s per sqrt(s)
+    for (double& b : gyro_bias_) b += kBiasWalk * std::sqrt(dt) * gauss_(rng_);
+    s.angular_velocity_rad_s = {gyro_bias_[0] + options_.gyro_noise_rad_s * gauss_(rng_),
+                                gyro_bias_[1] + options_.gyro_noise_rad_s * gauss_(rng_),
+                                m.yaw_rate_rad_s + gyro_bias_[2] + options_.gyro_noise_rad_s * gauss_(rng_)};
+    // Specific force in the body frame: gravity tilted by roll and pitch, plus the base's accelerations.
+    const Eigen::Matrix3d body = (Eigen::AngleAxisd(m.pose.yaw, Eigen::Vector3d::UnitZ()) *
+                                  Eigen::AngleAxisd(m.pitch_rad, Eigen::Vector3d::UnitY()) *
+                                  Eigen::AngleAxisd(m.roll_rad, Eigen::Vector3d::UnitX()))
+                                     .toRotationMatrix();
     constexpr double kGravity = 9.80665;
-    s.linear_acceleration_m_s2 = {options_.accel_noise_m_s2 * gauss_(rng_),
-                                  m.speed_m_s * m.yaw_rate_rad_s + options_.accel_noise_m_s2 * gauss_(rng_),
-                                  kGravity + options_.accel_noise_m_s2 * gauss_(rng_)};
-    // Earth's field, magnetic north along world +y (ENU), seen in the body frame.
+    const double forward_accel = index_ == 0 ? 0.0 : (m.speed_m_s - last_speed_) / dt;
+    last_speed_ = m.speed_m_s;
+    const Eigen::Vector3d gravity = body.transpose() * Eigen::Vector3d(0, 0, kGravity);
+    s.linear_acceleration_m_s2 = {
+        gravity.x() + forward_accel + options_.accel_noise_m_s2 * gauss_(rng_),
+        gravity.y() + m.speed_m_s * m.yaw_rate_rad_s + options_.accel_noise_m_s2 * gauss_(rng_),
+        gravity.z() + options_.accel_noise_m_s2 * gauss_(rng_)};
+    // Earth's field (magnetic north along world +y, ENU) plus what metal nearby adds, seen in the body frame.
     constexpr double kNorthUt = 20.0, kDownUt = -42.0;
-    s.magnetic_field_ut = {kNorthUt * std::sin(m.pose.yaw) + options_.magnetic_noise_ut * gauss_(rng_),
-                           kNorthUt * std::cos(m.pose.yaw) + options_.magnetic_noise_ut * gauss_(rng_),
-                           kDownUt + options_.magnetic_noise_ut * gauss_(rng_)};
+    const Eigen::Vector2d disturbance = context_.world->scene().magneticDisturbance({m.pose.x, m.pose.y});
+    const Eigen::Vector3d field =
+        body.transpose() * Eigen::Vector3d(disturbance.x(), kNorthUt + disturbance.y(), kDownUt);
+    s.magnetic_field_ut = {field.x() + options_.magnetic_noise_ut * gauss_(rng_),
+                           field.y() + options_.magnetic_noise_ut * gauss_(rng_),
+                           field.z() + options_.magnetic_noise_ut * gauss_(rng_)};
     s.has_orientation = true;
     s.has_magnetic_field = true;
     return true;
@@ -240,6 +280,8 @@ class SimImu final : public PeriodicSimDevice<Imu> {
 
  private:
   ImuOptions options_;
+  std::array<double, 3> gyro_bias_{};
+  double last_speed_{0};
 };
 
 /// Two CANopen motor controllers (node 1 left, node 2 right) sending TPDO1
@@ -257,6 +299,14 @@ class SimWheelEncoders final : public PeriodicSimDevice<WheelEncoders> {
                                                     std::numeric_limits<std::int32_t>::max());
     left_offset_ = any(rng_);
     right_offset_ = any(rng_);
+    // The scenario's base is the truth; without one the config's calibration is.
+    const RobotBase& base = c.world->robot().base;
+    if (base.given) {
+      options_.wheel_radius_m = base.wheel_radius_m;
+      options_.track_width_m = base.track_width_m;
+      options_.ticks_per_revolution = base.ticks_per_revolution;
+      options_.slip_noise = base.slip;
+    }
   }
 
  protected:
@@ -347,40 +397,27 @@ class SimVisualCamera final : public SimCameraDevice<VisualCamera> {
   SimVisualCamera(const VisualCameraOptions& o, Publisher& p, const SimContext& c)
       : SimCameraDevice(o, p, c, "visual_camera"),
         options_(o),
-        noise_(static_cast<std::uint32_t>(deviceSeed(c.seed, o.id))) {}
+        renderer_(CameraIntrinsics::fromHorizontalFov(o.width, o.height, c.world->robot().visual_camera.hfov_rad)),
+        noise_seed_(deviceSeed(c.seed, o.id + "/pixels")) {}
 
  protected:
-  // A coarse stand-in rendering: wall and floor shades whose vertical stripes
-  // move with the robot's heading, plus pixel noise.
   bool produce(TimePoint, TimePoint world_time) noexcept override {
     std::byte* pixels = publisher_.beginFrame();
     if (pixels == nullptr) {
       publisher_.core().countDeviceDrops(1);
       return false;
     }
-    const RobotMotion m = context_.world->robotAt(world_time);
-    const int w = options_.width, h = options_.height;
-    const int shift = static_cast<int>(m.pose.yaw / (2.0 * std::numbers::pi) * 4.0 * w);
-    for (int y = 0; y < h; ++y) {
-      std::byte* row = pixels + static_cast<std::ptrdiff_t>(y) * w * 3;
-      const bool floor = y > h / 2;
-      for (int x = 0; x < w; ++x) {
-        const bool stripe = (((x + shift) / 40) & 1) != 0;
-        int base = floor ? 90 : (stripe ? 200 : 170);
-        base += static_cast<int>(noise_.next() & 15U) - 8;
-        const auto v = static_cast<std::uint8_t>(std::clamp(base, 0, 255));
-        row[3 * x + 0] = std::byte{v};
-        row[3 * x + 1] = std::byte{static_cast<std::uint8_t>(floor ? v : v - 10)};
-        row[3 * x + 2] = std::byte{static_cast<std::uint8_t>(floor ? v - 20 : v - 30)};
-      }
-    }
-    publisher_.draft().exposure_s = 1.0F / 60.0F;
+    const VisualFrame frame =
+        renderVisualFrame(*context_.world, renderer_, world_time, index_, noise_seed_,
+                          reinterpret_cast<std::uint8_t*>(pixels), static_cast<std::size_t>(options_.width) * 3);
+    publisher_.draft().exposure_s = frame.exposure_s;
     return true;
   }
 
  private:
   VisualCameraOptions options_;
-  XorShift32 noise_;
+  SceneRenderer renderer_;
+  std::uint64_t noise_seed_;
 };
 
 class SimThermalCamera final : public SimCameraDevice<ThermalCamera> {
@@ -388,30 +425,30 @@ class SimThermalCamera final : public SimCameraDevice<ThermalCamera> {
   SimThermalCamera(const ThermalCameraOptions& o, Publisher& p, const SimContext& c)
       : SimCameraDevice(o, p, c, "thermal_camera"),
         options_(o),
-        noise_(static_cast<std::uint32_t>(deviceSeed(c.seed, o.id))) {}
+        renderer_(CameraIntrinsics::fromHorizontalFov(o.width, o.height, c.world->robot().thermal_camera.hfov_rad),
+                  kThermalSupersample),
+        noise_seed_(deviceSeed(c.seed, o.id + "/pixels")),
+        column_offsets_(thermalColumnOffsets(deviceSeed(c.seed, o.id + "/columns"), o.width)) {}
 
  protected:
-  // Room temperature background (20 °C) with sensor noise, in centi-kelvin.
-  bool produce(TimePoint, TimePoint) noexcept override {
+  bool produce(TimePoint, TimePoint world_time) noexcept override {
     std::byte* pixels = publisher_.beginFrame();
     if (pixels == nullptr) {
       publisher_.core().countDeviceDrops(1);
       return false;
     }
-    const std::size_t n = static_cast<std::size_t>(options_.width) * static_cast<std::size_t>(options_.height);
-    const double noise_ck = options_.noise_celsius * 100.0;
-    for (std::size_t i = 0; i < n; ++i) {
-      const double u = static_cast<double>(noise_.next() & 0xFFFFU) / 65535.0 - 0.5;  // uniform, std 1/sqrt(12)
-      const auto ck = static_cast<std::uint16_t>(29315.0 + u * noise_ck * 3.464);
-      std::memcpy(pixels + 2 * i, &ck, sizeof ck);
-    }
+    renderThermalFrame(*context_.world, renderer_, world_time, period_, noise_seed_, options_.noise_celsius,
+                       column_offsets_, reinterpret_cast<std::uint16_t*>(pixels),
+                       static_cast<std::size_t>(options_.width));
     publisher_.draft().telemetry_frame_counter = static_cast<std::uint32_t>(index_);
     return true;
   }
 
  private:
   ThermalCameraOptions options_;
-  XorShift32 noise_;
+  SceneRenderer renderer_;
+  std::uint64_t noise_seed_;
+  std::vector<float> column_offsets_;
 };
 
 template <typename Concrete, typename Iface>

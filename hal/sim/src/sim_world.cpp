@@ -1,20 +1,36 @@
 #include "usard/hal/sim/sim_world.hpp"
 
-#include "usard/hal/sim/scenario.hpp"
-
 #include <cmath>
 #include <limits>
 #include <numbers>
 
 namespace usard::hal::sim {
 namespace {
-void addBox(std::vector<WallSegment>& out, double x0, double y0, double x1, double y1) {
-  const Eigen::Vector2d p00(x0, y0), p10(x1, y0), p11(x1, y1), p01(x0, y1);
-  out.push_back({p00, p10});
-  out.push_back({p10, p11});
-  out.push_back({p11, p01});
-  out.push_back({p01, p00});
+
+Wall wall(double x0, double y0, double x1, double y1, Material m = Material::kPlaster) {
+  Wall w;
+  w.from = {x0, y0};
+  w.to = {x1, y1};
+  w.material = m;
+  return w;
 }
+
+Furniture box(const char* kind, double x0, double y0, double x1, double y1, double h, Material m) {
+  Furniture f;
+  f.kind = kind;
+  f.min = {x0, y0};
+  f.max = {x1, y1};
+  f.height_m = h;
+  f.material = m;
+  return f;
+}
+
+/// A smooth floor slope field [rad] with the given amplitude, the same for every run.
+Eigen::Vector2d floorSlope(double x, double y, double amplitude) {
+  return amplitude * Eigen::Vector2d(0.6 * std::sin(1.9 * x + 0.4) + 0.4 * std::sin(3.7 * y + 1.3),
+                                     0.6 * std::sin(2.3 * y + 2.1) + 0.4 * std::sin(4.1 * x + 0.2));
+}
+
 }  // namespace
 
 std::vector<std::string> knownScenarios() {
@@ -22,12 +38,16 @@ std::vector<std::string> knownScenarios() {
 }
 
 SimWorld SimWorld::circleRoom() {
+  Scenario sc;
+  sc.name = "builtin:circle-room";
+  sc.walls = {wall(0, 0, 10, 0), wall(10, 0, 10, 8), wall(10, 8, 0, 8), wall(0, 8, 0, 0)};
+  sc.furniture = {box("desk", 1.2, 1.0, 2.6, 1.8, 0.75, Material::kWood),
+                  box("cabinet", 7.8, 6.2, 9.4, 7.6, 1.9, Material::kMetal),
+                  box("pillar", 8.5, 1.0, 8.9, 1.4, 2.5, Material::kConcrete)};
   SimWorld w;
-  w.name_ = "builtin:circle-room";
-  addBox(w.segments_, 0.0, 0.0, 10.0, 8.0);  // the room
-  addBox(w.segments_, 1.2, 1.0, 2.6, 1.8);   // a desk
-  addBox(w.segments_, 7.8, 6.2, 9.4, 7.6);   // a cabinet
-  addBox(w.segments_, 8.5, 1.0, 8.9, 1.4);   // a pillar
+  w.name_ = sc.name;
+  w.scene_ = std::make_shared<const Scene>(std::move(*Scene::build(sc)));  // no image files: cannot fail
+  w.robot_ = sc.robot;
   w.circle_centre_ = Eigen::Vector2d(5.0, 4.0);
   w.circle_radius_m_ = 2.0;
   w.speed_m_s_ = 0.4;
@@ -41,11 +61,14 @@ Expected<SimWorld> SimWorld::fromScenarioName(const std::string& name) {
   return fail(Error::config("unknown scenario '" + name + "' (known: " + known + ")"));
 }
 
-SimWorld SimWorld::fromScenario(const Scenario& scenario, Duration horizon) {
+Expected<SimWorld> SimWorld::fromScenario(const Scenario& scenario, Duration horizon) {
+  auto scene = Scene::build(scenario);
+  if (!scene) return fail(scene.error());
   SimWorld w;
   w.name_ = scenario.name;
-  for (const auto& wall : scenario.walls) w.segments_.push_back({wall.from, wall.to});
-  for (const auto& f : scenario.furniture) addBox(w.segments_, f.min.x(), f.min.y(), f.max.x(), f.max.y());
+  w.seed_ = scenario.seed;
+  w.scene_ = std::make_shared<const Scene>(std::move(*scene));
+  w.robot_ = scenario.robot;
   const WaypointPath path(scenario.robot.waypoints, scenario.robot.closed);
   w.motion_ =
       simulatePathFollowing(path, scenario.robot.start, scenario.robot.limits, std::chrono::milliseconds(10), horizon);
@@ -53,34 +76,44 @@ SimWorld SimWorld::fromScenario(const Scenario& scenario, Duration horizon) {
 }
 
 RobotMotion SimWorld::robotAt(TimePoint t) const noexcept {
+  RobotMotion m;
   if (!motion_.empty()) {
     const MotionSample s = interpolateMotion(motion_, t);
-    return {s.pose, s.speed_m_s, s.yaw_rate_rad_s};
+    m = {s.pose, s.speed_m_s, s.yaw_rate_rad_s, 0, 0};
+  } else {
+    const double omega = speed_m_s_ / circle_radius_m_;
+    const double phase = omega * toSeconds(t);
+    m.pose.x = circle_centre_.x() + circle_radius_m_ * std::cos(phase);
+    m.pose.y = circle_centre_.y() + circle_radius_m_ * std::sin(phase);
+    m.pose.yaw = normalizeAngle(phase + std::numbers::pi / 2.0);  // counter-clockwise, tangent to the circle
+    m.speed_m_s = speed_m_s_;
+    m.yaw_rate_rad_s = omega;
   }
-  const double omega = speed_m_s_ / circle_radius_m_;
-  const double phase = omega * toSeconds(t);
-  RobotMotion m;
-  m.pose.x = circle_centre_.x() + circle_radius_m_ * std::cos(phase);
-  m.pose.y = circle_centre_.y() + circle_radius_m_ * std::sin(phase);
-  m.pose.yaw = normalizeAngle(phase + std::numbers::pi / 2.0);  // counter-clockwise, tangent to the circle
-  m.speed_m_s = speed_m_s_;
-  m.yaw_rate_rad_s = omega;
+  if (robot_.base.floor_roughness_rad > 0) {
+    const Eigen::Vector2d slope = floorSlope(m.pose.x, m.pose.y, robot_.base.floor_roughness_rad);
+    const Eigen::Vector2d fwd(std::cos(m.pose.yaw), std::sin(m.pose.yaw)), left(-fwd.y(), fwd.x());
+    m.pitch_rad = -slope.dot(fwd);
+    m.roll_rad = slope.dot(left);
+  }
   return m;
 }
 
+Eigen::Isometry3d SimWorld::sensorPose(TimePoint t, const SensorMount& mount) const noexcept {
+  const RobotMotion m = robotAt(t);
+  Eigen::Isometry3d base = Eigen::Isometry3d::Identity();
+  base.translate(Eigen::Vector3d(m.pose.x, m.pose.y, 0));
+  base.rotate(Eigen::AngleAxisd(m.pose.yaw, Eigen::Vector3d::UnitZ()) *
+              Eigen::AngleAxisd(m.pitch_rad, Eigen::Vector3d::UnitY()) *
+              Eigen::AngleAxisd(m.roll_rad, Eigen::Vector3d::UnitX()));
+  Eigen::Isometry3d sensor = Eigen::Isometry3d::Identity();
+  sensor.translate(mount.position);
+  sensor.rotate(Eigen::AngleAxisd(mount.yaw_rad, Eigen::Vector3d::UnitZ()) *
+                Eigen::AngleAxisd(mount.pitch_rad, Eigen::Vector3d::UnitY()));
+  return base * sensor;
+}
+
 double SimWorld::castRay(const Eigen::Vector2d& origin, double angle_rad, double max_range) const noexcept {
-  const Eigen::Vector2d dir(std::cos(angle_rad), std::sin(angle_rad));
-  double best = std::numeric_limits<double>::infinity();
-  for (const auto& s : segments_) {
-    const Eigen::Vector2d e = s.b - s.a;
-    const double denom = dir.x() * e.y() - dir.y() * e.x();
-    if (std::fabs(denom) < 1e-12) continue;  // parallel
-    const Eigen::Vector2d d = s.a - origin;
-    const double t = (d.x() * e.y() - d.y() * e.x()) / denom;      // along the ray
-    const double u = (d.x() * dir.y() - d.y() * dir.x()) / denom;  // along the segment
-    if (t > 0.0 && u >= 0.0 && u <= 1.0 && t < best) best = t;
-  }
-  return best <= max_range ? best : std::numeric_limits<double>::infinity();
+  return scene_->castLaserRay(origin, robot_.laser.position.z(), angle_rad, max_range).range;
 }
 
 }  // namespace usard::hal::sim

@@ -172,6 +172,31 @@ class Section {
     return readPoint(ctx_, v, full(key), x, y, range);
   }
 
+  /// A fixed-length list of numbers under `key`, e.g. [x, y, z] or [r, g, b].
+  bool numbers(const char* key, double* out, std::size_t count, Range range, bool required = false) {
+    const YAML::Node v = take(key, required);
+    if (!v.IsDefined()) return false;
+    std::vector<double> values;
+    bool ok = v.IsSequence() && v.size() == count;
+    for (std::size_t i = 0; ok && i < count; ++i) {
+      double x = 0;
+      ok = v[i].IsScalar() && YAML::convert<double>::decode(v[i], x) && std::isfinite(x);
+      values.push_back(x);
+    }
+    if (!ok) {
+      ctx_.report(v, full(key), fmt::format("expected a list of {} numbers", count));
+      return false;
+    }
+    for (const double x : values) {
+      if (x < range.min || x > range.max) {
+        ctx_.report(v, full(key), fmt::format("{} is out of range {}", x, describe(range)));
+        return false;
+      }
+    }
+    for (std::size_t i = 0; i < count; ++i) out[i] = values[i];
+    return true;
+  }
+
   /// Reads [x, y] from `v` (for lists of points).
   static bool readPoint(Context& ctx, const YAML::Node& v, const std::string& key, double& x, double& y, Range range) {
     double px = 0, py = 0;

@@ -1,39 +1,37 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include "usard/core/error.hpp"
 #include "usard/core/pose.hpp"
 #include "usard/core/pure_pursuit.hpp"
 #include "usard/core/time.hpp"
+#include "usard/hal/sim/scenario.hpp"
+#include "usard/hal/sim/scene.hpp"
 
 namespace usard::hal::sim {
-
-struct Scenario;
-
-/// A wall or furniture edge, for ray casting.
-struct WallSegment {
-  Eigen::Vector2d a;
-  Eigen::Vector2d b;
-};
 
 /// The robot's ground-truth motion at one instant.
 struct RobotMotion {
   Pose2D pose;          ///< base frame in the world
   double speed_m_s{0};  ///< forward
   double yaw_rate_rad_s{0};
+  double roll_rad{0};   ///< from the floor's roughness
+  double pitch_rad{0};  ///< positive: nose down
 };
 
-/// The ground truth every simulated device samples: geometry and the robot's
-/// path, as pure functions of time. Read-only once built, so all device
-/// threads share one instance without locks.
+/// The ground truth every simulated device samples: the scene and the
+/// robot's path, as pure functions of time. Read-only once built, so all
+/// device threads share one instance without locks.
 class SimWorld {
  public:
-  /// The built-in scenario: a 10 m x 8 m room with two pieces of furniture,
+  /// The built-in scenario: a 10 m x 8 m room with three pieces of furniture,
   /// the robot driving a 2 m circle at 0.4 m/s.
   static SimWorld circleRoom();
 
@@ -43,21 +41,30 @@ class SimWorld {
   /// Builds the world a scenario file describes. The robot's path is driven
   /// once, here, by the pure-pursuit controller, for `horizon` of simulated
   /// time (it stands still after that), so every device thread reads the same
-  /// ground truth.
-  static SimWorld fromScenario(const Scenario& scenario, Duration horizon);
+  /// ground truth. Fails when an image the scenario names cannot be read.
+  static Expected<SimWorld> fromScenario(const Scenario& scenario, Duration horizon);
 
   RobotMotion robotAt(TimePoint t) const noexcept;
 
-  /// Distance from `origin` along `angle_rad` (world frame) to the nearest
-  /// segment, or +inf beyond `max_range`.
+  /// A sensor's frame (x forward, y left, z up) in the world at time t.
+  Eigen::Isometry3d sensorPose(TimePoint t, const SensorMount& mount) const noexcept;
+
+  /// Distance from `origin` along `angle_rad` (world frame) at the laser's
+  /// height to the nearest opaque surface, or +inf beyond `max_range`.
   double castRay(const Eigen::Vector2d& origin, double angle_rad, double max_range) const noexcept;
 
-  const std::vector<WallSegment>& segments() const noexcept { return segments_; }
+  const Scene& scene() const noexcept { return *scene_; }
+  const RobotPlan& robot() const noexcept { return robot_; }
   const std::string& name() const noexcept { return name_; }
+  std::uint64_t scenarioSeed() const noexcept { return seed_; }
+  /// The true trajectory the path follower drove (empty for the analytic circle).
+  const std::vector<MotionSample>& motion() const noexcept { return motion_; }
 
  private:
   std::string name_;
-  std::vector<WallSegment> segments_;
+  std::uint64_t seed_{0};
+  std::shared_ptr<const Scene> scene_;
+  RobotPlan robot_;
   std::vector<MotionSample> motion_;  ///< empty: the analytic circle below
   Eigen::Vector2d circle_centre_{0, 0};
   double circle_radius_m_{1.0};
