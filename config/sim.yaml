@@ -5,10 +5,10 @@ mode: sim
 log_level: info
 
 simulation:
-  scenario: builtin:circle-room
+  scenario: scenarios/office-loop.yaml   # relative to this file; or builtin:circle-room
   seed: 42
   speed: 1.0             # 1 = real time, 0 = as fast as possible (still deterministic)
-  duration_s: 30         # simulated mission length; 0 = run until stopped
+  duration_s: 225        # simulated mission length (the loop takes about 215 s); 0 = run until stopped
   at_mission_end: exit   # exit | keep-running (serve status until Ctrl-C)
 
 outputs:

@@ -87,6 +87,10 @@ std::vector<MotionSample> simulatePathFollowing(const WaypointPath& path, const 
     v += std::clamp(v_target - v, -max_dv, max_dv);
     double omega = std::clamp(v * curvature, -params.max_yaw_rate_rad_s, params.max_yaw_rate_rad_s);
     if (turn_in_place && v < 1e-3) omega = std::copysign(params.max_yaw_rate_rad_s, lateral);
+    if (remaining <= kArrived && std::fabs(v) < 1e-9) {  // done, and standing still
+      out.push_back({t, pose, 0.0, 0.0});
+      break;
+    }
     out.push_back({t, pose, v, omega});
     // Exact unicycle integration over the step.
     if (std::fabs(omega) > 1e-12) {

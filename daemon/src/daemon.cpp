@@ -23,6 +23,7 @@
 #include "usard/hal/backend_registry.hpp"
 #include "usard/hal/clock.hpp"
 #include "usard/hal/sim/sim_backends.hpp"
+#include "usard/hal/sim/truth.hpp"
 
 #ifndef USARD_VERSION
 #define USARD_VERSION "unknown"
@@ -84,6 +85,9 @@ struct DeviceEntry {
 };
 
 struct Daemon::Parts {
+  std::shared_ptr<const hal::sim::SimWorld> sim_world;  ///< the ground truth of a simulated run
+  Duration truth_horizon{};
+
   explicit Parts(const DaemonConfig& c)
       : config(c),
         output_dir(resolveOutputDirectory(c)),
@@ -189,6 +193,11 @@ Expected<std::unique_ptr<Daemon>> Daemon::create(const DaemonConfig& config) {
   sim.seed = config.simulation.seed;
   if (config.mode == RunMode::kSimulated && config.simulation.duration_s > 0) {
     sim.mission_end = TimePoint{} + durationFromSeconds(config.simulation.duration_s);
+  }
+  if (config.mode == RunMode::kSimulated) {
+    p.sim_world = sim.world;
+    p.truth_horizon = config.simulation.duration_s > 0 ? durationFromSeconds(config.simulation.duration_s)
+                                                       : Duration(std::chrono::hours(1));
   }
   hal::sim::registerSimBackends(p.registry, sim);
   drivers::registerDriverBackends(p.registry);
@@ -472,6 +481,16 @@ Expected<std::vector<std::string>> Daemon::saveOutputs() {
   if (ok) ok = put("victims.json", victimsJson().dump(2) + "\n");
   if (ok) ok = put("hazmats.json", hazmatsJson().dump(2) + "\n");
   if (ok) ok = put("status.json", status.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n");
+  if (ok && p.sim_world) {
+    // The truth up to now (the whole mission once it is over).
+    const Duration until = std::min(p.truth_horizon, p.clock->now().time_since_epoch());
+    const hal::sim::TruthCameras cameras{
+        hal::sim::CameraIntrinsics::fromHorizontalFov(p.config.visual_camera.width, p.config.visual_camera.height,
+                                                      p.sim_world->robot().visual_camera.hfov_rad),
+        hal::sim::CameraIntrinsics::fromHorizontalFov(p.config.thermal_camera.width, p.config.thermal_camera.height,
+                                                      p.sim_world->robot().thermal_camera.hfov_rad)};
+    ok = put("truth.json", hal::sim::truthDocument(*p.sim_world, cameras, until).dump(1) + "\n");
+  }
   std::lock_guard note(p.note_mutex);
   if (!ok) {
     p.last_save_error = ok.error().message;

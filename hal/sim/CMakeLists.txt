@@ -6,7 +6,11 @@ usard_add_library(hal_sim
     src/scenario.cpp
     src/scene.cpp
     src/sign_images.cpp
+    src/truth.cpp
     src/sim_backends.cpp
     src/sim_world.cpp
-  PUBLIC_DEPS usard::hal usard::yaml_schema
+  PUBLIC_DEPS usard::hal usard::yaml_schema nlohmann_json::nlohmann_json
   PRIVATE_DEPS usard_canopen_codec opencv_core opencv_imgcodecs)
+
+# The renderer's per-pixel loops: errno-free sqrt/floor lets them inline.
+set_source_files_properties(src/renderer.cpp PROPERTIES COMPILE_OPTIONS "-O3;-fno-math-errno")

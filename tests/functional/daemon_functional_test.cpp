@@ -27,6 +27,17 @@ std::string slurp(const std::string& path) {
   return s.str();
 }
 
+/// config/sim.yaml with its scenario path made absolute, for copies elsewhere.
+std::string simYamlText() {
+  std::string text = slurp(std::string(USARD_SOURCE_DIR) + "/config/sim.yaml");
+  const std::string from = "scenario: scenarios/";
+  const auto pos = text.find(from);
+  if (pos != std::string::npos) {
+    text.replace(pos, from.size(), "scenario: " + std::string(USARD_SOURCE_DIR) + "/config/scenarios/");
+  }
+  return text;
+}
+
 /// Checks the stream health the issue asks for: every device within 10% of
 /// its configured rate, nothing lost to a full queue.
 void expectHealthyStreams(const nlohmann::json& status) {
@@ -184,7 +195,7 @@ TEST(DaemonFunctional, SameSeedSameResultsAsFastAsPossible) {
 TEST(DaemonFunctional, BadConfigExits78NamingKeyAndLine) {
   TempDir dir;
   const std::string bad = dir.path() + "/bad.yaml";
-  std::string text = slurp(std::string(USARD_SOURCE_DIR) + "/config/sim.yaml");
+  std::string text = simYamlText();
   const auto pos = text.find("rate_hz: 40");
   ASSERT_NE(pos, std::string::npos);
   text.replace(pos, 11, "rate_hz: 400");
@@ -217,9 +228,9 @@ TEST(DaemonFunctional, ABackendMissingFromTheBuildIsAConfigError) {
 TEST(DaemonFunctional, RealModeRunsSimulatedDevicesOnTheMonotonicClock) {
   // A bench run: mode real, here with every device simulated.
   TempDir dir;
-  std::string text = slurp(std::string(USARD_SOURCE_DIR) + "/config/sim.yaml");
+  std::string text = simYamlText();
   for (const auto& [from, to] : std::vector<std::pair<std::string, std::string>>{
-           {"mode: sim", "mode: real"}, {"speed: 1.0", "speed: 1"}, {"duration_s: 30", "duration_s: 0"}}) {
+           {"mode: sim", "mode: real"}, {"speed: 1.0", "speed: 1"}, {"duration_s: 225", "duration_s: 0"}}) {
     const auto pos = text.find(from);
     ASSERT_NE(pos, std::string::npos) << from;
     text.replace(pos, from.size(), to);

@@ -51,7 +51,8 @@ int lineOf(const std::string& text, const std::string& prefix) {
 }
 
 std::vector<ConfigIssue> issuesOf(const std::string& text) {
-  auto r = loadConfigText(text, "test.yaml");
+  // Named as if in config/, so the scenario path in sim.yaml resolves.
+  auto r = loadConfigText(text, std::string(USARD_SOURCE_DIR) + "/config/test.yaml");
   EXPECT_FALSE(r.has_value()) << "expected the config to be rejected";
   return r ? std::vector<ConfigIssue>{} : r.error();
 }
@@ -71,7 +72,7 @@ TEST(Config, EveryShippedConfigLoads) {
 }
 
 TEST(Config, SimYamlHasTheDefaultRates) {
-  auto r = loadConfigText(simYaml(), "sim.yaml");
+  auto r = loadConfigText(simYaml(), std::string(USARD_SOURCE_DIR) + "/config/sim.yaml");
   ASSERT_TRUE(r.has_value());
   EXPECT_EQ(r->mode, RunMode::kSimulated);
   EXPECT_EQ(r->laser.rate_hz, 40);
@@ -89,7 +90,9 @@ TEST(Config, UnknownKeyIsNamedWithItsLine) {
   EXPECT_EQ(issues[0].line, lineOf(text, "beamz:"));
   EXPECT_NE(issues[0].message.find("unknown key"), std::string::npos);
   EXPECT_NE(issues[0].message.find("beams"), std::string::npos) << "lists the allowed keys";
-  EXPECT_EQ(issues[0].format().rfind("test.yaml:" + std::to_string(issues[0].line) + ":", 0), 0U);
+  EXPECT_EQ(issues[0].format().rfind(
+                std::string(USARD_SOURCE_DIR) + "/config/test.yaml:" + std::to_string(issues[0].line) + ":", 0),
+            0U);
 }
 
 TEST(Config, WrongTypeIsAnError) {

@@ -1,6 +1,7 @@
 #include "usard/hal/sim/renderer.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 
@@ -21,21 +22,77 @@ inline std::uint32_t hash2(std::int32_t x, std::int32_t y) noexcept {
 inline float hashUnit(std::int32_t x, std::int32_t y) noexcept {
   return static_cast<float>(hash2(x, y) >> 8U) * (1.0F / 16777216.0F);
 }
+// Without SSE4.1 (the x86-64 baseline) std::floor is slow; truncation and a fix-up is not.
 inline std::int32_t floorInt(float v) noexcept {
-  return static_cast<std::int32_t>(std::floor(v));
+  const auto i = static_cast<std::int32_t>(v);
+  return i - static_cast<std::int32_t>(v < static_cast<float>(i));
 }
 inline float fract(float v) noexcept {
-  return v - std::floor(v);
+  return v - static_cast<float>(floorInt(v));
 }
 
-/// Smooth value noise in [0, 1].
+/// Smooth value noise in [0, 1] with one lattice cell per unit, from a
+/// precomputed tile (16 x 16 cells, 16 texels per cell) so a texture lookup
+/// is one load. It repeats every 16 units.
+class NoiseTile {
+ public:
+  static constexpr int kCells = 16, kTexelsPerCell = 16, kSize = kCells * kTexelsPerCell;
+  NoiseTile() : texels_(static_cast<std::size_t>(kSize * kSize)) {
+    for (int y = 0; y < kSize; ++y) {
+      for (int x = 0; x < kSize; ++x) {
+        const int cx = x / kTexelsPerCell, cy = y / kTexelsPerCell;
+        float fx = static_cast<float>(x % kTexelsPerCell) / kTexelsPerCell;
+        float fy = static_cast<float>(y % kTexelsPerCell) / kTexelsPerCell;
+        fx = fx * fx * (3 - 2 * fx);
+        fy = fy * fy * (3 - 2 * fy);
+        auto at = [](int i, int j) { return hashUnit(i % kCells, j % kCells); };
+        const float a = at(cx, cy), b = at(cx + 1, cy), c = at(cx, cy + 1), d = at(cx + 1, cy + 1);
+        texels_[static_cast<std::size_t>(y * kSize + x)] =
+            (a + (b - a) * fx) + ((c + (d - c) * fx) - (a + (b - a) * fx)) * fy;
+      }
+    }
+  }
+  float operator()(float x, float y) const noexcept {
+    const auto ix = static_cast<std::uint32_t>(floorInt(x * kTexelsPerCell)) & (kSize - 1);
+    const auto iy = static_cast<std::uint32_t>(floorInt(y * kTexelsPerCell)) & (kSize - 1);
+    return texels_[iy * kSize + ix];
+  }
+
+ private:
+  std::vector<float> texels_;
+};
+
+const NoiseTile& noiseTile() {
+  static const NoiseTile tile;
+  return tile;
+}
+
 inline float valueNoise(float x, float y) noexcept {
-  const std::int32_t ix = floorInt(x), iy = floorInt(y);
-  float fx = x - static_cast<float>(ix), fy = y - static_cast<float>(iy);
-  fx = fx * fx * (3 - 2 * fx);
-  fy = fy * fy * (3 - 2 * fy);
-  const float a = hashUnit(ix, iy), b = hashUnit(ix + 1, iy), c = hashUnit(ix, iy + 1), d = hashUnit(ix + 1, iy + 1);
-  return (a + (b - a) * fx) + ((c + (d - c) * fx) - (a + (b - a) * fx)) * fy;
+  return noiseTile()(x, y);
+}
+
+/// Linear light in [0, 1] to 8-bit (gamma 2), by table.
+class GammaTable {
+ public:
+  static constexpr int kSteps = 2048;
+  GammaTable() {
+    for (int i = 0; i <= kSteps; ++i) {
+      table_[static_cast<std::size_t>(i)] =
+          static_cast<std::uint8_t>(std::sqrt(static_cast<float>(i) / kSteps) * 255.0F + 0.5F);
+    }
+  }
+  std::uint8_t operator()(float v) const noexcept {
+    const int i = static_cast<int>(std::clamp(v, 0.0F, 1.0F) * kSteps + 0.5F);
+    return table_[static_cast<std::size_t>(i)];
+  }
+
+ private:
+  std::array<std::uint8_t, kSteps + 1> table_{};
+};
+
+const GammaTable& gammaTable() {
+  static const GammaTable table;
+  return table;
 }
 
 inline LinearRgb mix(const LinearRgb& a, const LinearRgb& b, float t) noexcept {
@@ -46,12 +103,12 @@ inline LinearRgb scale(const LinearRgb& a, float k) noexcept {
 }
 
 /// The surface colour at texture coordinates (s, t).
-LinearRgb albedoAt(const Scene& scene, const SurfaceMaterial& m, float s, float t) noexcept {
+[[gnu::always_inline]] inline LinearRgb albedoAt(const Scene& scene, const SurfaceMaterial& m, float s,
+                                                 float t) noexcept {
   switch (m.texture) {
     case SurfaceTexture::kPlain: return m.albedo;
     case SurfaceTexture::kPlaster:
-      return scale(m.albedo,
-                   0.9F + 0.08F * valueNoise(s * 5, t * 5) + 0.04F * hashUnit(floorInt(s * 300), floorInt(t * 300)));
+      return scale(m.albedo, 0.9F + 0.08F * valueNoise(s * 5, t * 5) + 0.05F * valueNoise(s * 90, t * 90));
     case SurfaceTexture::kWood:
     case SurfaceTexture::kPlywood: {
       const float grain = fract(s / m.texture_scale_m + 2.5F * valueNoise(s * 0.8F, t * 9.0F));
@@ -64,7 +121,7 @@ LinearRgb albedoAt(const Scene& scene, const SurfaceMaterial& m, float s, float 
       const float u = s / m.texture_scale_m, v = t / m.texture_scale_m;
       if (fract(u) < 0.03F || fract(v) < 0.03F) return m.albedo2;
       const float tile = 0.92F + 0.12F * hashUnit(floorInt(u), floorInt(v));
-      return scale(m.albedo, tile * (0.94F + 0.08F * hashUnit(floorInt(s * 120), floorInt(t * 120))));
+      return scale(m.albedo, tile * (0.94F + 0.1F * valueNoise(s * 40, t * 40)));
     }
     case SurfaceTexture::kMetal: return scale(m.albedo, 0.85F + 0.2F * hashUnit(floorInt(t * 400), 7));
     case SurfaceTexture::kGlass: {
@@ -72,7 +129,7 @@ LinearRgb albedoAt(const Scene& scene, const SurfaceMaterial& m, float s, float 
       if (fract((s + 0.6F * t) * 0.5F) < 0.08F) c = scale(c, 1.8F);
       return c;
     }
-    case SurfaceTexture::kCarpet: return scale(m.albedo, 0.75F + 0.5F * hashUnit(floorInt(s * 150), floorInt(t * 150)));
+    case SurfaceTexture::kCarpet: return scale(m.albedo, 0.75F + 0.5F * valueNoise(s * 120, t * 120));
     case SurfaceTexture::kConcrete:
       return scale(m.albedo,
                    0.8F + 0.25F * valueNoise(s * 3, t * 3) + 0.1F * hashUnit(floorInt(s * 200), floorInt(t * 200)));
@@ -111,8 +168,9 @@ struct SurfacePoint {
   float facing{1};  ///< cosine between the normal and the view ray
 };
 
-inline bool surfaceAt(const Scene& scene, std::uint32_t prim, float depth, const Eigen::Vector3f& ray_world,
-                      const Eigen::Vector3f& camera, SurfacePoint& out) noexcept {
+[[gnu::always_inline]] inline bool surfaceAt(const Scene& scene, std::uint32_t prim, float depth,
+                                             const Eigen::Vector3f& ray_world, const Eigen::Vector3f& camera,
+                                             SurfacePoint& out) noexcept {
   if (prim == SceneRenderer::kNoPrimitive) return false;
   out.world = camera + ray_world * depth;
   const auto& polygons = scene.polygons();
@@ -312,12 +370,13 @@ void SceneRenderer::shadeVisual(const Scene& scene, const VisualFrameSettings& s
   const CameraIntrinsics& k = render_;
   const int w = k.width, h = k.height;
   const Eigen::Matrix3f& R = pose_.world_from_camera;
+  const Eigen::Vector3f ray_dx = R.col(0) / k.fx;
   for (int y = 0; y < h; ++y) {
     const float yn = (static_cast<float>(y) + 0.5F - k.cy) / k.fy;
-    for (int x = 0; x < w; ++x) {
+    Eigen::Vector3f ray = R * Eigen::Vector3f((0.5F - k.cx) / k.fx, yn, 1.0F);
+    for (int x = 0; x < w; ++x, ray += ray_dx) {
       const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x);
       float* out = linear_.data() + 3 * i;
-      const Eigen::Vector3f ray = R * Eigen::Vector3f((static_cast<float>(x) + 0.5F - k.cx) / k.fx, yn, 1.0F);
       SurfacePoint sp;
       if (!surfaceAt(scene, primitive_[i], depth_[i], ray, pose_.position, sp)) {
         out[0] = out[1] = out[2] = 0;
@@ -355,9 +414,12 @@ void SceneRenderer::shadeVisual(const Scene& scene, const VisualFrameSettings& s
   }
   // Down to the output resolution, with sensor noise, then to sRGB bytes.
   PixelNoise noise{settings.noise_seed == 0 ? 1U : settings.noise_seed};
+  const GammaTable& gamma = gammaTable();
   const int s = supersample_;
   const float inv = 1.0F / static_cast<float>(s * s);
-  const float shot = 0.015F * std::sqrt(std::max(settings.gain, 0.1F));
+  // Read noise grows with the gain; shot noise with the square root of the signal.
+  const float read = settings.noise_sigma * std::sqrt(std::max(settings.gain, 0.1F));
+  const float shot = 0.012F * std::sqrt(std::max(settings.gain, 0.1F));
   for (int y = 0; y < output_.height; ++y) {
     std::uint8_t* dst = rgb + static_cast<std::size_t>(y) * stride;
     for (int x = 0; x < output_.width; ++x) {
@@ -369,12 +431,13 @@ void SceneRenderer::shadeVisual(const Scene& scene, const VisualFrameSettings& s
           for (int ch = 0; ch < 3; ++ch) c[ch] += src[3 * dx + ch];
         }
       }
-      const float n = settings.noise_sigma * std::sqrt(std::max(settings.gain, 0.1F)) * noise.next();
+      const float luma = std::max(0.0F, (c[0] + 2 * c[1] + c[2]) * 0.25F * inv);
+      const float n = (read + shot * std::sqrt(luma)) * noise.next();
+      const std::uint32_t bits = noise.state;  // a little colour noise per channel from the same draw
       for (int ch = 0; ch < 3; ++ch) {
-        const float v = std::max(0.0F, c[ch] * inv);
-        const float noisy = v + n + shot * std::sqrt(v) * noise.next() * 0.5F;
-        const float srgb = std::sqrt(std::clamp(noisy, 0.0F, 1.0F));  // gamma 2
-        dst[3 * x + ch] = static_cast<std::uint8_t>(srgb * 255.0F + 0.5F);
+        const float chroma =
+            (static_cast<float>((bits >> (10U * static_cast<unsigned>(ch))) & 1023U) - 511.5F) * (0.5F / 512.0F) * read;
+        dst[3 * x + ch] = gamma(c[ch] * inv + n + chroma);
       }
     }
   }

@@ -374,6 +374,20 @@ void readSensors(Section& sensors, Scenario& sc, schema::Context& ctx) {
   sensors.finish();
 }
 
+/// Whether the leg ab crosses the wall inside one of its openings, 10 cm
+/// clear of the frame on both sides.
+bool passesThroughOpening(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Wall& wall) {
+  const Eigen::Vector2d e = wall.to - wall.from, d = b - a;
+  const double denom = d.x() * e.y() - d.y() * e.x();
+  if (std::fabs(denom) < 1e-12) return false;
+  const Eigen::Vector2d w = wall.from - a;
+  const double along = (w.x() * d.y() - w.y() * d.x()) / denom * e.norm();  // metres from `from`
+  for (const auto& o : wall.openings) {
+    if (along >= o.at_m + 0.1 && along <= o.at_m + o.width_m - 0.1) return true;
+  }
+  return false;
+}
+
 /// The robot's path must not run through a wall or a piece of furniture.
 void checkPathClearance(const Scenario& sc, const YAML::Node& root, schema::Context& ctx) {
   const auto& wp = sc.robot.waypoints;
@@ -383,7 +397,8 @@ void checkPathClearance(const Scenario& sc, const YAML::Node& root, schema::Cont
     const Eigen::Vector2d& b = wp[(i + 1) % wp.size()];
     const std::string leg = fmt::format("robot.path.waypoints[{}..{}]", i, (i + 1) % wp.size());
     for (std::size_t w = 0; w < sc.walls.size(); ++w) {
-      if (segmentsCross(a, b, sc.walls[w].from, sc.walls[w].to)) {
+      const Wall& wall = sc.walls[w];
+      if (segmentsCross(a, b, wall.from, wall.to) && !passesThroughOpening(a, b, wall)) {
         ctx.report(root["robot"], leg, fmt::format("the path runs through world.walls[{}]", w));
       }
     }

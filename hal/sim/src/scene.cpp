@@ -374,9 +374,21 @@ void Scene::buildLightGrid(const Scenario& sc) {
     }
     light_ = std::move(out);
   }
+  light_origin_x_ = static_cast<float>(bounds_.min().x());
+  light_origin_y_ = static_cast<float>(bounds_.min().y());
+  lookup_cols_ = static_cast<int>(std::ceil(bounds_.sizes().x() * kLightLookupPerMetre)) + 1;
+  lookup_rows_ = static_cast<int>(std::ceil(bounds_.sizes().y() * kLightLookupPerMetre)) + 1;
+  lookup_.resize(static_cast<std::size_t>(lookup_cols_) * static_cast<std::size_t>(lookup_rows_));
+  for (int r = 0; r < lookup_rows_; ++r) {
+    for (int c = 0; c < lookup_cols_; ++c) {
+      lookup_[static_cast<std::size_t>(r * lookup_cols_ + c)] =
+          smoothLight(light_origin_x_ + (static_cast<float>(c) + 0.5F) / kLightLookupPerMetre,
+                      light_origin_y_ + (static_cast<float>(r) + 0.5F) / kLightLookupPerMetre);
+    }
+  }
 }
 
-float Scene::lightLevel(float x, float y) const noexcept {
+float Scene::smoothLight(float x, float y) const noexcept {
   const float fx = std::clamp((x - static_cast<float>(bounds_.min().x())) / static_cast<float>(kLightCell), 0.0F,
                               static_cast<float>(light_cols_ - 1));
   const float fy = std::clamp((y - static_cast<float>(bounds_.min().y())) / static_cast<float>(kLightCell), 0.0F,
@@ -484,6 +496,13 @@ Expected<Scene> Scene::build(const Scenario& sc) {
     }
     const auto object = static_cast<std::uint16_t>(scene.objects_.size());
     scene.addBox(h.position, h.heading_rad, h.size_m, h.elevation_m, scene.addMaterial(m), object, h.elevation_m > 0);
+    if (h.kind == HeatSourceKind::kLamp && h.elevation_m > 0.05) {
+      // A floor lamp's pole, warm only near the shade.
+      SurfaceMaterial pole = surfaceMaterial(Material::kMetal, sc.ambient_c);
+      pole.temperature_c = static_cast<float>(sc.ambient_c + 3.0);
+      scene.addBox(h.position, h.heading_rad, {0.03, 0.03, h.elevation_m}, 0, scene.addMaterial(pole), object, false);
+      scene.addBox(h.position, h.heading_rad, {0.3, 0.3, 0.02}, 0, scene.addMaterial(pole), object, false);
+    }
     SceneObject obj;
     obj.kind = ObjectKind::kHeatSource;
     obj.id = h.id;

@@ -131,8 +131,15 @@ class Scene {
   const std::vector<SceneObject>& objects() const noexcept { return objects_; }
   const std::vector<LaserSegment>& laserSegments() const noexcept { return laser_segments_; }
 
-  /// Ceiling light level at a floor position, smoothed between areas.
-  float lightLevel(float x, float y) const noexcept;
+  /// Ceiling light level at a floor position, smoothed between areas (a
+  /// table lookup: the renderer calls it for every pixel).
+  float lightLevel(float x, float y) const noexcept {
+    const float fx = (x - light_origin_x_) * kLightLookupPerMetre;
+    const float fy = (y - light_origin_y_) * kLightLookupPerMetre;
+    const int c = fx <= 0 ? 0 : (fx >= static_cast<float>(lookup_cols_ - 1) ? lookup_cols_ - 1 : static_cast<int>(fx));
+    const int r = fy <= 0 ? 0 : (fy >= static_cast<float>(lookup_rows_ - 1) ? lookup_rows_ - 1 : static_cast<int>(fy));
+    return lookup_[static_cast<std::size_t>(r * lookup_cols_ + c)];
+  }
   double ambientCelsius() const noexcept { return ambient_c_; }
   double ceilingHeight() const noexcept { return ceiling_m_; }
   Eigen::AlignedBox2d bounds() const noexcept { return bounds_; }
@@ -171,7 +178,14 @@ class Scene {
     double strength_ut;
   };
   std::vector<MetalSegment> metal_;
-  std::vector<float> light_;  ///< grid over bounds_, kLightCell metres
+  float smoothLight(float x, float y) const noexcept;
+  static constexpr float kLightLookupPerMetre = 10.0F;
+  std::vector<float> light_;   ///< grid over bounds_, kLightCell metres
+  std::vector<float> lookup_;  ///< light_ resampled every 10 cm
+  int lookup_cols_{1};
+  int lookup_rows_{1};
+  float light_origin_x_{0};
+  float light_origin_y_{0};
   int light_cols_{0};
   int light_rows_{0};
   double ambient_c_{20};

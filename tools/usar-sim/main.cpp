@@ -1,0 +1,364 @@
+// usar-sim: the simulator's offline tools.
+//   usar-sim render  dumps visual and thermal frames with per-frame
+//                    annotations, contact sheets and the scenario's truth.json.
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "usard/hal/sim/camera_models.hpp"
+#include "usard/hal/sim/scenario.hpp"
+#include "usard/hal/sim/sim_backends.hpp"
+#include "usard/hal/sim/sim_world.hpp"
+#include "usard/hal/sim/truth.hpp"
+
+namespace sim = usard::hal::sim;
+using nlohmann::json;
+using usard::Duration;
+using usard::TimePoint;
+
+namespace {
+
+constexpr int kExitUsage = 64;
+constexpr int kExitDataError = 65;
+constexpr int kExitConfig = 78;
+constexpr int kExitIo = 74;
+
+struct Options {
+  std::string scenario;
+  std::uint64_t seed{42};
+  std::string visual_id{"camera0"};
+  std::string thermal_id{"thermal0"};
+  int width{640};
+  int height{480};
+  int thermal_width{160};
+  int thermal_height{120};
+  double rate_hz{15.0};
+  double thermal_noise_c{0.05};
+  double duration_s{0};  // 0: until the robot has finished its path
+  int every{15};
+  std::vector<double> at_s;
+  std::string out{"usar-sim-out"};
+  int sheet_frames{12};
+  bool no_frames{false};
+};
+
+/// A frame's box of one object: [x, y, w, h] in pixels, from a mask.
+struct PixelBox {
+  int x0{1 << 30}, y0{1 << 30}, x1{-1}, y1{-1};
+  long count{0};
+  void add(int x, int y) {
+    x0 = std::min(x0, x);
+    y0 = std::min(y0, y);
+    x1 = std::max(x1, x);
+    y1 = std::max(y1, y);
+    ++count;
+  }
+  bool empty() const { return count == 0; }
+  json toJson(int scale) const {
+    return json::array({x0 / scale, y0 / scale, (x1 - x0 + 1) / scale, (y1 - y0 + 1) / scale});
+  }
+  cv::Rect rect(int scale) const { return {x0 / scale, y0 / scale, (x1 - x0 + 1) / scale, (y1 - y0 + 1) / scale}; }
+};
+
+struct ObjectView {
+  std::size_t object;
+  PixelBox full, visible, upper;
+};
+
+/// Boxes of the annotated objects in one camera: what shows (from the full
+/// render) and the whole object (rendered alone), so occlusion is measured,
+/// not guessed.
+std::vector<ObjectView> annotate(const sim::Scene& scene, sim::SceneRenderer& main, sim::SceneRenderer& alone,
+                                 const sim::CameraPose& pose, std::vector<std::uint16_t>& ids,
+                                 std::vector<std::uint8_t>& upper) {
+  std::vector<ObjectView> views;
+  main.objectBuffer(scene, ids);
+  const auto& k = main.renderIntrinsics();
+  const auto& objects = scene.objects();
+  for (std::size_t o = 1; o < objects.size(); ++o) {
+    const auto kind = objects[o].kind;
+    if (kind == sim::ObjectKind::kHeatSource) continue;
+    const Eigen::Vector3f rel =
+        pose.world_from_camera.transpose() * (objects[o].position.cast<float>() - pose.position);
+    if (rel.z() < 0.1F || rel.norm() > 20.0F) continue;
+    alone.rasterize(scene, pose, static_cast<int>(o));
+    ObjectView v{o, {}, {}, {}};
+    const auto& prim = alone.primitives();
+    alone.upperBodyBuffer(scene, upper);
+    for (int y = 0; y < k.height; ++y) {
+      for (int x = 0; x < k.width; ++x) {
+        const std::size_t i = static_cast<std::size_t>(y * k.width + x);
+        if (prim[i] == sim::SceneRenderer::kNoPrimitive) continue;
+        v.full.add(x, y);
+        if (upper[i] != 0) v.upper.add(x, y);
+        if (ids[i] == o) v.visible.add(x, y);
+      }
+    }
+    if (!v.full.empty()) views.push_back(v);
+  }
+  return views;
+}
+
+json viewsJson(const sim::Scene& scene, const std::vector<ObjectView>& views, const sim::CameraPose& pose, int scale) {
+  json list = json::array();
+  for (const auto& v : views) {
+    const auto& obj = scene.objects()[v.object];
+    const Eigen::Vector3f rel = pose.world_from_camera.transpose() * (obj.position.cast<float>() - pose.position);
+    const double visibility = static_cast<double>(v.visible.count) / static_cast<double>(v.full.count);
+    json j = {{"id", obj.id},
+              {"kind", sim::objectKindName(obj.kind)},
+              {"class", obj.label},
+              {"distance_m", std::round(rel.norm() * 1000.0) / 1000.0},
+              {"bearing_rad", std::round(std::atan2(-rel.x(), rel.z()) * 1e4) / 1e4},
+              {"box_full", v.full.toJson(scale)},
+              {"visibility", std::round(visibility * 1000.0) / 1000.0},
+              {"occlusion", std::round((1.0 - visibility) * 1000.0) / 1000.0}};
+    j["box_visible"] = v.visible.empty() ? json(nullptr) : v.visible.toJson(scale);
+    if (!v.upper.empty()) j["box_upper_body"] = v.upper.toJson(scale);
+    list.push_back(std::move(j));
+  }
+  return list;
+}
+
+cv::Scalar boxColour(sim::ObjectKind kind) {
+  switch (kind) {
+    case sim::ObjectKind::kVictim: return {60, 220, 60};
+    case sim::ObjectKind::kHazmatSign: return {0, 140, 255};
+    default: return {255, 0, 255};  // decoys
+  }
+}
+
+cv::Mat thermalFalseColour(const cv::Mat& ck) {
+  cv::Mat celsius;
+  ck.convertTo(celsius, CV_32F, 0.01, -273.15);
+  cv::Mat scaled;
+  celsius.convertTo(scaled, CV_8U, 255.0 / 25.0, -15.0 * 255.0 / 25.0);  // 15..40 °C
+  cv::Mat colour;
+  cv::applyColorMap(scaled, colour, cv::COLORMAP_INFERNO);
+  return colour;
+}
+
+void drawViews(cv::Mat& img, const sim::Scene& scene, const std::vector<ObjectView>& views, double scale) {
+  for (const auto& v : views) {
+    const auto& obj = scene.objects()[v.object];
+    if (v.visible.empty()) continue;
+    auto r = v.full.rect(1);
+    cv::Rect box(static_cast<int>(r.x * scale), static_cast<int>(r.y * scale), static_cast<int>(r.width * scale),
+                 static_cast<int>(r.height * scale));
+    cv::rectangle(img, box, boxColour(obj.kind), 1);
+    if (!v.upper.empty() && obj.kind == sim::ObjectKind::kVictim) {
+      auto u = v.upper.rect(1);
+      cv::rectangle(img,
+                    cv::Rect(static_cast<int>(u.x * scale), static_cast<int>(u.y * scale),
+                             static_cast<int>(u.width * scale), static_cast<int>(u.height * scale)),
+                    {255, 255, 0}, 1);
+    }
+    const double vis = static_cast<double>(v.visible.count) / static_cast<double>(v.full.count);
+    const std::string label =
+        obj.kind == sim::ObjectKind::kHazmatSign ? obj.label : fmt::format("{} {:.0f}%", obj.id, vis * 100);
+    cv::putText(img, label, {box.x, std::max(8, box.y - 2)}, cv::FONT_HERSHEY_PLAIN, 0.7, boxColour(obj.kind), 1);
+  }
+}
+
+class ProgressBar {
+ public:
+  explicit ProgressBar(std::size_t total) : total_(total), tty_(isatty(STDERR_FILENO) != 0) {}
+  void update(std::size_t done) {
+    const auto now = std::chrono::steady_clock::now();
+    if (done != total_ && now - last_ < std::chrono::milliseconds(tty_ ? 100 : 5000)) return;
+    last_ = now;
+    const double elapsed = std::chrono::duration<double>(now - start_).count();
+    const int width = 30;
+    const auto filled = static_cast<int>(width * done / std::max<std::size_t>(total_, 1));
+    const double eta = done > 0 ? elapsed * static_cast<double>(total_ - done) / static_cast<double>(done) : 0.0;
+    std::fprintf(stderr, "%s[%s%s] %zu/%zu frames  %.0f s elapsed, %.0f s left%s", tty_ ? "\r" : "",
+                 std::string(static_cast<std::size_t>(filled), '#').c_str(),
+                 std::string(static_cast<std::size_t>(width - filled), '.').c_str(), done, total_, elapsed, eta,
+                 tty_ ? "" : "\n");
+    if (done == total_ && tty_) std::fprintf(stderr, "\n");
+  }
+
+ private:
+  std::size_t total_;
+  bool tty_;
+  std::chrono::steady_clock::time_point start_{std::chrono::steady_clock::now()};
+  std::chrono::steady_clock::time_point last_{};
+};
+
+cv::Mat contactSheet(const std::vector<cv::Mat>& tiles, const std::vector<std::string>& captions) {
+  if (tiles.empty()) return {};
+  const int cols = std::min<int>(4, static_cast<int>(tiles.size()));
+  const int rows = (static_cast<int>(tiles.size()) + cols - 1) / cols;
+  const int tw = tiles[0].cols, th = tiles[0].rows;
+  cv::Mat sheet(rows * (th + 4) + 4, cols * (tw + 4) + 4, CV_8UC3, cv::Scalar(30, 30, 30));
+  for (std::size_t i = 0; i < tiles.size(); ++i) {
+    const int r = static_cast<int>(i) / cols, c = static_cast<int>(i) % cols;
+    cv::Mat roi = sheet(cv::Rect(4 + c * (tw + 4), 4 + r * (th + 4), tw, th));
+    tiles[i].copyTo(roi);
+    cv::putText(roi, captions[i], {4, th - 6}, cv::FONT_HERSHEY_PLAIN, 0.9, {255, 255, 255}, 1);
+  }
+  return sheet;
+}
+
+int render(const Options& opt) {
+  auto scenario = sim::loadScenarioFile(opt.scenario);
+  if (!scenario) {
+    for (const auto& issue : scenario.error()) std::cerr << issue.format() << "\n";
+    return kExitConfig;
+  }
+  const Duration horizon =
+      opt.duration_s > 0 ? usard::durationFromSeconds(opt.duration_s) : Duration(std::chrono::hours(1));
+  auto world = sim::SimWorld::fromScenario(*scenario, horizon);
+  if (!world) {
+    std::cerr << "usar-sim: " << world.error().message << "\n";
+    return kExitConfig;
+  }
+  const double duration =
+      opt.duration_s > 0 ? opt.duration_s : usard::toSeconds(world->motion().back().time.time_since_epoch());
+  std::vector<TimePoint> times;
+  if (!opt.at_s.empty()) {
+    for (double t : opt.at_s) times.push_back(TimePoint{} + usard::durationFromSeconds(t));
+  } else {
+    const auto frames = static_cast<std::int64_t>(std::floor(duration * opt.rate_hz));
+    for (std::int64_t k = 0; k <= frames; k += opt.every) {
+      times.push_back(TimePoint{} + usard::durationFromSeconds(static_cast<double>(k) / opt.rate_hz));
+    }
+  }
+
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  fs::create_directories(fs::path(opt.out) / "visual", ec);
+  fs::create_directories(fs::path(opt.out) / "thermal", ec);
+  if (ec) {
+    std::cerr << "usar-sim: cannot create " << opt.out << ": " << ec.message() << "\n";
+    return kExitIo;
+  }
+  const sim::SensorMount& vm = world->robot().visual_camera;
+  const sim::SensorMount& tm = world->robot().thermal_camera;
+  const auto vk = sim::CameraIntrinsics::fromHorizontalFov(opt.width, opt.height, vm.hfov_rad);
+  const auto tk = sim::CameraIntrinsics::fromHorizontalFov(opt.thermal_width, opt.thermal_height, tm.hfov_rad);
+  sim::SceneRenderer visual(vk), visual_alone(vk);
+  sim::SceneRenderer thermal(tk, sim::kThermalSupersample), thermal_alone(tk, sim::kThermalSupersample);
+  const std::uint64_t visual_seed = sim::deviceSeed(opt.seed, opt.visual_id + "/pixels");
+  const std::uint64_t thermal_seed = sim::deviceSeed(opt.seed, opt.thermal_id + "/pixels");
+  const auto columns = sim::thermalColumnOffsets(sim::deviceSeed(opt.seed, opt.thermal_id + "/columns"), tk.width);
+  const Duration thermal_period = usard::durationFromSeconds(1.0 / 8.7);
+
+  std::ofstream annotations(fs::path(opt.out) / "annotations.jsonl");
+  cv::Mat rgb(vk.height, vk.width, CV_8UC3), ck(tk.height, tk.width, CV_16UC1);
+  std::vector<std::uint16_t> ids;
+  std::vector<std::uint8_t> upper;
+  std::vector<cv::Mat> visual_tiles, thermal_tiles;
+  std::vector<std::string> captions;
+  const std::size_t sheet_stride =
+      std::max<std::size_t>(1, times.size() / static_cast<std::size_t>(std::max(1, opt.sheet_frames)));
+  ProgressBar progress(times.size());
+  for (std::size_t f = 0; f < times.size(); ++f) {
+    const TimePoint t = times[f];
+    const auto index = static_cast<std::uint64_t>(std::llround(usard::toSeconds(t.time_since_epoch()) * opt.rate_hz));
+    const sim::VisualFrame vf = sim::renderVisualFrame(*world, visual, t, index, visual_seed, rgb.data, rgb.step);
+    sim::renderThermalFrame(*world, thermal, t, thermal_period, thermal_seed, opt.thermal_noise_c, columns,
+                            reinterpret_cast<std::uint16_t*>(ck.data), ck.step / 2);
+    const sim::CameraPose vpose = sim::cameraPoseAt(*world, t, vm);
+    const sim::CameraPose tpose = sim::cameraPoseAt(*world, sim::thermalImageTime(t, thermal_period), tm);
+    const auto vviews = annotate(world->scene(), visual, visual_alone, vpose, ids, upper);
+    const auto tviews = annotate(world->scene(), thermal, thermal_alone, tpose, ids, upper);
+
+    const std::string name = fmt::format("{:06d}", index);
+    cv::Mat bgr;
+    cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+    if (!opt.no_frames) {
+      if (!cv::imwrite((fs::path(opt.out) / "visual" / (name + ".png")).string(), bgr) ||
+          !cv::imwrite((fs::path(opt.out) / "thermal" / (name + ".png")).string(), ck)) {
+        std::cerr << "\nusar-sim: cannot write frames to " << opt.out << "\n";
+        return kExitIo;
+      }
+    }
+    const sim::RobotMotion m = world->robotAt(t);
+    json line = {{"frame", index},
+                 {"time_s", usard::toSeconds(t.time_since_epoch())},
+                 {"visual", opt.no_frames ? json(nullptr) : json("visual/" + name + ".png")},
+                 {"thermal", opt.no_frames ? json(nullptr) : json("thermal/" + name + ".png")},
+                 {"robot_world", {m.pose.x, m.pose.y, m.pose.yaw}},
+                 {"exposure_s", vf.exposure_s},
+                 {"motion_blur_px", vf.blur_px},
+                 {"visual_objects", viewsJson(world->scene(), vviews, vpose, 1)},
+                 {"thermal_objects", viewsJson(world->scene(), tviews, tpose, sim::kThermalSupersample)}};
+    annotations << line.dump() << "\n";
+
+    if (f % sheet_stride == 0 && visual_tiles.size() < static_cast<std::size_t>(opt.sheet_frames)) {
+      cv::Mat tile;
+      cv::resize(bgr, tile, {320, 240}, 0, 0, cv::INTER_AREA);
+      drawViews(tile, world->scene(), vviews, 320.0 / vk.width);
+      visual_tiles.push_back(tile);
+      cv::Mat ttile;
+      cv::resize(thermalFalseColour(ck), ttile, {320, 240}, 0, 0, cv::INTER_NEAREST);
+      drawViews(ttile, world->scene(), tviews, 320.0 / (tk.width * sim::kThermalSupersample));
+      thermal_tiles.push_back(ttile);
+      captions.push_back(fmt::format("t={:.1f}s", usard::toSeconds(t.time_since_epoch())));
+    }
+    progress.update(f + 1);
+  }
+  if (!annotations) {
+    std::cerr << "usar-sim: cannot write annotations to " << opt.out << "\n";
+    return kExitIo;
+  }
+  cv::imwrite((fs::path(opt.out) / "contact_visual.png").string(), contactSheet(visual_tiles, captions));
+  cv::imwrite((fs::path(opt.out) / "contact_thermal.png").string(), contactSheet(thermal_tiles, captions));
+  const sim::TruthCameras cams{vk, tk};
+  std::ofstream(fs::path(opt.out) / "truth.json")
+      << sim::truthDocument(*world, cams, usard::durationFromSeconds(duration)).dump(1) << "\n";
+  std::cerr << fmt::format("usar-sim: {} frames, annotations and contact sheets in {}\n", times.size(), opt.out);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"usar-sim: render frames, annotations and contact sheets from a simulator scenario"};
+  app.require_subcommand(1);
+  Options opt;
+  auto* cmd = app.add_subcommand("render", "dump visual and thermal frames with per-frame annotations");
+  cmd->add_option("--scenario", opt.scenario, "scenario file")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--seed", opt.seed, "the run's seed (the daemon's simulation.seed)")->capture_default_str();
+  cmd->add_option("--every", opt.every, "dump every N-th visual frame")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--at", opt.at_s, "dump the frames at these times [s] instead")->delimiter(',');
+  cmd->add_option("--duration", opt.duration_s, "seconds to cover (default: the robot's whole path)");
+  cmd->add_option("--rate", opt.rate_hz, "visual frame rate [Hz]")->capture_default_str()->check(CLI::PositiveNumber);
+  cmd->add_option("--width", opt.width, "visual width")->capture_default_str()->check(CLI::Range(16, 4096));
+  cmd->add_option("--height", opt.height, "visual height")->capture_default_str()->check(CLI::Range(16, 4096));
+  cmd->add_option("--out", opt.out, "output folder")->capture_default_str();
+  cmd->add_option("--sheet-frames", opt.sheet_frames, "frames on each contact sheet")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 64));
+  cmd->add_flag("--no-frames", opt.no_frames, "write annotations and contact sheets only");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : kExitUsage;
+  }
+  try {
+    return render(opt);
+  } catch (const std::exception& e) {
+    std::cerr << "usar-sim: " << e.what() << "\n";
+    return kExitDataError;
+  }
+}
