@@ -47,14 +47,14 @@ devices:
     rate_hz: 15
     width: 640
     height: 480
-    queue: 2
+    queue: 3             # frames; the oldest is dropped (and counted) when full
   thermal_camera:
     backend: sim
     id: thermal0
     rate_hz: 8.7
     width: 160
     height: 120
-    queue: 2
+    queue: 4
   imu:
     backend: sim
     id: imu0

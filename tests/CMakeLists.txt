@@ -9,7 +9,7 @@ set(USARD_TEST_DEFINITIONS
   USARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 function(usard_add_test name)
-  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "RUN_SERIAL" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main GTest::gmock)
   target_compile_definitions(${name} PRIVATE ${USARD_TEST_DEFINITIONS})
@@ -17,7 +17,12 @@ function(usard_add_test name)
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 120)
   endif()
-  gtest_discover_tests(${name} PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}" DISCOVERY_TIMEOUT 30)
+  set(serial FALSE)
+  if(ARG_RUN_SERIAL)
+    set(serial TRUE)
+  endif()
+  gtest_discover_tests(${name} PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}" RUN_SERIAL ${serial}
+                       DISCOVERY_TIMEOUT 30)
 endfunction()
 
 usard_add_test(unit_core LABELS unit
@@ -38,6 +43,7 @@ usard_add_test(unit_hal LABELS unit
     unit/sim_backends_test.cpp
     unit/clock_test.cpp
     unit/scenario_test.cpp
+    unit/sim_scene_test.cpp
   LIBS usard::hal usard::hal_sim)
 
 usard_add_test(unit_drivers LABELS unit
@@ -67,7 +73,10 @@ target_link_libraries(usard_test_process PUBLIC usard::usarctl_client)
 target_compile_definitions(usard_test_process PUBLIC ${USARD_TEST_DEFINITIONS})
 usard_target_warnings(usard_test_process)
 
-usard_add_test(functional_daemon LABELS functional TIMEOUT 300
+# The daemon's tests measure stream rates and queue overflows at speed 1, so
+# they run alone: beside the CPU-bound render tests on a 2-core machine
+# their device threads would be starved and the numbers would say nothing.
+usard_add_test(functional_daemon LABELS functional TIMEOUT 300 RUN_SERIAL
   SOURCES
     functional/daemon_functional_test.cpp
     functional/status_socket_test.cpp

@@ -218,8 +218,11 @@ class Section {
   /// Reports keys that were never read: typos must not silently become defaults.
   void finish() {
     if (!valid_ || !present()) return;
+    std::set<std::string> seen;
     for (auto it = node_.begin(); it != node_.end(); ++it) {
       const std::string key = it->first.IsScalar() ? it->first.Scalar() : "?";
+      // YAML parsers keep one of two equal keys; the other's content would be lost unseen.
+      if (!seen.insert(key).second) ctx_.report(it->first, full(key.c_str()), "duplicate key");
       if (consumed_.count(key) == 0) {
         std::string allowed;
         for (const auto& k : consumed_) allowed += (allowed.empty() ? "" : ", ") + k;
