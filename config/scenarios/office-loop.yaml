@@ -110,7 +110,7 @@ robot:
     thermal_camera: {position: [0.15, 0.06, 0.56], pitch_deg: 5, hfov_deg: 57}
 
 victims:
-  - {id: victim1, position: [20.0, 13.6], heading_deg: -90, posture: standing, height_m: 1.78,
+  - {id: victim1, position: [20.0, 13.6], heading_deg: 180, posture: standing, height_m: 1.78,
      clothing: {upper: [40, 70, 150], lower: [35, 35, 45]}, skin: [224, 172, 140]}
   - {id: victim2, position: [30.0, 6.05], heading_deg: 0, posture: sitting, height_m: 1.70, build: heavy,
      clothing: {upper: [180, 40, 40], lower: [60, 60, 80], texture: striped}, skin: [190, 140, 110]}
@@ -124,7 +124,7 @@ victims:
      clothing: {upper: [60, 60, 60], lower: [20, 30, 60]}, skin: [120, 85, 60], clothing_c: 27}
   - {id: victim7, position: [29.5, 26.3], heading_deg: -90, posture: standing, height_m: 1.60, build: slim,
      clothing: {upper: [200, 90, 150], lower: [50, 40, 40]}, skin: [235, 190, 160]}
-  - {id: victim8, position: [11.5, 23.95], heading_deg: 90, posture: standing, height_m: 1.85,
+  - {id: victim8, position: [11.5, 23.95], heading_deg: 0, posture: standing, height_m: 1.85,
      clothing: {upper: [20, 20, 25], lower: [60, 50, 40]}, skin: [200, 150, 120]}
   - {id: victim9, position: [4.6, 18.0], heading_deg: -90, posture: sitting, height_m: 1.68,
      clothing: {upper: [120, 160, 200], lower: [30, 30, 40], texture: striped}, skin: [225, 180, 150]}

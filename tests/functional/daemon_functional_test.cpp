@@ -10,6 +10,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <sstream>
 #include <thread>
 
@@ -47,13 +48,19 @@ void expectHealthyStreams(const nlohmann::json& status) {
     ASSERT_TRUE(devices.contains(name));
     const auto& d = devices.at(name);
     EXPECT_EQ(d.at("state"), "streaming");
+    EXPECT_EQ(d.at("errors").get<std::uint64_t>(), 0U);
     const double configured = d.at("configured_rate_hz").get<double>();
     const double measured = d.at("rate_hz").get<double>();
+    EXPECT_GT(measured, 0.0);
+    if (!kRealTimeCapable) continue;
     EXPECT_NEAR(measured, configured, 0.1 * configured) << "measured " << measured << " Hz";
     EXPECT_EQ(d.at("overflows").get<std::uint64_t>(), 0U);
     EXPECT_EQ(d.at("queue").at("overflows").get<std::uint64_t>(), 0U);
-    EXPECT_EQ(d.at("errors").get<std::uint64_t>(), 0U);
     EXPECT_LT(d.at("last_sample_age_s").get<double>(), 1.0);
+  }
+  if (!kRealTimeCapable) {
+    std::cout << "[   NOTE   ] sanitizer build: rates and overflows at speed 1 not asserted (the release build does)\n";
+    return;
   }
   EXPECT_EQ(status.at("overflows_total").get<std::uint64_t>(), 0U);
 }
@@ -74,7 +81,7 @@ TEST(DaemonFunctional, StreamsAtConfiguredRatesThenShutsDownOnRequest) {
   const nlohmann::json status = statusViaUsarctl(d);
   expectHealthyStreams(status);
   EXPECT_EQ(status.at("mode"), "sim");
-  EXPECT_GT(status.at("fusion").at("laser_scans").get<int>(), 80);
+  EXPECT_GT(status.at("fusion").at("laser_scans").get<int>(), kRealTimeCapable ? 80 : 0);
 
   const auto start = std::chrono::steady_clock::now();
   const CommandResult shut = d.usarctl({"shutdown"});
@@ -246,7 +253,7 @@ TEST(DaemonFunctional, RealModeRunsSimulatedDevicesOnTheMonotonicClock) {
   EXPECT_EQ(status.at("mode"), "real");
   EXPECT_FALSE(status.at("clock").at("simulated").get<bool>());
   expectHealthyStreams(status);
-  EXPECT_EQ(status.at("fusion").at("late_samples"), 0);
+  if (kRealTimeCapable) EXPECT_EQ(status.at("fusion").at("late_samples"), 0);
   d.sendSignal(SIGTERM);
   EXPECT_EQ(d.waitExit(5s), 0);
 }

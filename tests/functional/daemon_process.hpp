@@ -15,6 +15,24 @@
 
 namespace usard::testing {
 
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+inline constexpr bool kSanitizedBuild = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+inline constexpr bool kSanitizedBuild = true;
+#else
+inline constexpr bool kSanitizedBuild = false;
+#endif
+#else
+inline constexpr bool kSanitizedBuild = false;
+#endif
+
+/// Whether this build can keep the simulator in real time. Under a
+/// sanitizer the rendered cameras run several times slower than real time
+/// (sim_bench: the visual camera at about 1x), so rates and queue overflows
+/// at speed 1 say nothing there; the release build asserts them.
+inline constexpr bool kRealTimeCapable = !kSanitizedBuild;
+
 struct CommandResult {
   int exit_code{-1};  ///< -1: killed by a signal or timed out
   std::string out;

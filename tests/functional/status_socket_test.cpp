@@ -204,6 +204,8 @@ TEST_F(StatusSocket, AClientThatNeverReadsDoesNotSlowTheDaemon) {
   for (const char* name : {"laser", "visual_camera", "thermal_camera", "imu", "wheel_encoders"}) {
     const auto& d = after["devices"][name];
     const double configured = d["configured_rate_hz"].get<double>();
+    EXPECT_GT(d["rate_hz"].get<double>(), 0.0) << name;
+    if (!kRealTimeCapable) continue;  // see kRealTimeCapable
     EXPECT_NEAR(d["rate_hz"].get<double>(), configured, 0.1 * configured) << name;
     EXPECT_EQ(d["overflows"], 0) << name;
   }

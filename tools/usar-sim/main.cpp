@@ -20,6 +20,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/objdetect.hpp>
 
 #include "usard/hal/sim/camera_models.hpp"
 #include "usard/hal/sim/scenario.hpp"
@@ -328,6 +329,78 @@ int render(const Options& opt) {
   return 0;
 }
 
+/// How a detector trained on real people (OpenCV's default HOG people
+/// detector, Dalal-Triggs) does on rendered frames: recall on standing
+/// victims tall enough for its 64x128 window, false positives per frame, and
+/// hits on the visual decoys. A check that rendered people look like people,
+/// not a measure of our own detector.
+int hogCheck(const std::string& folder, double min_visibility) {
+  namespace fs = std::filesystem;
+  std::ifstream in(fs::path(folder) / "annotations.jsonl");
+  if (!in) {
+    std::cerr << "usar-sim: no annotations.jsonl in " << folder << " (run usar-sim render first)\n";
+    return kExitIo;
+  }
+  cv::HOGDescriptor hog;
+  hog.setSVMDetector(cv::HOGDescriptor::getDefaultPeopleDetector());
+  double frames = 0, people = 0, found = 0, false_positives = 0, decoy_hits = 0, decoys = 0;
+  auto iou = [](const cv::Rect& a, const cv::Rect& b) {
+    const double inter = (a & b).area();
+    return inter / (a.area() + b.area() - inter);
+  };
+  std::string line;
+  while (std::getline(in, line)) {
+    const json a = json::parse(line, nullptr, false);
+    if (a.is_discarded() || a.value("visual", json()).is_null()) continue;
+    const cv::Mat img = cv::imread((fs::path(folder) / a.at("visual").get<std::string>()).string());
+    if (img.empty()) continue;
+    ++frames;
+    std::vector<cv::Rect> boxes;
+    std::vector<double> weights;
+    hog.detectMultiScale(img, boxes, weights, 0.0, {8, 8}, {0, 0}, 1.05, 2.0);
+    for (auto& b : boxes) {  // to the person inside the window, as OpenCV's peopledetect sample does
+      b.x += static_cast<int>(0.1 * b.width);
+      b.width = static_cast<int>(0.8 * b.width);
+      b.y += static_cast<int>(0.07 * b.height);
+      b.height = static_cast<int>(0.8 * b.height);
+    }
+    std::vector<bool> used(boxes.size(), false);
+    for (const auto& o : a.at("visual_objects")) {
+      if (o.at("box_visible").is_null()) continue;
+      const auto& f = o.at("box_full");
+      const cv::Rect truth(f[0].get<int>(), f[1].get<int>(), f[2].get<int>(), f[3].get<int>());
+      const std::string kind = o.at("kind");
+      const bool person = kind == "victim" && o.at("class") == "standing";
+      const bool decoy = kind == "poster" || kind == "mannequin";
+      if (!person && !decoy) continue;
+      if (truth.height < 96 || o.at("visibility").get<double>() < min_visibility) continue;
+      bool hit = false;
+      for (std::size_t i = 0; i < boxes.size(); ++i) {
+        if (!used[i] && iou(boxes[i], truth) >= 0.5) {
+          used[i] = true;
+          hit = true;
+          break;
+        }
+      }
+      if (person) {
+        ++people;
+        found += hit ? 1 : 0;
+      } else {
+        ++decoys;
+        decoy_hits += hit ? 1 : 0;
+      }
+    }
+    for (const bool u : used) false_positives += u ? 0 : 1;
+  }
+  std::cout << fmt::format(
+      "frames {}\nstanding victims (>= 96 px tall, visibility >= {:.2f}): {}\nfound by OpenCV's default HOG "
+      "people detector: {} ({:.1f}%)\nfalse positives: {} ({:.2f} per frame)\nvisual decoys in view: {}, "
+      "detected as people: {}\n",
+      frames, min_visibility, people, found, people > 0 ? 100.0 * found / people : 0.0, false_positives,
+      frames > 0 ? static_cast<double>(false_positives) / frames : 0.0, decoys, decoy_hits);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -350,12 +423,18 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(1, 64));
   cmd->add_flag("--no-frames", opt.no_frames, "write annotations and contact sheets only");
+  std::string check_folder;
+  double min_visibility = 0.7;
+  auto* check = app.add_subcommand("hog-check", "run OpenCV's default HOG people detector over rendered frames");
+  check->add_option("folder", check_folder, "a folder written by usar-sim render")->required();
+  check->add_option("--min-visibility", min_visibility, "count people at least this visible")->capture_default_str();
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : kExitUsage;
   }
   try {
+    if (check->parsed()) return hogCheck(check_folder, min_visibility);
     return render(opt);
   } catch (const std::exception& e) {
     std::cerr << "usar-sim: " << e.what() << "\n";

@@ -111,8 +111,9 @@ inline LinearRgb scale(const LinearRgb& a, float k) noexcept {
       return scale(m.albedo, 0.9F + 0.08F * valueNoise(s * 5, t * 5) + 0.05F * valueNoise(s * 90, t * 90));
     case SurfaceTexture::kWood:
     case SurfaceTexture::kPlywood: {
-      const float grain = fract(s / m.texture_scale_m + 2.5F * valueNoise(s * 0.8F, t * 9.0F));
-      LinearRgb c = mix(m.albedo2, m.albedo, std::fabs(2 * grain - 1));
+      const float warp = m.texture == SurfaceTexture::kWood ? 1.5F : 0.5F;
+      const float grain = fract(s / m.texture_scale_m + warp * valueNoise(s * 0.8F, t * 9.0F));
+      LinearRgb c = mix(m.albedo2, m.albedo, 0.4F + 0.6F * std::fabs(2 * grain - 1));
       const float seam = m.texture == SurfaceTexture::kWood ? 0.15F : 1.22F;
       if (fract(t / seam) < (m.texture == SurfaceTexture::kWood ? 0.03F : 0.006F)) c = scale(c, 0.55F);
       return c;

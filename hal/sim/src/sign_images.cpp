@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <filesystem>
 #include <functional>
 #include <numbers>
 
@@ -325,8 +326,18 @@ SceneImage drawPersonPoster(std::uint64_t seed, int width, int height) {
 }
 
 Expected<SceneImage> loadSignImage(const std::string& path) {
+  // Only plain files of sane size: a device node or a huge file would stall the start.
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    return fail(Error::config("image '" + path + "' is missing or not a regular file"));
+  }
+  constexpr std::uintmax_t kMaxBytes = 32U << 20U;
+  if (std::filesystem::file_size(path, ec) > kMaxBytes || ec) {
+    return fail(Error::config("image '" + path + "' is larger than 32 MiB"));
+  }
   const cv::Mat bgr = cv::imread(path, cv::IMREAD_COLOR);
-  if (bgr.empty()) return fail(Error::config("cannot read image '" + path + "' (missing, or not an image)"));
+  if (bgr.empty()) return fail(Error::config("cannot read image '" + path + "' (not an image OpenCV can decode)"));
+  if (bgr.cols > 4096 || bgr.rows > 4096) return fail(Error::config("image '" + path + "' is over 4096 px wide or high"));
   SceneImage img;
   img.width = bgr.cols;
   img.height = bgr.rows;
