@@ -253,7 +253,9 @@ TEST(DaemonFunctional, RealModeRunsSimulatedDevicesOnTheMonotonicClock) {
   EXPECT_EQ(status.at("mode"), "real");
   EXPECT_FALSE(status.at("clock").at("simulated").get<bool>());
   expectHealthyStreams(status);
-  if (kRealTimeCapable) EXPECT_EQ(status.at("fusion").at("late_samples"), 0);
+  if (kRealTimeCapable) {
+    EXPECT_EQ(status.at("fusion").at("late_samples"), 0);
+  }
   d.sendSignal(SIGTERM);
   EXPECT_EQ(d.waitExit(5s), 0);
 }

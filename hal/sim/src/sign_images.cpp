@@ -337,7 +337,8 @@ Expected<SceneImage> loadSignImage(const std::string& path) {
   }
   const cv::Mat bgr = cv::imread(path, cv::IMREAD_COLOR);
   if (bgr.empty()) return fail(Error::config("cannot read image '" + path + "' (not an image OpenCV can decode)"));
-  if (bgr.cols > 4096 || bgr.rows > 4096) return fail(Error::config("image '" + path + "' is over 4096 px wide or high"));
+  if (bgr.cols > 4096 || bgr.rows > 4096)
+    return fail(Error::config("image '" + path + "' is over 4096 px wide or high"));
   SceneImage img;
   img.width = bgr.cols;
   img.height = bgr.rows;
