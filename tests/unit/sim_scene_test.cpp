@@ -446,6 +446,18 @@ TEST(ScenarioObjects, EachClassOfErrorIsReported) {
   EXPECT_FALSE(loadScenarioText(doors, "t.yaml").has_value());
 }
 
+TEST(ScenarioObjects, NoiseLevelsPerDevice) {
+  auto sc = loadScenarioText(
+      kBaseRoom + "sensors:\n  laser: {noise: {range_m: 0.03}}\n  thermal_camera: {noise: {celsius: 0.2}}\n", "t.yaml");
+  ASSERT_TRUE(sc.has_value());
+  EXPECT_EQ(sc->noise.laser_range_m, 0.03);
+  EXPECT_EQ(sc->noise.thermal_celsius, 0.2);
+  EXPECT_FALSE(sc->noise.imu_gyro_rad_s.has_value()) << "unset: the device config's value stays";
+  auto bad = loadScenarioText(kBaseRoom + "sensors:\n  laser: {noise: {celsius: 0.2}}\n", "t.yaml");
+  ASSERT_FALSE(bad.has_value());
+  EXPECT_EQ(bad.error()[0].key, "sensors.laser.noise.celsius");
+}
+
 TEST(ScenarioObjects, AMissingSignImageIsAnErrorNamingTheFile) {
   auto parsed = loadScenarioText(
       kBaseRoom + "hazmat_signs:\n  - {class: oxygen, position: [0, 2], facing_deg: 0, image: no-such-placard.png}\n",

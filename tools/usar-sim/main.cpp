@@ -50,7 +50,6 @@ struct Options {
   int thermal_width{160};
   int thermal_height{120};
   double rate_hz{15.0};
-  double thermal_noise_c{0.05};
   double duration_s{0};  // 0: until the robot has finished its path
   int every{15};
   std::vector<double> at_s;
@@ -260,6 +259,9 @@ int render(const Options& opt) {
   const std::uint64_t thermal_seed = sim::deviceSeed(opt.seed, opt.thermal_id + "/pixels");
   const auto columns = sim::thermalColumnOffsets(sim::deviceSeed(opt.seed, opt.thermal_id + "/columns"), tk.width);
   const Duration thermal_period = usard::durationFromSeconds(1.0 / 8.7);
+  // As the daemon's sim backend: the scenario's noise, else the device default.
+  const double thermal_noise_c =
+      world->noise().thermal_celsius.value_or(usard::hal::ThermalCameraOptions{}.noise_celsius);
 
   std::ofstream annotations(fs::path(opt.out) / "annotations.jsonl");
   cv::Mat rgb(vk.height, vk.width, CV_8UC3), ck(tk.height, tk.width, CV_16UC1);
@@ -267,14 +269,15 @@ int render(const Options& opt) {
   std::vector<std::uint8_t> upper;
   std::vector<cv::Mat> visual_tiles, thermal_tiles;
   std::vector<std::string> captions;
-  const std::size_t sheet_stride =
-      std::max<std::size_t>(1, times.size() / static_cast<std::size_t>(std::max(1, opt.sheet_frames)));
+  // Spread the sheet's frames over the whole run.
+  const auto sheet_frames = static_cast<std::size_t>(std::max(1, opt.sheet_frames));
+  const std::size_t sheet_stride = std::max<std::size_t>(1, (times.size() + sheet_frames - 1) / sheet_frames);
   ProgressBar progress(times.size());
   for (std::size_t f = 0; f < times.size(); ++f) {
     const TimePoint t = times[f];
     const auto index = static_cast<std::uint64_t>(std::llround(usard::toSeconds(t.time_since_epoch()) * opt.rate_hz));
     const sim::VisualFrame vf = sim::renderVisualFrame(*world, visual, t, index, visual_seed, rgb.data, rgb.step);
-    sim::renderThermalFrame(*world, thermal, t, thermal_period, thermal_seed, opt.thermal_noise_c, columns,
+    sim::renderThermalFrame(*world, thermal, t, thermal_period, thermal_seed, thermal_noise_c, columns,
                             reinterpret_cast<std::uint16_t*>(ck.data), ck.step / 2);
     const sim::CameraPose vpose = sim::cameraPoseAt(*world, t, vm);
     const sim::CameraPose tpose = sim::cameraPoseAt(*world, sim::thermalImageTime(t, thermal_period), tm);
@@ -320,8 +323,10 @@ int render(const Options& opt) {
     std::cerr << "usar-sim: cannot write annotations to " << opt.out << "\n";
     return kExitIo;
   }
-  cv::imwrite((fs::path(opt.out) / "contact_visual.png").string(), contactSheet(visual_tiles, captions));
-  cv::imwrite((fs::path(opt.out) / "contact_thermal.png").string(), contactSheet(thermal_tiles, captions));
+  // JPEG: a sheet is for looking at, and noisy frames compress poorly as PNG.
+  const std::vector<int> jpeg{cv::IMWRITE_JPEG_QUALITY, 90};
+  cv::imwrite((fs::path(opt.out) / "contact_visual.jpg").string(), contactSheet(visual_tiles, captions), jpeg);
+  cv::imwrite((fs::path(opt.out) / "contact_thermal.jpg").string(), contactSheet(thermal_tiles, captions), jpeg);
   const sim::TruthCameras cams{vk, tk};
   std::ofstream(fs::path(opt.out) / "truth.json")
       << sim::truthDocument(*world, cams, usard::durationFromSeconds(duration)).dump(1) << "\n";

@@ -44,7 +44,7 @@ VisualFrame renderVisualFrame(const SimWorld& world, SceneRenderer& renderer, Ti
   VisualFrameSettings settings;
   settings.gain = frame.gain;
   settings.blur_px = frame.blur_px;
-  settings.noise_sigma = 0.006F;
+  settings.noise_sigma = static_cast<float>(world.noise().visual_read_noise);
   settings.noise_seed = mixSeed(seed, toNanos(t));
   renderer.shadeVisual(scene, settings, rgb, stride);
   return frame;

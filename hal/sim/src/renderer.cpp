@@ -170,8 +170,8 @@ struct SurfacePoint {
 };
 
 [[gnu::always_inline]] inline bool surfaceAt(const Scene& scene, std::uint32_t prim, float depth,
-                                             const Eigen::Vector3f& ray_world, const Eigen::Vector3f& camera,
-                                             SurfacePoint& out) noexcept {
+                                             const Eigen::Vector3f& ray_world, float inv_ray_length,
+                                             const Eigen::Vector3f& camera, SurfacePoint& out) noexcept {
   if (prim == SceneRenderer::kNoPrimitive) return false;
   out.world = camera + ray_world * depth;
   const auto& polygons = scene.polygons();
@@ -190,8 +190,7 @@ struct SurfacePoint {
     out.t = q.y() * e.radii.y() + q.z() * e.radii.z();
     out.material = &scene.materials()[e.material];
   }
-  const float d = ray_world.norm();
-  float cosine = -out.normal.dot(ray_world) / d;
+  float cosine = -out.normal.dot(ray_world) * inv_ray_length;
   if (cosine < 0) {  // two-sided: the side the camera sees
     out.normal = -out.normal;
     cosine = -cosine;
@@ -235,6 +234,15 @@ SceneRenderer::SceneRenderer(const CameraIntrinsics& intrinsics, int supersample
   depth_.resize(n);
   primitive_.resize(n);
   linear_.resize(3 * n);
+  // A pixel's ray (xn, yn, 1) keeps its length under any rotation: one table for every pose.
+  inv_ray_length_.resize(n);
+  for (int y = 0; y < render_.height; ++y) {
+    for (int x = 0; x < render_.width; ++x) {
+      const float xn = (static_cast<float>(x) + 0.5F - render_.cx) / render_.fx;
+      const float yn = (static_cast<float>(y) + 0.5F - render_.cy) / render_.fy;
+      inv_ray_length_[static_cast<std::size_t>(y * render_.width + x)] = 1.0F / std::sqrt(xn * xn + yn * yn + 1.0F);
+    }
+  }
   row_.resize(3 * static_cast<std::size_t>(render_.width) + 3);
 }
 
@@ -379,7 +387,7 @@ void SceneRenderer::shadeVisual(const Scene& scene, const VisualFrameSettings& s
       const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x);
       float* out = linear_.data() + 3 * i;
       SurfacePoint sp;
-      if (!surfaceAt(scene, primitive_[i], depth_[i], ray, pose_.position, sp)) {
+      if (!surfaceAt(scene, primitive_[i], depth_[i], ray, inv_ray_length_[i], pose_.position, sp)) {
         out[0] = out[1] = out[2] = 0;
         continue;
       }
@@ -456,7 +464,7 @@ void SceneRenderer::shadeThermal(const Scene& scene, const ThermalFrameSettings&
       const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x);
       const Eigen::Vector3f ray = R * Eigen::Vector3f((static_cast<float>(x) + 0.5F - k.cx) / k.fx, yn, 1.0F);
       SurfacePoint sp;
-      if (!surfaceAt(scene, primitive_[i], depth_[i], ray, pose_.position, sp)) {
+      if (!surfaceAt(scene, primitive_[i], depth_[i], ray, inv_ray_length_[i], pose_.position, sp)) {
         linear_[i] = ambient;
         continue;
       }

@@ -346,6 +346,24 @@ void readSensors(Section& sensors, Scenario& sc, schema::Context& ctx) {
   static const std::vector<std::string_view> kModes{"off", "stuck", "garbage", "slow", "delayed", "intermittent"};
   for (const char* device : {"laser", "visual_camera", "thermal_camera", "imu", "wheel_encoders"}) {
     Section dev = sensors.child(device);
+    Section noise = dev.child("noise");
+    auto optional = [&](const char* key, std::optional<double>& out, schema::Range range) {
+      const bool given = noise.has(key);
+      double v = out.value_or(0.0);
+      noise.number(key, v, range);  // also marks the key as known when absent
+      if (given) out = v;
+    };
+    const std::string_view name(device);
+    if (name == "laser") optional("range_m", sc.noise.laser_range_m, {0, 1, "m"});
+    if (name == "imu") {
+      optional("gyro_rad_s", sc.noise.imu_gyro_rad_s, {0, 1, "rad/s"});
+      optional("accel_m_s2", sc.noise.imu_accel_m_s2, {0, 10, "m/s^2"});
+      optional("attitude_rad", sc.noise.imu_attitude_rad, {0, 1, "rad"});
+      optional("magnetic_ut", sc.noise.imu_magnetic_ut, {0, 50, "uT"});
+    }
+    if (name == "thermal_camera") optional("celsius", sc.noise.thermal_celsius, {0, 5, "°C"});
+    if (name == "visual_camera") noise.number("read", sc.noise.visual_read_noise, {0, 0.2, "(linear light)"});
+    noise.finish();
     std::size_t i = 0;
     for (const auto& node : dev.sequence("faults")) {
       Section f(ctx, node, fmt::format("{}.faults[{}]", dev.path(), i++), dev.mark());

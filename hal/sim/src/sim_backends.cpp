@@ -160,7 +160,9 @@ class SimLaser final : public PeriodicSimDevice<LaserScanner> {
   SimLaser(const LaserOptions& o, Publisher& p, const SimContext& c)
       : PeriodicSimDevice(o, p, c, "laser"),
         options_(o),
-        caster_(c.world->scene(), c.world->robot().laser.position.z()) {}
+        caster_(c.world->scene(), c.world->robot().laser.position.z()) {
+    options_.range_noise_m = c.world->noise().laser_range_m.value_or(o.range_noise_m);
+  }
 
  protected:
   bool produce(TimePoint, TimePoint world_time) noexcept override {
@@ -230,7 +232,13 @@ class SimLaser final : public PeriodicSimDevice<LaserScanner> {
 
 class SimImu final : public PeriodicSimDevice<Imu> {
  public:
-  SimImu(const ImuOptions& o, Publisher& p, const SimContext& c) : PeriodicSimDevice(o, p, c, "imu"), options_(o) {}
+  SimImu(const ImuOptions& o, Publisher& p, const SimContext& c) : PeriodicSimDevice(o, p, c, "imu"), options_(o) {
+    const SensorNoise& n = c.world->noise();
+    options_.gyro_noise_rad_s = n.imu_gyro_rad_s.value_or(o.gyro_noise_rad_s);
+    options_.accel_noise_m_s2 = n.imu_accel_m_s2.value_or(o.accel_noise_m_s2);
+    options_.attitude_noise_rad = n.imu_attitude_rad.value_or(o.attitude_noise_rad);
+    options_.magnetic_noise_ut = n.imu_magnetic_ut.value_or(o.magnetic_noise_ut);
+  }
 
  protected:
   bool produce(TimePoint, TimePoint world_time) noexcept override {
@@ -428,7 +436,9 @@ class SimThermalCamera final : public SimCameraDevice<ThermalCamera> {
         renderer_(CameraIntrinsics::fromHorizontalFov(o.width, o.height, c.world->robot().thermal_camera.hfov_rad),
                   kThermalSupersample),
         noise_seed_(deviceSeed(c.seed, o.id + "/pixels")),
-        column_offsets_(thermalColumnOffsets(deviceSeed(c.seed, o.id + "/columns"), o.width)) {}
+        column_offsets_(thermalColumnOffsets(deviceSeed(c.seed, o.id + "/columns"), o.width)) {
+    options_.noise_celsius = c.world->noise().thermal_celsius.value_or(o.noise_celsius);
+  }
 
  protected:
   bool produce(TimePoint, TimePoint world_time) noexcept override {

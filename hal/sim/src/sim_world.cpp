@@ -69,6 +69,7 @@ Expected<SimWorld> SimWorld::fromScenario(const Scenario& scenario, Duration hor
   w.seed_ = scenario.seed;
   w.scene_ = std::make_shared<const Scene>(std::move(*scene));
   w.robot_ = scenario.robot;
+  w.noise_ = scenario.noise;
   const WaypointPath path(scenario.robot.waypoints, scenario.robot.closed);
   w.motion_ =
       simulatePathFollowing(path, scenario.robot.start, scenario.robot.limits, std::chrono::milliseconds(10), horizon);

@@ -98,8 +98,9 @@ class SceneRenderer {
   Eigen::Matrix3f camera_from_world_{Eigen::Matrix3f::Identity()};
   std::vector<float> depth_;  ///< camera z of the nearest surface per pixel
   std::vector<std::uint32_t> primitive_;
-  std::vector<float> linear_;  ///< shading scratch: RGB or temperature per pixel
-  std::vector<float> row_;     ///< blur scratch
+  std::vector<float> linear_;          ///< shading scratch: RGB or temperature per pixel
+  std::vector<float> inv_ray_length_;  ///< 1 / |(xn, yn, 1)| per pixel
+  std::vector<float> row_;             ///< blur scratch
 };
 
 }  // namespace usard::hal::sim

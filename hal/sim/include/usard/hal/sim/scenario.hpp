@@ -2,6 +2,7 @@
 
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -158,6 +159,18 @@ struct RobotPlan {
   SensorMount thermal_camera{{0.15, 0.06, 0.56}, 0, 0.08, 0.995};  // 57 deg, like a Lepton 3.5
 };
 
+/// Noise levels a scenario sets for its simulated sensors; unset ones keep
+/// the device config's values.
+struct SensorNoise {
+  std::optional<double> laser_range_m;
+  std::optional<double> imu_gyro_rad_s;
+  std::optional<double> imu_accel_m_s2;
+  std::optional<double> imu_attitude_rad;
+  std::optional<double> imu_magnetic_ut;
+  std::optional<double> thermal_celsius;
+  double visual_read_noise{0.006};  ///< linear light at gain 1
+};
+
 /// A simulated world as a scenario file describes it.
 struct Scenario {
   std::string name;
@@ -177,6 +190,7 @@ struct Scenario {
   std::vector<HeatSource> heat_sources;
   std::vector<HazmatSign> hazmat_signs;
   RobotPlan robot;
+  SensorNoise noise;
   /// Injected faults per sensor class: laser, visual_camera, thermal_camera,
   /// imu, wheel_encoders.
   std::map<std::string, std::vector<FaultSpec>> faults;

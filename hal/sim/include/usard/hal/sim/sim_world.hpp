@@ -55,6 +55,7 @@ class SimWorld {
 
   const Scene& scene() const noexcept { return *scene_; }
   const RobotPlan& robot() const noexcept { return robot_; }
+  const SensorNoise& noise() const noexcept { return noise_; }
   const std::string& name() const noexcept { return name_; }
   std::uint64_t scenarioSeed() const noexcept { return seed_; }
   /// The true trajectory the path follower drove (empty for the analytic circle).
@@ -65,6 +66,7 @@ class SimWorld {
   std::uint64_t seed_{0};
   std::shared_ptr<const Scene> scene_;
   RobotPlan robot_;
+  SensorNoise noise_;
   std::vector<MotionSample> motion_;  ///< empty: the analytic circle below
   Eigen::Vector2d circle_centre_{0, 0};
   double circle_radius_m_{1.0};
