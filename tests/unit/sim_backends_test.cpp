@@ -13,10 +13,11 @@ namespace {
 /// Runs one simulated device until its mission ends and returns what it sent.
 template <typename Iface, typename Msg>
 std::vector<Msg> runDevice(typename Iface::Options options, std::uint64_t seed, double mission_s,
-                           std::vector<FaultSpec> faults = {}, DeviceHealth* health_out = nullptr) {
+                           std::vector<FaultSpec> faults = {}, DeviceHealth* health_out = nullptr,
+                           const char* device_class = "laser") {
   BackendRegistry registry;
   SimContext ctx;
-  ctx.faults["laser"] = std::move(faults);
+  ctx.faults[device_class] = std::move(faults);
   ctx.world = std::make_shared<const SimWorld>(SimWorld::circleRoom());
   ctx.seed = seed;
   ctx.mission_end = TimePoint{} + durationFromSeconds(mission_s);
@@ -201,6 +202,24 @@ TEST(SimWheelEncoders, CanFramesDecodeBackToTheTrueTicks) {
         << i;
   }
   EXPECT_NEAR(samples[100].right_ticks_per_s, 0.45 * ticks_per_m, 1.0);
+}
+
+TEST(SimWheelEncoders, AHeartbeatGapIsReportedAsAnError) {
+  const WheelEncoderOptions o = wheelOptions(0.0);
+  DeviceHealth healthy;
+  const auto all = runDevice<WheelEncoders, WheelEncoderSample>(o, 1, 10.0, {}, &healthy, "wheel_encoders");
+  EXPECT_EQ(all.size(), 500U);
+  EXPECT_EQ(healthy.errors.load(), 0U) << healthy.lastError();
+  // The controllers fall silent for 4 s: their heartbeats stop with their PDOs.
+  DeviceHealth gap;
+  FaultSpec off;
+  off.mode = FaultMode::kOff;
+  off.at_s = 3.0;
+  off.duration_s = 4.0;
+  const auto some = runDevice<WheelEncoders, WheelEncoderSample>(o, 1, 10.0, {off}, &gap, "wheel_encoders");
+  EXPECT_EQ(some.size(), 300U);
+  EXPECT_EQ(gap.errors.load(), 2U) << "one per controller";
+  EXPECT_NE(gap.lastError().find("heartbeat was lost"), std::string::npos) << gap.lastError();
 }
 
 TEST(SimImu, CompassAndGyroFollowTheRobot) {

@@ -5,6 +5,7 @@
 #include "usard/hal/sim/laser_caster.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -355,7 +356,39 @@ class SimWheelEncoders final : public PeriodicSimDevice<WheelEncoders> {
         s.right_ticks_per_s = pv->velocity;
       }
     }
+    heartbeats(world_time);
     return true;
+  }
+
+  /// The controllers' heartbeats (boot-up, then operational, once a second),
+  /// consumed as the SocketCAN driver will: a controller silent for three
+  /// heartbeat periods, or out of the operational state, is an error.
+  void heartbeats(TimePoint world_time) noexcept {
+    namespace co = drivers::canopen;
+    for (int k = 0; k < 2; ++k) {
+      const auto node = static_cast<std::uint8_t>(k == 0 ? kLeftNode : kRightNode);
+      if (world_time >= next_heartbeat_[k]) {
+        next_heartbeat_[k] = world_time + kHeartbeatPeriod;
+        const co::NmtState state = booted_[k] ? co::NmtState::kOperational : co::NmtState::kBootUp;
+        booted_[k] = true;
+        const auto decoded = co::decode(co::encode(co::Heartbeat{node, state}));
+        const auto* msg = std::get_if<co::Message>(&decoded);
+        const auto* hb = msg != nullptr ? std::get_if<co::Heartbeat>(msg) : nullptr;
+        if (hb == nullptr || hb->node != node) {
+          publisher_.core().noteError("undecodable motor controller heartbeat");
+          continue;
+        }
+        if (has_heartbeat_[k] && world_time - last_heartbeat_[k] > 3 * kHeartbeatPeriod) {
+          publisher_.core().noteError(k == 0 ? "left motor controller (node 1): heartbeat was lost"
+                                             : "right motor controller (node 2): heartbeat was lost");
+        }
+        if (hb->state != co::NmtState::kOperational && hb->state != co::NmtState::kBootUp) {
+          publisher_.core().noteError("a motor controller left the operational state");
+        }
+        has_heartbeat_[k] = true;
+        last_heartbeat_[k] = world_time;
+      }
+    }
   }
 
  private:
@@ -363,7 +396,12 @@ class SimWheelEncoders final : public PeriodicSimDevice<WheelEncoders> {
     return static_cast<std::int32_t>(static_cast<std::uint32_t>(offset) + static_cast<std::uint32_t>(ticks));
   }
 
+  static constexpr Duration kHeartbeatPeriod = std::chrono::seconds(1);
   WheelEncoderOptions options_;
+  std::array<TimePoint, 2> next_heartbeat_{};
+  std::array<TimePoint, 2> last_heartbeat_{};
+  std::array<bool, 2> has_heartbeat_{};
+  std::array<bool, 2> booted_{};
   double left_m_{0.0};
   double right_m_{0.0};
   std::int32_t left_offset_{0};
