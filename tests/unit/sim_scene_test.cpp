@@ -196,7 +196,7 @@ TEST(SceneProjection, VisualThermalAndLaserAgreeOnThePersonsBearing) {
   const auto tk = CameraIntrinsics::fromHorizontalFov(160, 120, sc.robot.thermal_camera.hfov_rad);
   SceneRenderer thermal(tk, kThermalSupersample);
   std::vector<std::uint16_t> ck(160 * 120);
-  renderThermalFrame(w, thermal, t, std::chrono::milliseconds(115), 1, 0.05, {}, ck.data(), 160);
+  renderThermalFrame(w, thermal, t, 1, 0.05, {}, ck.data(), 160);
   double sum = 0;
   int warm = 0;
   for (int y = 0; y < 120; ++y) {
@@ -260,9 +260,9 @@ TEST(SceneRender, SameSeedSameFramesOtherSeedOtherNoise) {
   SceneRenderer r(vk);
   std::vector<std::uint8_t> a(640 * 480 * 3), b(a.size()), c(a.size());
   const TimePoint t = TimePoint{} + std::chrono::seconds(30);
-  renderVisualFrame(w, r, t, 450, 11, a.data(), 640 * 3);
-  renderVisualFrame(w, r, t, 450, 11, b.data(), 640 * 3);
-  renderVisualFrame(w, r, t, 450, 12, c.data(), 640 * 3);
+  renderVisualFrame(w, r, t, 11, a.data(), 640 * 3);
+  renderVisualFrame(w, r, t, 11, b.data(), 640 * 3);
+  renderVisualFrame(w, r, t, 12, c.data(), 640 * 3);
   EXPECT_EQ(a, b);
   EXPECT_NE(a, c);
   // Noise, not a different picture: the frames differ by a few grey levels.
@@ -279,9 +279,9 @@ TEST(SceneRender, ThermalFreezesDuringFlatFieldCorrection) {
   std::vector<std::uint16_t> at_ffc(160 * 120), during(at_ffc.size()), after(at_ffc.size());
   const auto period = std::chrono::milliseconds(115);
   const TimePoint ffc = TimePoint{} + kFfcInterval;
-  renderThermalFrame(w, r, ffc, period, 4, 0.05, {}, at_ffc.data(), 160);
-  renderThermalFrame(w, r, ffc + kFfcFreeze / 2, period, 4, 0.05, {}, during.data(), 160);
-  renderThermalFrame(w, r, ffc + kFfcFreeze + period, period, 4, 0.05, {}, after.data(), 160);
+  renderThermalFrame(w, r, ffc, 4, 0.05, {}, at_ffc.data(), 160);
+  renderThermalFrame(w, r, ffc + kFfcFreeze / 2, 4, 0.05, {}, during.data(), 160);
+  renderThermalFrame(w, r, ffc + kFfcFreeze + period, 4, 0.05, {}, after.data(), 160);
   EXPECT_EQ(at_ffc, during) << "the shutter is closed: the last frame repeats";
   EXPECT_NE(at_ffc, after);
 }
@@ -296,9 +296,9 @@ TEST(SceneRender, DarkAreasGetLongerExposureAndTurnsBlur) {
   for (double s = 0; s < 220; s += 0.5) {
     const TimePoint t = TimePoint{} + durationFromSeconds(s);
     const RobotMotion m = w.robotAt(t);
-    if (m.pose.x > 38 && m.pose.y > 10 && m.pose.y < 20) bright = renderVisualFrame(w, r, t, 0, 1, px.data(), 640 * 3);
-    if (m.pose.x < 6 && m.pose.y > 13 && m.pose.y < 22) dark = renderVisualFrame(w, r, t, 0, 1, px.data(), 640 * 3);
-    if (std::fabs(m.yaw_rate_rad_s) > 0.5) turning = renderVisualFrame(w, r, t, 0, 1, px.data(), 640 * 3);
+    if (m.pose.x > 38 && m.pose.y > 10 && m.pose.y < 20) bright = renderVisualFrame(w, r, t, 1, px.data(), 640 * 3);
+    if (m.pose.x < 6 && m.pose.y > 13 && m.pose.y < 22) dark = renderVisualFrame(w, r, t, 1, px.data(), 640 * 3);
+    if (std::fabs(m.yaw_rate_rad_s) > 0.5) turning = renderVisualFrame(w, r, t, 1, px.data(), 640 * 3);
   }
   EXPECT_GT(dark.exposure_s, 3 * bright.exposure_s);
   EXPECT_GT(turning.blur_px, 1.0F);

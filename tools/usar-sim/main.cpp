@@ -258,7 +258,6 @@ int render(const Options& opt) {
   const std::uint64_t visual_seed = sim::deviceSeed(opt.seed, opt.visual_id + "/pixels");
   const std::uint64_t thermal_seed = sim::deviceSeed(opt.seed, opt.thermal_id + "/pixels");
   const auto columns = sim::thermalColumnOffsets(sim::deviceSeed(opt.seed, opt.thermal_id + "/columns"), tk.width);
-  const Duration thermal_period = usard::durationFromSeconds(1.0 / 8.7);
   // As the daemon's sim backend: the scenario's noise, else the device default.
   const double thermal_noise_c =
       world->noise().thermal_celsius.value_or(usard::hal::ThermalCameraOptions{}.noise_celsius);
@@ -276,11 +275,11 @@ int render(const Options& opt) {
   for (std::size_t f = 0; f < times.size(); ++f) {
     const TimePoint t = times[f];
     const auto index = static_cast<std::uint64_t>(std::llround(usard::toSeconds(t.time_since_epoch()) * opt.rate_hz));
-    const sim::VisualFrame vf = sim::renderVisualFrame(*world, visual, t, index, visual_seed, rgb.data, rgb.step);
-    sim::renderThermalFrame(*world, thermal, t, thermal_period, thermal_seed, thermal_noise_c, columns,
+    const sim::VisualFrame vf = sim::renderVisualFrame(*world, visual, t, visual_seed, rgb.data, rgb.step);
+    sim::renderThermalFrame(*world, thermal, t, thermal_seed, thermal_noise_c, columns,
                             reinterpret_cast<std::uint16_t*>(ck.data), ck.step / 2);
     const sim::CameraPose vpose = sim::cameraPoseAt(*world, t, vm);
-    const sim::CameraPose tpose = sim::cameraPoseAt(*world, sim::thermalImageTime(t, thermal_period), tm);
+    const sim::CameraPose tpose = sim::cameraPoseAt(*world, sim::thermalImageTime(t), tm);
     const auto vviews = annotate(world->scene(), visual, visual_alone, vpose, ids, upper);
     const auto tviews = annotate(world->scene(), thermal, thermal_alone, tpose, ids, upper);
 

@@ -20,9 +20,8 @@ CameraPose cameraPoseAt(const SimWorld& world, TimePoint t, const SensorMount& m
   return CameraPose::fromSensorFrame(world.sensorPose(t, mount));
 }
 
-VisualFrame renderVisualFrame(const SimWorld& world, SceneRenderer& renderer, TimePoint t, std::uint64_t frame_index,
-                              std::uint64_t seed, std::uint8_t* rgb, std::size_t stride) noexcept {
-  (void)frame_index;
+VisualFrame renderVisualFrame(const SimWorld& world, SceneRenderer& renderer, TimePoint t, std::uint64_t seed,
+                              std::uint8_t* rgb, std::size_t stride) noexcept {
   const Scene& scene = world.scene();
   const SensorMount& mount = world.robot().visual_camera;
   // Auto-exposure follows the light around the robot over the last second,
@@ -50,18 +49,17 @@ VisualFrame renderVisualFrame(const SimWorld& world, SceneRenderer& renderer, Ti
   return frame;
 }
 
-TimePoint thermalImageTime(TimePoint t, Duration frame_period) noexcept {
-  (void)frame_period;
+TimePoint thermalImageTime(TimePoint t) noexcept {
   const Duration since_start = t.time_since_epoch();
   if (since_start < kFfcInterval) return t;
   const Duration into = since_start % kFfcInterval;
   return into < kFfcFreeze ? t - into : t;
 }
 
-void renderThermalFrame(const SimWorld& world, SceneRenderer& renderer, TimePoint t, Duration frame_period,
-                        std::uint64_t seed, double noise_celsius, const std::vector<float>& column_offsets,
-                        std::uint16_t* ck, std::size_t stride_px) noexcept {
-  const TimePoint shown = thermalImageTime(t, frame_period);
+void renderThermalFrame(const SimWorld& world, SceneRenderer& renderer, TimePoint t, std::uint64_t seed,
+                        double noise_celsius, const std::vector<float>& column_offsets, std::uint16_t* ck,
+                        std::size_t stride_px) noexcept {
+  const TimePoint shown = thermalImageTime(t);
   renderer.rasterize(world.scene(), cameraPoseAt(world, shown, world.robot().thermal_camera));
   ThermalFrameSettings settings;
   settings.noise_celsius = static_cast<float>(noise_celsius);

@@ -76,10 +76,9 @@ void LaserCaster::prepare(const Eigen::Vector2d& origin, double max_range) noexc
   }
   for (std::size_t b = 0; b < static_cast<std::size_t>(bins_); ++b) offsets_[b + 1] += offsets_[b];
   entries_.resize(offsets_.back());
-  std::vector<std::uint32_t>& fill = entries_;
   // offsets_ is reused as the fill cursor, then shifted back.
   for (const auto& iv : intervals_) {
-    for (std::int32_t b = 0; b < iv.bin_count; ++b) fill[offsets_[wrap(iv.first_bin + b)]++] = iv.candidate;
+    for (std::int32_t b = 0; b < iv.bin_count; ++b) entries_[offsets_[wrap(iv.first_bin + b)]++] = iv.candidate;
   }
   for (std::size_t b = static_cast<std::size_t>(bins_); b > 0; --b) offsets_[b] = offsets_[b - 1];
   offsets_[0] = 0;

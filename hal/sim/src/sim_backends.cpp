@@ -454,8 +454,8 @@ class SimVisualCamera final : public SimCameraDevice<VisualCamera> {
       return false;
     }
     const VisualFrame frame =
-        renderVisualFrame(*context_.world, renderer_, world_time, index_, noise_seed_,
-                          reinterpret_cast<std::uint8_t*>(pixels), static_cast<std::size_t>(options_.width) * 3);
+        renderVisualFrame(*context_.world, renderer_, world_time, noise_seed_, reinterpret_cast<std::uint8_t*>(pixels),
+                          static_cast<std::size_t>(options_.width) * 3);
     publisher_.draft().exposure_s = frame.exposure_s;
     return true;
   }
@@ -485,9 +485,8 @@ class SimThermalCamera final : public SimCameraDevice<ThermalCamera> {
       publisher_.core().countDeviceDrops(1);
       return false;
     }
-    renderThermalFrame(*context_.world, renderer_, world_time, period_, noise_seed_, options_.noise_celsius,
-                       column_offsets_, reinterpret_cast<std::uint16_t*>(pixels),
-                       static_cast<std::size_t>(options_.width));
+    renderThermalFrame(*context_.world, renderer_, world_time, noise_seed_, options_.noise_celsius, column_offsets_,
+                       reinterpret_cast<std::uint16_t*>(pixels), static_cast<std::size_t>(options_.width));
     publisher_.draft().telemetry_frame_counter = static_cast<std::uint32_t>(index_);
     return true;
   }

@@ -30,17 +30,17 @@ struct VisualFrame {
 };
 
 /// Renders the visual camera's frame at world time t into `rgb`.
-VisualFrame renderVisualFrame(const SimWorld& world, SceneRenderer& renderer, TimePoint t, std::uint64_t frame_index,
-                              std::uint64_t seed, std::uint8_t* rgb, std::size_t stride) noexcept;
+VisualFrame renderVisualFrame(const SimWorld& world, SceneRenderer& renderer, TimePoint t, std::uint64_t seed,
+                              std::uint8_t* rgb, std::size_t stride) noexcept;
 
 /// The time whose image the thermal camera shows at t: t itself, or the
 /// start of the flat-field freeze it is in.
-TimePoint thermalImageTime(TimePoint t, Duration frame_period) noexcept;
+TimePoint thermalImageTime(TimePoint t) noexcept;
 
 /// Renders the thermal camera's frame at world time t into `ck` (centi-kelvin).
-void renderThermalFrame(const SimWorld& world, SceneRenderer& renderer, TimePoint t, Duration frame_period,
-                        std::uint64_t seed, double noise_celsius, const std::vector<float>& column_offsets,
-                        std::uint16_t* ck, std::size_t stride_px) noexcept;
+void renderThermalFrame(const SimWorld& world, SceneRenderer& renderer, TimePoint t, std::uint64_t seed,
+                        double noise_celsius, const std::vector<float>& column_offsets, std::uint16_t* ck,
+                        std::size_t stride_px) noexcept;
 
 /// The microbolometer's per-column offsets [°C], fixed for a device.
 std::vector<float> thermalColumnOffsets(std::uint64_t seed, int width);
