@@ -109,7 +109,13 @@ TEST(DaemonFunctional, SigtermSavesOutputsAndExitsZeroWithinTwoSeconds) {
   EXPECT_LT(std::chrono::steady_clock::now() - start, 2s);
   const std::string csv = slurp(d.outputs() + "/trajectory.csv");
   EXPECT_EQ(csv.rfind("time_s,x_m,y_m,yaw_rad\n", 0), 0U);
-  EXPECT_GT(std::count(csv.begin(), csv.end(), '\n'), 25) << "about 10 poses per simulated second";
+  // 10 poses per simulated second (outputs.trajectory_rate_hz), up to the
+  // last pose saved; a sanitizer build simulates less in the same wall time.
+  const auto rows = std::count(csv.begin(), csv.end(), '\n') - 1;
+  ASSERT_GT(rows, kRealTimeCapable ? 25 : 5) << csv;
+  const auto last_line_start = csv.rfind('\n', csv.size() - 2) + 1;
+  const double last_time_s = std::stod(csv.substr(last_line_start));
+  EXPECT_NEAR(static_cast<double>(rows), last_time_s * 10.0, 2.0) << "about 10 poses per simulated second";
   EXPECT_NE(d.stderrText().find("SIGTERM"), std::string::npos);
 }
 
@@ -171,7 +177,8 @@ TEST(DaemonFunctional, ALaserThatGoesOffShowsStalledAndTheRestCarriesOn) {
   EXPECT_EQ(first.at("devices").at("imu").at("state"), "streaming");
   std::this_thread::sleep_for(1s);
   const auto second = statusViaUsarctl(d);
-  EXPECT_GT(second.at("fusion").at("imu_samples").get<int>(), first.at("fusion").at("imu_samples").get<int>() + 50)
+  EXPECT_GT(second.at("fusion").at("imu_samples").get<int>(),
+            first.at("fusion").at("imu_samples").get<int>() + (kRealTimeCapable ? 50 : 0))
       << "fusion does not wait for the silent laser";
   EXPECT_EQ(second.at("fusion").at("laser_scans"), first.at("fusion").at("laser_scans"));
   const CommandResult human = d.usarctl({"status"});
