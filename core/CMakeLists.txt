@@ -16,3 +16,17 @@ add_library(usard_yaml_schema INTERFACE)
 add_library(usard::yaml_schema ALIAS usard_yaml_schema)
 target_include_directories(usard_yaml_schema INTERFACE $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(usard_yaml_schema INTERFACE yaml-cpp fmt::fmt)
+
+# 2-D SLAM: log-odds grids, scan matching, the front end, loop closure,
+# trajectory metrics and the CARMEN log format. Matching is the hot loop
+# of the fusion thread, hence -O3.
+usard_add_library(slam
+  SOURCES
+    src/slam/carmen_log.cpp
+    src/slam/front_end.cpp
+    src/slam/log_odds_grid.cpp
+    src/slam/scan_matcher.cpp
+    src/slam/trajectory_metrics.cpp
+  PUBLIC_DEPS usard::core
+  PRIVATE_DEPS fmt::fmt)
+target_compile_options(usard_slam PRIVATE $<$<CONFIG:Release,RelWithDebInfo>:-O3 -fno-math-errno>)

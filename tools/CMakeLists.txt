@@ -1,3 +1,7 @@
+add_subdirectory(common)
+add_subdirectory(slam)
 add_subdirectory(usarctl)
 add_subdirectory(usar-sim)
+add_subdirectory(usar-slam)
+add_subdirectory(usar-eval)
 add_subdirectory(bench)

@@ -27,6 +27,7 @@
 #include "usard/hal/sim/sim_backends.hpp"
 #include "usard/hal/sim/sim_world.hpp"
 #include "usard/hal/sim/truth.hpp"
+#include "usard/tools/progress_bar.hpp"
 
 namespace sim = usard::hal::sim;
 using nlohmann::json;
@@ -176,31 +177,6 @@ void drawViews(cv::Mat& img, const sim::Scene& scene, const std::vector<ObjectVi
   }
 }
 
-class ProgressBar {
- public:
-  explicit ProgressBar(std::size_t total) : total_(total), tty_(isatty(STDERR_FILENO) != 0) {}
-  void update(std::size_t done) {
-    const auto now = std::chrono::steady_clock::now();
-    if (done != total_ && now - last_ < std::chrono::milliseconds(tty_ ? 100 : 5000)) return;
-    last_ = now;
-    const double elapsed = std::chrono::duration<double>(now - start_).count();
-    const int width = 30;
-    const auto filled = static_cast<int>(width * done / std::max<std::size_t>(total_, 1));
-    const double eta = done > 0 ? elapsed * static_cast<double>(total_ - done) / static_cast<double>(done) : 0.0;
-    std::fprintf(stderr, "%s[%s%s] %zu/%zu frames  %.0f s elapsed, %.0f s left%s", tty_ ? "\r" : "",
-                 std::string(static_cast<std::size_t>(filled), '#').c_str(),
-                 std::string(static_cast<std::size_t>(width - filled), '.').c_str(), done, total_, elapsed, eta,
-                 tty_ ? "" : "\n");
-    if (done == total_ && tty_) std::fprintf(stderr, "\n");
-  }
-
- private:
-  std::size_t total_;
-  bool tty_;
-  std::chrono::steady_clock::time_point start_{std::chrono::steady_clock::now()};
-  std::chrono::steady_clock::time_point last_{};
-};
-
 cv::Mat contactSheet(const std::vector<cv::Mat>& tiles, const std::vector<std::string>& captions) {
   if (tiles.empty()) return {};
   const int cols = std::min<int>(4, static_cast<int>(tiles.size()));
@@ -271,7 +247,7 @@ int render(const Options& opt) {
   // Spread the sheet's frames over the whole run.
   const auto sheet_frames = static_cast<std::size_t>(std::max(1, opt.sheet_frames));
   const std::size_t sheet_stride = std::max<std::size_t>(1, (times.size() + sheet_frames - 1) / sheet_frames);
-  ProgressBar progress(times.size());
+  usard::tools::ProgressBar progress(times.size(), "frames");
   for (std::size_t f = 0; f < times.size(); ++f) {
     const TimePoint t = times[f];
     const auto index = static_cast<std::uint64_t>(std::llround(usard::toSeconds(t.time_since_epoch()) * opt.rate_hz));

@@ -1,0 +1,103 @@
+#pragma once
+
+#include <Eigen/Core>
+
+#include <optional>
+#include <span>
+#include <vector>
+
+#include "usard/core/pose.hpp"
+#include "usard/core/slam/log_odds_grid.hpp"
+#include "usard/core/slam/scan_matcher.hpp"
+
+namespace usard::slam {
+
+/// Endpoints in the robot frame from a planar range scan. Ranges outside
+/// [min_range, max_range] (and NaN) are dropped: max-range readings carve no
+/// free space, as in hector.
+void rangesToPoints(std::span<const float> ranges, double angle_min_rad, double angle_increment_rad, double min_range_m,
+                    double max_range_m, const Pose2D& laser_in_robot, std::vector<Eigen::Vector2d>& points_robot);
+
+/// Applies `delta` (in a's frame) to `a`.
+[[nodiscard]] Pose2D compose(const Pose2D& a, const Pose2D& delta) noexcept;
+/// The motion from a to b, in a's frame.
+[[nodiscard]] Pose2D between(const Pose2D& a, const Pose2D& b) noexcept;
+
+struct FrontEndOptions {
+  LogOddsGridOptions grid{};
+  /// Pyramid levels; level k has resolution grid.resolution_m * 2^k.
+  int levels{3};
+  ScanMatcherOptions matcher{};
+  /// Gauss-Newton iterations on the coarser levels and on the finest one.
+  int coarse_iterations{5};
+  int fine_iterations{10};
+  /// The map is updated only after this much motion since its last update
+  /// (hector's node defaults).
+  double update_distance_m{0.4};
+  double update_angle_rad{0.9};
+  /// Where the laser sits on the robot (its rays start there).
+  Pose2D laser_in_robot{};
+  /// Correlative search around the prediction when Gauss-Newton ends on a
+  /// poor score: a robot that turned or slipped more than the matcher's
+  /// basin of convergence (the CARMEN logs move up to 1 m and 35 degrees
+  /// between stored scans, with odometry off by up to 0.4 m and 25 degrees).
+  bool search_enabled{true};
+  double search_linear_window_m{0.6};
+  double search_angular_window_rad{0.45};
+  double search_angular_step_rad{0.0175};
+  /// Search when the score is below this fraction of the recent mean.
+  double search_score_ratio{0.85};
+  /// Matches that refine to within this of each other are the same answer.
+  int search_candidates{6};
+};
+
+struct FrontEndResult {
+  PoseWithCovariance2D pose;
+  double score{0.0};
+  bool map_updated{false};
+  bool searched{false};
+  bool matched{false};  ///< false for the first scan and an empty map
+  int iterations{0};
+};
+
+/// hector_mapping's front end, with the fixes: the right gradient, an
+/// odometry or EKF prediction as the initial guess, a correlative search
+/// when the match is poor, a real covariance and a map that grows.
+class ScanMatchingFrontEnd {
+ public:
+  explicit ScanMatchingFrontEnd(const FrontEndOptions& options);
+
+  /// Matches a scan (endpoints in the robot frame) against the map, then
+  /// updates the map if the robot moved enough. `prediction` is the pose the
+  /// odometry or the EKF expects; without it, the last pose is the guess.
+  FrontEndResult addScan(std::span<const Eigen::Vector2d> points_robot, const std::optional<Pose2D>& prediction);
+
+  /// Restarts from a pose, keeping the map (relocalisation).
+  void setPose(const Pose2D& pose) noexcept { pose_ = pose; }
+  [[nodiscard]] const Pose2D& pose() const noexcept { return pose_; }
+  [[nodiscard]] int levels() const noexcept { return static_cast<int>(maps_.size()); }
+  [[nodiscard]] const LogOddsGrid& map(int level = 0) const noexcept { return maps_[static_cast<std::size_t>(level)]; }
+  [[nodiscard]] const FrontEndOptions& options() const noexcept { return options_; }
+  /// Scans that needed the correlative search.
+  [[nodiscard]] std::size_t searches() const noexcept { return searches_; }
+
+  /// Inserts a scan at a given pose into every level (also used when the
+  /// map is rebuilt after loop closure).
+  void insertScan(std::span<const Eigen::Vector2d> points_robot, const Pose2D& pose);
+
+ private:
+  MatchResult matchMultiResolution(std::span<const Eigen::Vector2d> points, const Pose2D& guess) const;
+  MatchResult searchAround(std::span<const Eigen::Vector2d> points, const Pose2D& guess) const;
+
+  FrontEndOptions options_;
+  std::vector<LogOddsGrid> maps_;
+  Pose2D pose_{};
+  std::optional<Pose2D> last_update_pose_;
+  double mean_score_{0.0};
+  std::size_t matched_scans_{0};
+  std::size_t searches_{0};
+  std::vector<Eigen::Vector2d> world_points_;
+  std::vector<Eigen::Vector2d> scaled_points_;
+};
+
+}  // namespace usard::slam

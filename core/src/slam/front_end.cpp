@@ -1,0 +1,171 @@
+#include "usard/core/slam/front_end.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace usard::slam {
+
+void rangesToPoints(std::span<const float> ranges, double angle_min_rad, double angle_increment_rad, double min_range_m,
+                    double max_range_m, const Pose2D& laser_in_robot, std::vector<Eigen::Vector2d>& points_robot) {
+  points_robot.clear();
+  const double c = std::cos(laser_in_robot.yaw);
+  const double s = std::sin(laser_in_robot.yaw);
+  for (std::size_t i = 0; i < ranges.size(); ++i) {
+    const double r = ranges[i];
+    if (!(r >= min_range_m && r <= max_range_m)) continue;  // also drops NaN
+    const double a = angle_min_rad + angle_increment_rad * static_cast<double>(i);
+    const double lx = r * std::cos(a);
+    const double ly = r * std::sin(a);
+    points_robot.emplace_back(c * lx - s * ly + laser_in_robot.x, s * lx + c * ly + laser_in_robot.y);
+  }
+}
+
+Pose2D compose(const Pose2D& a, const Pose2D& delta) noexcept {
+  const double c = std::cos(a.yaw);
+  const double s = std::sin(a.yaw);
+  return {a.x + c * delta.x - s * delta.y, a.y + s * delta.x + c * delta.y, normalizeAngle(a.yaw + delta.yaw)};
+}
+
+Pose2D between(const Pose2D& a, const Pose2D& b) noexcept {
+  const double c = std::cos(a.yaw);
+  const double s = std::sin(a.yaw);
+  const double dx = b.x - a.x;
+  const double dy = b.y - a.y;
+  return {c * dx + s * dy, -s * dx + c * dy, normalizeAngle(b.yaw - a.yaw)};
+}
+
+ScanMatchingFrontEnd::ScanMatchingFrontEnd(const FrontEndOptions& options) : options_(options) {
+  const int levels = std::max(1, options.levels);
+  for (int k = 0; k < levels; ++k) {
+    LogOddsGridOptions grid = options.grid;
+    grid.resolution_m = options.grid.resolution_m * std::ldexp(1.0, k);
+    grid.growth_margin_cells = std::max(8, options.grid.growth_margin_cells >> k);
+    maps_.emplace_back(grid);
+  }
+}
+
+void ScanMatchingFrontEnd::insertScan(std::span<const Eigen::Vector2d> points_robot, const Pose2D& pose) {
+  world_points_.clear();
+  const double c = std::cos(pose.yaw);
+  const double s = std::sin(pose.yaw);
+  for (const auto& p : points_robot) {
+    world_points_.emplace_back(c * p.x() - s * p.y() + pose.x, s * p.x() + c * p.y() + pose.y);
+  }
+  const Pose2D laser = compose(pose, options_.laser_in_robot);
+  for (auto& map : maps_) map.applyScan({laser.x, laser.y}, world_points_);
+}
+
+MatchResult ScanMatchingFrontEnd::matchMultiResolution(std::span<const Eigen::Vector2d> points,
+                                                       const Pose2D& guess) const {
+  MatchResult result;
+  result.pose = guess;
+  ScanMatcherOptions matcher = options_.matcher;
+  for (int k = levels() - 1; k >= 0; --k) {
+    matcher.max_iterations = k == 0 ? options_.fine_iterations : options_.coarse_iterations;
+    const MatchResult level = matchScan(maps_[static_cast<std::size_t>(k)], points, result.pose, matcher);
+    if (!level.valid && k > 0) continue;  // a coarse level with no gradient: try the finer one
+    result.iterations += level.iterations;
+    const int total = result.iterations;
+    result = level;
+    result.iterations = total;
+  }
+  return result;
+}
+
+MatchResult ScanMatchingFrontEnd::searchAround(std::span<const Eigen::Vector2d> points, const Pose2D& guess) const {
+  const LogOddsGrid& coarse = maps_.back();
+  const double step = coarse.resolution() * 0.5;
+  const int linear_steps = static_cast<int>(std::ceil(options_.search_linear_window_m / step));
+  const int angular_steps =
+      static_cast<int>(std::ceil(options_.search_angular_window_rad / options_.search_angular_step_rad));
+  struct Candidate {
+    double score;
+    Pose2D pose;
+  };
+  std::vector<Candidate> best;
+  const auto keep = [&](const Candidate& c) {
+    const auto n = static_cast<std::size_t>(std::max(1, options_.search_candidates));
+    if (best.size() < n) {
+      best.push_back(c);
+    } else if (c.score > best.back().score) {
+      best.back() = c;
+    } else {
+      return;
+    }
+    std::sort(best.begin(), best.end(), [](const Candidate& a, const Candidate& b) { return a.score > b.score; });
+  };
+  std::vector<Eigen::Vector2d> rotated(points.size());
+  const double inv_res = 1.0 / coarse.resolution();
+  for (int a = -angular_steps; a <= angular_steps; ++a) {
+    const double yaw = guess.yaw + a * options_.search_angular_step_rad;
+    const double c = std::cos(yaw);
+    const double s = std::sin(yaw);
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      rotated[i] = {c * points[i].x() - s * points[i].y(), s * points[i].x() + c * points[i].y()};
+    }
+    // Best translation for this angle; each angle offers one candidate so
+    // that the refinement sees distinct rotations.
+    Candidate angle_best{-1.0, guess};
+    for (int ix = -linear_steps; ix <= linear_steps; ++ix) {
+      for (int iy = -linear_steps; iy <= linear_steps; ++iy) {
+        const Eigen::Vector2d t{guess.x + ix * step, guess.y + iy * step};
+        double sum = 0.0;
+        for (const auto& r : rotated) sum += interpolate(coarse, (r + t) * inv_res).value;
+        if (sum > angle_best.score) angle_best = {sum, {t.x(), t.y(), normalizeAngle(yaw)}};
+      }
+    }
+    keep(angle_best);
+  }
+  MatchResult winner;
+  winner.pose = guess;
+  winner.score = -1.0;
+  for (const auto& candidate : best) {
+    MatchResult refined = matchMultiResolution(points, candidate.pose);
+    if (refined.valid && refined.score > winner.score) winner = refined;
+  }
+  return winner;
+}
+
+FrontEndResult ScanMatchingFrontEnd::addScan(std::span<const Eigen::Vector2d> points_robot,
+                                             const std::optional<Pose2D>& prediction) {
+  FrontEndResult out;
+  const Pose2D guess = prediction.value_or(pose_);
+  if (maps_.front().empty() || points_robot.size() < 3) {
+    pose_ = guess;
+    out.pose.pose = guess;
+  } else {
+    MatchResult match = matchMultiResolution(points_robot, guess);
+    const bool poor = !match.valid || (matched_scans_ >= 3 && match.score < options_.search_score_ratio * mean_score_);
+    if (options_.search_enabled && poor) {
+      const MatchResult searched = searchAround(points_robot, guess);
+      out.searched = true;
+      ++searches_;
+      if (searched.valid && (!match.valid || searched.score > match.score)) match = searched;
+    }
+    if (match.valid) {
+      pose_ = match.pose;
+      out.matched = true;
+      out.score = match.score;
+      out.iterations = match.iterations;
+      out.pose.covariance = match.covariance;
+      // The mean follows the map's typical agreement, slowly.
+      mean_score_ = matched_scans_ == 0 ? match.score : 0.9 * mean_score_ + 0.1 * match.score;
+      ++matched_scans_;
+    } else {
+      pose_ = guess;
+    }
+    out.pose.pose = pose_;
+  }
+  const bool moved =
+      !last_update_pose_ ||
+      std::hypot(pose_.x - last_update_pose_->x, pose_.y - last_update_pose_->y) > options_.update_distance_m ||
+      std::fabs(normalizeAngle(pose_.yaw - last_update_pose_->yaw)) > options_.update_angle_rad;
+  if (moved && points_robot.size() >= 3) {
+    insertScan(points_robot, pose_);
+    last_update_pose_ = pose_;
+    out.map_updated = true;
+  }
+  return out;
+}
+
+}  // namespace usard::slam

@@ -1,0 +1,123 @@
+#include "usard/core/slam/scan_matcher.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+
+#include <algorithm>
+#include <cmath>
+
+namespace usard::slam {
+
+InterpolatedValue interpolate(const LogOddsGrid& grid, const Eigen::Vector2d& cell) noexcept {
+  const double fu = std::floor(cell.x());
+  const double fv = std::floor(cell.y());
+  const CellIndex c00{static_cast<int>(fu), static_cast<int>(fv)};
+  const CellBox bounds = grid.bounds();
+  if (grid.empty() || c00.x < bounds.min.x || c00.y < bounds.min.y || c00.x + 1 > bounds.max.x ||
+      c00.y + 1 > bounds.max.y) {
+    return {};
+  }
+  const std::span<const float> p = grid.probabilities();
+  const std::size_t o = grid.offsetOf(c00);
+  const auto stride = static_cast<std::size_t>(bounds.width());
+  const double m00 = p[o];
+  const double m10 = p[o + 1];
+  const double m01 = p[o + stride];
+  const double m11 = p[o + stride + 1];
+  const double x = cell.x() - fu;
+  const double y = cell.y() - fv;
+  InterpolatedValue r;
+  r.value = (1.0 - y) * ((1.0 - x) * m00 + x * m10) + y * ((1.0 - x) * m01 + x * m11);
+  r.gradient_per_cell = {(1.0 - y) * (m10 - m00) + y * (m11 - m01), (1.0 - x) * (m01 - m00) + x * (m11 - m10)};
+  return r;
+}
+
+double scanScore(const LogOddsGrid& grid, std::span<const Eigen::Vector2d> points_robot, const Pose2D& pose) noexcept {
+  if (points_robot.empty()) return 0.0;
+  const double c = std::cos(pose.yaw);
+  const double s = std::sin(pose.yaw);
+  const double inv_res = 1.0 / grid.resolution();
+  double sum = 0.0;
+  for (const auto& p : points_robot) {
+    const Eigen::Vector2d w{c * p.x() - s * p.y() + pose.x, s * p.x() + c * p.y() + pose.y};
+    sum += interpolate(grid, w * inv_res).value;
+  }
+  return sum / static_cast<double>(points_robot.size());
+}
+
+MatchResult matchScan(const LogOddsGrid& grid, std::span<const Eigen::Vector2d> points_robot, const Pose2D& initial,
+                      const ScanMatcherOptions& options) noexcept {
+  MatchResult result;
+  result.pose = initial;
+  if (points_robot.size() < 3 || grid.empty()) return result;
+  const double inv_res = 1.0 / grid.resolution();
+  Pose2D pose = initial;
+  Eigen::Matrix3d hessian = Eigen::Matrix3d::Zero();
+  double weighted_squares = 0.0;
+  double weight_sum = 0.0;
+  double score = 0.0;
+  // Accumulates H, b and the residual statistics at `pose`.
+  const auto accumulate = [&](Eigen::Vector3d& gradient) {
+    hessian.setZero();
+    gradient.setZero();
+    weighted_squares = 0.0;
+    weight_sum = 0.0;
+    score = 0.0;
+    const double c = std::cos(pose.yaw);
+    const double s = std::sin(pose.yaw);
+    for (const auto& p : points_robot) {
+      const Eigen::Vector2d w{c * p.x() - s * p.y() + pose.x, s * p.x() + c * p.y() + pose.y};
+      const InterpolatedValue m = interpolate(grid, w * inv_res);
+      const double residual = 1.0 - m.value;
+      score += m.value;
+      double weight = 1.0;
+      if (options.robust_scale > 0.0) {
+        const double z = residual / options.robust_scale;
+        weight = 1.0 / (1.0 + z * z);
+      }
+      const Eigen::Vector2d g = m.gradient_per_cell * inv_res;  // per metre
+      // d(world point)/d(yaw) = (-s px - c py, c px - s py)
+      const double d_yaw = g.x() * (-s * p.x() - c * p.y()) + g.y() * (c * p.x() - s * p.y());
+      const Eigen::Vector3d j{g.x(), g.y(), d_yaw};
+      hessian.noalias() += weight * j * j.transpose();
+      gradient.noalias() += weight * j * residual;
+      weighted_squares += weight * residual * residual;
+      weight_sum += weight;
+    }
+    score /= static_cast<double>(points_robot.size());
+  };
+
+  Eigen::Vector3d gradient;
+  for (int it = 0; it < options.max_iterations; ++it) {
+    accumulate(gradient);
+    if (hessian(0, 0) <= 0.0 || hessian(1, 1) <= 0.0 || hessian(2, 2) <= 0.0) break;
+    const Eigen::LDLT<Eigen::Matrix3d> ldlt(hessian);
+    if (ldlt.info() != Eigen::Success) break;
+    Eigen::Vector3d step = ldlt.solve(gradient);
+    if (!step.allFinite()) break;
+    step.z() = std::clamp(step.z(), -options.max_yaw_step_rad, options.max_yaw_step_rad);
+    pose.x += step.x();
+    pose.y += step.y();
+    pose.yaw = normalizeAngle(pose.yaw + step.z());
+    result.iterations = it + 1;
+    if (std::hypot(step.x(), step.y()) < options.converged_translation_m &&
+        std::fabs(step.z()) < options.converged_yaw_rad) {
+      result.converged = true;
+      break;
+    }
+  }
+  accumulate(gradient);
+  result.pose = pose;
+  result.score = score;
+  result.hessian = hessian;
+  const Eigen::FullPivLU<Eigen::Matrix3d> lu(hessian);
+  result.valid = lu.isInvertible() && hessian(0, 0) > 0.0 && hessian(1, 1) > 0.0;
+  if (result.valid) {
+    const double dof = std::max(1.0, weight_sum - 3.0);
+    const double sigma2 = weighted_squares / dof;
+    result.covariance = sigma2 * lu.inverse();
+  }
+  return result;
+}
+
+}  // namespace usard::slam

@@ -1,0 +1,47 @@
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "usard/core/error.hpp"
+#include "usard/core/pose.hpp"
+#include "usard/core/slam/carmen_log.hpp"
+#include "usard/core/slam/front_end.hpp"
+
+namespace usard::tools {
+
+struct TimedPose {
+  double time_s{0.0};
+  Pose2D pose;
+};
+
+/// Reads a CARMEN log, gzip-compressed or plain.
+[[nodiscard]] Expected<slam::CarmenLog> readCarmenFile(const std::string& path);
+
+/// Reads a trajectory: one pose per line, "time x y yaw", or the noisy-odometry
+/// references' "index time x y yaw"; '#' starts a comment.
+[[nodiscard]] Expected<std::vector<TimedPose>> readTrajectoryFile(const std::string& path);
+[[nodiscard]] Status writeTrajectoryFile(const std::string& path, const std::vector<TimedPose>& poses);
+
+struct OfflineSlamOptions {
+  slam::FrontEndOptions front_end{};
+  /// Odometry as the matcher's initial guess (off: the last pose, as hector).
+  bool use_odometry{true};
+};
+
+struct OfflineSlamResult {
+  std::vector<TimedPose> trajectory;  ///< one pose per front-laser scan
+  std::vector<double> front_end_seconds;
+  std::size_t searches{0};
+  std::size_t map_updates{0};
+  double mean_score{0.0};
+};
+
+/// Runs the SLAM pipeline over a log's front-laser scans. `progress` is
+/// called with the number of scans done.
+[[nodiscard]] OfflineSlamResult runOfflineSlam(const slam::CarmenLog& log, const OfflineSlamOptions& options,
+                                               slam::ScanMatchingFrontEnd& front_end,
+                                               const std::function<void(std::size_t)>& progress = {});
+
+}  // namespace usard::tools

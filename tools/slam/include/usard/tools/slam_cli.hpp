@@ -1,0 +1,36 @@
+#pragma once
+
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "usard/core/error.hpp"
+#include "usard/core/slam/log_odds_grid.hpp"
+#include "usard/tools/offline_slam.hpp"
+
+namespace usard::tools {
+
+/// The SLAM knobs usar-slam and usar-eval share on their command lines.
+struct SlamCliOptions {
+  double resolution_m{0.05};
+  int levels{3};
+  double update_distance_m{0.4};
+  double update_angle_rad{0.9};
+  double robust_scale{0.0};
+  bool no_odometry{false};
+  bool no_search{false};
+};
+
+void addSlamOptions(CLI::App& app, SlamCliOptions& options);
+[[nodiscard]] OfflineSlamOptions toOfflineOptions(const SlamCliOptions& cli);
+
+/// Front-end time per scan (mean, p95, max in ms) and the map's size.
+[[nodiscard]] nlohmann::json timingSummary(const OfflineSlamResult& result,
+                                           const slam::ScanMatchingFrontEnd& front_end);
+
+/// A quick PGM of the finest level (0 occupied, 254 free, 205 unknown).
+[[nodiscard]] Status writeMapPng(const slam::LogOddsGrid& grid, const std::string& path);
+[[nodiscard]] Status writeMapPgm(const slam::LogOddsGrid& grid, const std::string& path);
+
+}  // namespace usard::tools

@@ -1,0 +1,113 @@
+#include "usard/tools/offline_slam.hpp"
+
+#include <zlib.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <sstream>
+
+#include <fmt/format.h>
+
+namespace usard::tools {
+
+Expected<slam::CarmenLog> readCarmenFile(const std::string& path) {
+  gzFile file = gzopen(path.c_str(), "rb");  // reads plain files too
+  if (file == nullptr) return fail(Error::unavailable(fmt::format("{}: cannot open", path)));
+  const std::unique_ptr<gzFile_s, int (*)(gzFile)> closer(file, gzclose);
+  constexpr std::size_t kMaxBytes = std::size_t{2} << 30;
+  std::string text;
+  std::string chunk(1 << 20, '\0');
+  for (;;) {
+    const int n = gzread(file, chunk.data(), static_cast<unsigned>(chunk.size()));
+    if (n < 0) {
+      int code = 0;
+      const char* what = gzerror(file, &code);
+      return fail(Error::io(fmt::format("{}: {} after {} bytes", path, what, text.size())));
+    }
+    if (n == 0) break;
+    text.append(chunk.data(), static_cast<std::size_t>(n));
+    if (text.size() > kMaxBytes) return fail(Error::invalidArgument(fmt::format("{}: larger than 2 GiB", path)));
+  }
+  return slam::parseCarmenLog(text, path);
+}
+
+Expected<std::vector<TimedPose>> readTrajectoryFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return fail(Error::unavailable(fmt::format("{}: cannot open", path)));
+  std::vector<TimedPose> poses;
+  std::string line;
+  std::size_t number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    const auto hash = line.find('#');
+    if (hash != std::string::npos) line.resize(hash);
+    std::istringstream fields(line);
+    std::vector<double> values;
+    double v = 0.0;
+    while (fields >> v) values.push_back(v);
+    if (!fields.eof()) return fail(Error::protocol(fmt::format("{}:{}: a field is not a number", path, number)));
+    if (values.empty()) continue;
+    if (values.size() == 4) {
+      poses.push_back({values[0], {values[1], values[2], values[3]}});
+    } else if (values.size() == 5) {
+      poses.push_back({values[1], {values[2], values[3], values[4]}});
+    } else {
+      return fail(Error::protocol(fmt::format("{}:{}: {} fields; expected 'time x y yaw' or 'index time x y yaw'", path,
+                                              number, values.size())));
+    }
+  }
+  return poses;
+}
+
+Status writeTrajectoryFile(const std::string& path, const std::vector<TimedPose>& poses) {
+  std::ofstream out(path);
+  if (!out) return fail(Error::io(fmt::format("{}: cannot write", path)));
+  out << "# time_s x_m y_m yaw_rad\n";
+  for (const auto& p : poses)
+    out << fmt::format("{:.6f} {:.6f} {:.6f} {:.6f}\n", p.time_s, p.pose.x, p.pose.y, p.pose.yaw);
+  out.flush();
+  if (!out) return fail(Error::io(fmt::format("{}: write failed", path)));
+  return {};
+}
+
+OfflineSlamResult runOfflineSlam(const slam::CarmenLog& log, const OfflineSlamOptions& options,
+                                 slam::ScanMatchingFrontEnd& front_end,
+                                 const std::function<void(std::size_t)>& progress) {
+  OfflineSlamResult result;
+  std::vector<Eigen::Vector2d> points;
+  std::optional<Pose2D> last_odometry;
+  double score_sum = 0.0;
+  std::size_t scored = 0;
+  std::size_t done = 0;
+  for (const auto& scan : log.scans) {
+    if (scan.rear) continue;
+    const auto geometry = slam::carmenBeamGeometry(scan.ranges_m.size());
+    // SICK LMS logs mark "no return" with the maximum range (81.83 m in Intel):
+    // drop anything beyond what the scanner measures reliably.
+    slam::rangesToPoints(scan.ranges_m, geometry.angle_min_rad, geometry.angle_increment_rad, 0.05, 30.0,
+                         options.front_end.laser_in_robot, points);
+    std::optional<Pose2D> prediction;
+    if (options.use_odometry && last_odometry) {
+      prediction = slam::compose(front_end.pose(), slam::between(*last_odometry, scan.odometry));
+    }
+    last_odometry = scan.odometry;
+    const auto start = std::chrono::steady_clock::now();
+    const slam::FrontEndResult r = front_end.addScan(points, prediction);
+    result.front_end_seconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    result.trajectory.push_back({scan.time_s, r.pose.pose});
+    if (r.map_updated) ++result.map_updates;
+    if (r.matched) {
+      score_sum += r.score;
+      ++scored;
+    }
+    if (progress) progress(++done);
+  }
+  result.searches = front_end.searches();
+  result.mean_score = scored > 0 ? score_sum / static_cast<double>(scored) : 0.0;
+  return result;
+}
+
+}  // namespace usard::tools

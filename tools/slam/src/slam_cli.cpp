@@ -1,0 +1,98 @@
+#include "usard/tools/slam_cli.hpp"
+
+#include <algorithm>
+#include <fstream>
+#include <numeric>
+
+#include <fmt/format.h>
+#include <opencv2/imgcodecs.hpp>
+
+namespace usard::tools {
+
+void addSlamOptions(CLI::App& app, SlamCliOptions& o) {
+  app.add_option("--resolution", o.resolution_m, "finest map resolution [m]")->check(CLI::Range(0.005, 1.0));
+  app.add_option("--levels", o.levels, "map pyramid levels")->check(CLI::Range(1, 6));
+  app.add_option("--update-distance", o.update_distance_m, "map update gate [m]")->check(CLI::Range(0.0, 10.0));
+  app.add_option("--update-angle", o.update_angle_rad, "map update gate [rad]")->check(CLI::Range(0.0, 6.3));
+  app.add_option("--robust-scale", o.robust_scale, "Cauchy scale on the match residual (0: off)")
+      ->check(CLI::Range(0.0, 10.0));
+  app.add_flag("--no-odometry", o.no_odometry, "ignore odometry: the last pose is the initial guess");
+  app.add_flag("--no-search", o.no_search, "no correlative search when a match is poor");
+}
+
+OfflineSlamOptions toOfflineOptions(const SlamCliOptions& cli) {
+  OfflineSlamOptions o;
+  o.front_end.grid.resolution_m = cli.resolution_m;
+  o.front_end.levels = cli.levels;
+  o.front_end.update_distance_m = cli.update_distance_m;
+  o.front_end.update_angle_rad = cli.update_angle_rad;
+  o.front_end.matcher.robust_scale = cli.robust_scale;
+  o.front_end.search_enabled = !cli.no_search;
+  o.use_odometry = !cli.no_odometry;
+  return o;
+}
+
+nlohmann::json timingSummary(const OfflineSlamResult& result, const slam::ScanMatchingFrontEnd& front_end) {
+  std::vector<double> ms;
+  ms.reserve(result.front_end_seconds.size());
+  for (double s : result.front_end_seconds) ms.push_back(s * 1e3);
+  std::sort(ms.begin(), ms.end());
+  const double mean = ms.empty() ? 0.0 : std::accumulate(ms.begin(), ms.end(), 0.0) / static_cast<double>(ms.size());
+  const auto at = [&](double q) {
+    return ms.empty() ? 0.0 : ms[static_cast<std::size_t>(q * static_cast<double>(ms.size() - 1))];
+  };
+  const auto& map = front_end.map(0);
+  const double cell_area = map.resolution() * map.resolution();
+  std::size_t bytes = 0;
+  for (int k = 0; k < front_end.levels(); ++k) bytes += front_end.map(k).memoryBytes();
+  return {
+      {"scans", result.trajectory.size()},
+      {"front_end_ms", {{"mean", mean}, {"p50", at(0.5)}, {"p95", at(0.95)}, {"max", at(1.0)}}},
+      {"searches", result.searches},
+      {"map_updates", result.map_updates},
+      {"mean_score", result.mean_score},
+      {"map",
+       {{"resolution_m", map.resolution()},
+        {"width_cells", map.bounds().width()},
+        {"height_cells", map.bounds().height()},
+        {"area_m2", static_cast<double>(map.bounds().width()) * map.bounds().height() * cell_area},
+        {"known_area_m2", static_cast<double>(map.knownCells()) * cell_area},
+        {"memory_bytes_all_levels", bytes}}},
+  };
+}
+
+Status writeMapPng(const slam::LogOddsGrid& grid, const std::string& path) {
+  const slam::CellBox b = grid.bounds();
+  cv::Mat image(b.height(), b.width(), CV_8UC1);
+  for (int y = b.max.y; y >= b.min.y; --y) {
+    auto* row = image.ptr<unsigned char>(b.max.y - y);
+    for (int x = b.min.x; x <= b.max.x; ++x) {
+      const slam::CellIndex c{x, y};
+      row[x - b.min.x] = grid.isKnown(c) ? static_cast<unsigned char>(255.0F * (1.0F - grid.probability(c))) : 205;
+    }
+  }
+  if (!cv::imwrite(path, image)) return fail(Error::io(fmt::format("{}: cannot write", path)));
+  return {};
+}
+
+Status writeMapPgm(const slam::LogOddsGrid& grid, const std::string& path) {
+  std::ofstream out(path, std::ios::binary);
+  if (!out) return fail(Error::io(fmt::format("{}: cannot write", path)));
+  const slam::CellBox b = grid.bounds();
+  out << "P5\n" << b.width() << ' ' << b.height() << "\n255\n";
+  std::string row(static_cast<std::size_t>(b.width()), '\0');
+  for (int y = b.max.y; y >= b.min.y; --y) {  // top row first
+    for (int x = b.min.x; x <= b.max.x; ++x) {
+      const slam::CellIndex c{x, y};
+      const float p = grid.probability(c);
+      unsigned char v = 205;
+      if (grid.isKnown(c)) v = p > 0.65F ? 0 : (p < 0.196F ? 254 : 205);
+      row[static_cast<std::size_t>(x - b.min.x)] = static_cast<char>(v);
+    }
+    out.write(row.data(), static_cast<std::streamsize>(row.size()));
+  }
+  if (!out) return fail(Error::io(fmt::format("{}: write failed", path)));
+  return {};
+}
+
+}  // namespace usard::tools

@@ -1,0 +1,222 @@
+// usar-eval: evaluations of the world model's parts.
+//   usar-eval slam --estimate TRAJ --reference REF
+//       relative pose error (K = 1, 10, 50) and absolute trajectory error
+//   usar-eval slam --carmen-suite DIR [--out DIR]
+//       runs the SLAM on every noisy-odometry log in DIR and prints the
+//       table of the issue against hector_mapping's measured reference
+
+#include <array>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <numeric>
+#include <optional>
+
+#include <fmt/format.h>
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "usard/core/slam/trajectory_metrics.hpp"
+#include "usard/tools/offline_slam.hpp"
+#include "usard/tools/progress_bar.hpp"
+#include "usard/tools/slam_cli.hpp"
+
+namespace fs = std::filesystem;
+using usard::tools::TimedPose;
+
+namespace {
+
+constexpr int kExitDataError = 65;
+constexpr int kExitNoInput = 66;
+constexpr int kExitIo = 74;
+
+/// hector_mapping at its node defaults on the same noisy odometry, ATE [m],
+/// seeds 1-5 (measured by whoever filed the SLAM issue).
+const std::map<std::string, std::array<double, 5>> kHectorAte = {
+    {"intel", {0.11, 3.41, 3.58, 0.14, 0.15}},
+    {"aces", {1.63, 7.73, 4.59, 0.32, 1.55}},
+    {"freiburg-079", {0.076, 0.078, 0.079, 0.080, 0.079}},
+};
+constexpr double kGoalAte = 0.08;
+constexpr double kGoalRpe1 = 0.03;
+
+struct Evaluation {
+  std::array<usard::slam::RelativePoseError, 3> rpe;
+  usard::slam::AbsoluteTrajectoryError ate;
+};
+
+/// Pairs estimate and reference poses by time (the nearest within 5 ms).
+std::optional<std::string> align(const std::vector<TimedPose>& estimate, const std::vector<TimedPose>& reference,
+                                 std::vector<usard::Pose2D>& est, std::vector<usard::Pose2D>& ref) {
+  est.clear();
+  ref.clear();
+  std::size_t j = 0;
+  for (const auto& e : estimate) {
+    while (j + 1 < reference.size() &&
+           std::fabs(reference[j + 1].time_s - e.time_s) <= std::fabs(reference[j].time_s - e.time_s)) {
+      ++j;
+    }
+    if (j < reference.size() && std::fabs(reference[j].time_s - e.time_s) < 0.005) {
+      est.push_back(e.pose);
+      ref.push_back(reference[j].pose);
+    }
+  }
+  if (est.size() < 2) return "fewer than two poses of the estimate have a reference pose at the same time";
+  return std::nullopt;
+}
+
+Evaluation evaluate(const std::vector<usard::Pose2D>& est, const std::vector<usard::Pose2D>& ref) {
+  Evaluation e;
+  const std::array<int, 3> ks{1, 10, 50};
+  for (std::size_t i = 0; i < ks.size(); ++i) e.rpe[i] = usard::slam::relativePoseError(est, ref, ks[i]);
+  e.ate = usard::slam::absoluteTrajectoryError(est, ref);
+  return e;
+}
+
+void printEvaluation(const Evaluation& e) {
+  for (const auto& r : e.rpe) {
+    std::cout << fmt::format("RPE K={:<3} {:5} pairs  translation {:.4f} ± {:.4f} m  rotation {:.3f} ± {:.3f} deg\n",
+                             r.k, r.pairs, r.translation_m.mean, r.translation_m.stddev, r.rotation_deg.mean,
+                             r.rotation_deg.stddev);
+  }
+  std::cout << fmt::format("ATE       RMSE {:.4f} m  max {:.4f} m\n", e.ate.rmse_m, e.ate.max_m);
+}
+
+int evaluateFiles(const std::string& estimate_path, const std::string& reference_path) {
+  auto estimate = usard::tools::readTrajectoryFile(estimate_path);
+  auto reference = usard::tools::readTrajectoryFile(reference_path);
+  for (const auto* r : {&estimate, &reference}) {
+    if (!*r) {
+      std::cerr << "usar-eval: " << r->error().message << '\n';
+      return r->error().code == usard::Error::Code::kUnavailable ? kExitNoInput : kExitDataError;
+    }
+  }
+  std::vector<usard::Pose2D> est, ref;
+  if (auto why = align(*estimate, *reference, est, ref)) {
+    std::cerr << "usar-eval: " << *why << '\n';
+    return kExitDataError;
+  }
+  printEvaluation(evaluate(est, ref));
+  return 0;
+}
+
+int runSuite(const std::string& dir, const std::string& out, const usard::tools::SlamCliOptions& cli,
+             const std::vector<std::string>& logs, const std::vector<int>& seeds) {
+  struct Row {
+    std::string log;
+    int seed;
+    Evaluation eval;
+    double ms_per_scan;
+    std::size_t searches;
+  };
+  std::vector<Row> rows;
+  bool all_ok = true;
+  for (const auto& name : logs) {
+    auto reference = usard::tools::readTrajectoryFile(dir + "/" + name + ".ref.txt");
+    if (!reference) {
+      std::cerr << "usar-eval: " << reference.error().message << '\n';
+      return kExitNoInput;
+    }
+    for (int seed : seeds) {
+      const std::string path = fmt::format("{}/{}-seed{}.log.gz", dir, name, seed);
+      auto log = usard::tools::readCarmenFile(path);
+      if (!log) {
+        std::cerr << "usar-eval: " << log.error().message << '\n';
+        return kExitNoInput;
+      }
+      std::cerr << fmt::format("{} seed {}:\n", name, seed);
+      const auto options = usard::tools::toOfflineOptions(cli);
+      usard::slam::ScanMatchingFrontEnd front_end(options.front_end);
+      usard::tools::ProgressBar bar(log->scans.size(), "scans");
+      const auto result = usard::tools::runOfflineSlam(*log, options, front_end, [&](std::size_t n) { bar.update(n); });
+      std::vector<usard::Pose2D> est, ref;
+      if (auto why = align(result.trajectory, *reference, est, ref)) {
+        std::cerr << "usar-eval: " << path << ": " << *why << '\n';
+        return kExitDataError;
+      }
+      const auto timing = usard::tools::timingSummary(result, front_end);
+      rows.push_back({name, seed, evaluate(est, ref), timing["front_end_ms"]["mean"].get<double>(), result.searches});
+      if (!out.empty()) {
+        const std::string run_dir = fmt::format("{}/{}-seed{}", out, name, seed);
+        std::error_code ec;
+        fs::create_directories(run_dir, ec);
+        if (ec) {
+          std::cerr << "usar-eval: " << run_dir << ": " << ec.message() << '\n';
+          return kExitIo;
+        }
+        if (auto s = usard::tools::writeTrajectoryFile(run_dir + "/trajectory.txt", result.trajectory); !s) {
+          std::cerr << "usar-eval: " << s.error().message << '\n';
+          return kExitIo;
+        }
+        (void)usard::tools::writeMapPgm(front_end.map(0), run_dir + "/map.pgm");
+        (void)usard::tools::writeMapPng(front_end.map(0), run_dir + "/map.png");
+        std::ofstream(run_dir + "/timing.json") << timing.dump(2) << '\n';
+      }
+    }
+  }
+  std::cout << "\nATE [m] (usard / hector_mapping), goal <= " << kGoalAte << " m\n";
+  std::cout << fmt::format("{:<14}", "log");
+  for (int seed : seeds) std::cout << fmt::format(" | {:^15}", fmt::format("seed {}", seed));
+  std::cout << '\n';
+  for (const auto& name : logs) {
+    std::cout << fmt::format("{:<14}", name);
+    for (int seed : seeds) {
+      for (const auto& r : rows) {
+        if (r.log != name || r.seed != seed) continue;
+        const bool ok = r.eval.ate.rmse_m <= kGoalAte;
+        all_ok = all_ok && ok;
+        const auto hector = kHectorAte.find(name);
+        const std::string h = hector != kHectorAte.end() && seed >= 1 && seed <= 5
+                                  ? fmt::format("{:.3f}", hector->second[static_cast<std::size_t>(seed - 1)])
+                                  : "-";
+        std::cout << fmt::format(" | {:>6.3f}{} / {:>5}", r.eval.ate.rmse_m, ok ? " " : "!", h);
+      }
+    }
+    std::cout << '\n';
+  }
+  std::cout << "\nper run: RPE translation mean ± std [m] (K=1 goal <= " << kGoalRpe1
+            << " m), rotation [deg], front end ms/scan\n";
+  for (const auto& r : rows) {
+    const bool ok = r.eval.rpe[0].translation_m.mean <= kGoalRpe1;
+    all_ok = all_ok && ok;
+    std::cout << fmt::format(
+        "{:<14} seed {}  K=1 {:.4f}±{:.4f}{} {:.2f}±{:.2f}°  K=10 {:.4f}±{:.4f} {:.2f}°  K=50 {:.4f}±{:.4f} {:.2f}°  "
+        "{:.3f} ms/scan, {} searches\n",
+        r.log, r.seed, r.eval.rpe[0].translation_m.mean, r.eval.rpe[0].translation_m.stddev, ok ? " " : "!",
+        r.eval.rpe[0].rotation_deg.mean, r.eval.rpe[0].rotation_deg.stddev, r.eval.rpe[1].translation_m.mean,
+        r.eval.rpe[1].translation_m.stddev, r.eval.rpe[1].rotation_deg.mean, r.eval.rpe[2].translation_m.mean,
+        r.eval.rpe[2].translation_m.stddev, r.eval.rpe[2].rotation_deg.mean, r.ms_per_scan, r.searches);
+  }
+  std::cout << (all_ok ? "\nall runs meet the goal\n" : "\nruns marked ! miss the goal\n");
+  return all_ok ? 0 : 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Evaluations of usard's world model."};
+  app.require_subcommand(1);
+  CLI::App* slam = app.add_subcommand("slam", "trajectory errors against a reference");
+  std::string estimate, reference, suite, out;
+  std::vector<std::string> logs{"intel", "aces", "freiburg-079"};
+  std::vector<int> seeds{1, 2, 3, 4, 5};
+  usard::tools::SlamCliOptions cli;
+  auto* est_opt = slam->add_option("--estimate", estimate, "trajectory to evaluate (time x y yaw)");
+  slam->add_option("--reference", reference, "reference trajectory")->needs(est_opt);
+  est_opt->needs("--reference");
+  auto* suite_opt = slam->add_option("--carmen-suite", suite, "directory of noisy-odometry CARMEN logs");
+  suite_opt->excludes(est_opt);
+  slam->add_option("--out", out, "write each run's trajectory and map under this directory")->needs(suite_opt);
+  slam->add_option("--logs", logs, "logs of the suite")->needs(suite_opt)->delimiter(',');
+  slam->add_option("--seeds", seeds, "seeds of the suite")->needs(suite_opt)->delimiter(',');
+  usard::tools::addSlamOptions(*slam, cli);
+  CLI11_PARSE(app, argc, argv);
+  if (!suite.empty()) return runSuite(suite, out, cli, logs, seeds);
+  if (estimate.empty()) {
+    std::cerr << "usar-eval slam: give --estimate and --reference, or --carmen-suite\n";
+    return 64;
+  }
+  return evaluateFiles(estimate, reference);
+}

@@ -1,0 +1,73 @@
+// usar-slam: the daemon's SLAM run offline on a recorded CARMEN log.
+//   usar-slam --carmen LOG --out DIR
+// writes DIR/trajectory.txt (time x y yaw per scan), DIR/map.pgm and
+// DIR/timing.json, with a progress bar on stderr.
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <numeric>
+
+#include <fmt/format.h>
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "usard/tools/offline_slam.hpp"
+#include "usard/tools/progress_bar.hpp"
+#include "usard/tools/slam_cli.hpp"
+
+namespace {
+
+constexpr int kExitDataError = 65;
+constexpr int kExitNoInput = 66;
+constexpr int kExitIo = 74;
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Runs the SLAM front end and back end on a CARMEN log."};
+  std::string carmen;
+  std::string out = "usar-slam-out";
+  usard::tools::SlamCliOptions cli;
+  app.add_option("--carmen", carmen, "CARMEN log (.log or .log.gz)")->required();
+  app.add_option("--out", out, "output directory");
+  usard::tools::addSlamOptions(app, cli);
+  CLI11_PARSE(app, argc, argv);
+
+  auto log = usard::tools::readCarmenFile(carmen);
+  if (!log) {
+    std::cerr << "usar-slam: " << log.error().message << '\n';
+    return log.error().code == usard::Error::Code::kUnavailable ? kExitNoInput : kExitDataError;
+  }
+  if (log->truncated_tail) std::cerr << "usar-slam: " << carmen << ": the last line is cut off; ignored\n";
+  std::error_code ec;
+  std::filesystem::create_directories(out, ec);
+  if (ec) {
+    std::cerr << "usar-slam: " << out << ": " << ec.message() << '\n';
+    return kExitIo;
+  }
+  const usard::tools::OfflineSlamOptions options = usard::tools::toOfflineOptions(cli);
+  usard::slam::ScanMatchingFrontEnd front_end(options.front_end);
+  usard::tools::ProgressBar bar(static_cast<std::size_t>(std::count_if(log->scans.begin(), log->scans.end(),
+                                                                       [](const auto& s) { return !s.rear; })),
+                                "scans");
+  const auto result = usard::tools::runOfflineSlam(*log, options, front_end, [&](std::size_t n) { bar.update(n); });
+  if (auto s = usard::tools::writeTrajectoryFile(out + "/trajectory.txt", result.trajectory); !s) {
+    std::cerr << "usar-slam: " << s.error().message << '\n';
+    return kExitIo;
+  }
+  if (auto s = usard::tools::writeMapPgm(front_end.map(0), out + "/map.pgm"); !s) {
+    std::cerr << "usar-slam: " << s.error().message << '\n';
+    return kExitIo;
+  }
+  (void)usard::tools::writeMapPng(front_end.map(0), out + "/map.png");
+  const nlohmann::json timing = usard::tools::timingSummary(result, front_end);
+  std::ofstream(out + "/timing.json") << timing.dump(2) << '\n';
+  std::cout << fmt::format("{} scans, front end {:.3f} ms/scan mean ({:.3f} ms p95), {} searches, map {} m^2\n",
+                           result.trajectory.size(), timing["front_end_ms"]["mean"].get<double>(),
+                           timing["front_end_ms"]["p95"].get<double>(), result.searches,
+                           timing["map"]["area_m2"].get<double>());
+  std::cout << "wrote " << out << "/trajectory.txt, map.pgm, timing.json\n";
+  return 0;
+}
