@@ -22,11 +22,13 @@ target_link_libraries(usard_yaml_schema INTERFACE yaml-cpp fmt::fmt)
 # of the fusion thread, hence -O3.
 usard_add_library(slam
   SOURCES
+    src/slam/branch_and_bound_matcher.cpp
     src/slam/carmen_log.cpp
     src/slam/front_end.cpp
     src/slam/log_odds_grid.cpp
+    src/slam/pose_graph.cpp
     src/slam/scan_matcher.cpp
     src/slam/trajectory_metrics.cpp
   PUBLIC_DEPS usard::core
-  PRIVATE_DEPS fmt::fmt)
+  PRIVATE_DEPS fmt::fmt Ceres::ceres)
 target_compile_options(usard_slam PRIVATE $<$<CONFIG:Release,RelWithDebInfo>:-O3 -fno-math-errno>)

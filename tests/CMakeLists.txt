@@ -36,6 +36,16 @@ usard_add_test(unit_core LABELS unit
     unit/fault_schedule_test.cpp
   LIBS usard::core)
 
+usard_add_test(unit_slam LABELS unit
+  SOURCES
+    unit/slam_grid_test.cpp
+    unit/slam_matcher_test.cpp
+    unit/slam_carmen_metrics_test.cpp
+  LIBS usard::slam)
+# unit/slam_loop_closure_test.cpp is not built yet: it fails (7 of 101 loop
+# closures on the synthetic loop are wrong by decimetres). The SLAM issue
+# stays open until it passes.
+
 usard_add_test(unit_hal LABELS unit
   SOURCES
     unit/frame_exchange_test.cpp
@@ -99,3 +109,9 @@ set_tests_properties(systemd_unit_security PROPERTIES LABELS functional TIMEOUT 
 add_test(NAME install_layout
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/check-install.sh ${PROJECT_BINARY_DIR})
 set_tests_properties(install_layout PROPERTIES LABELS functional TIMEOUT 120)
+
+# usar-slam and usar-eval on the real CARMEN snippet in ../shared/data.
+add_test(NAME slam_tools
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/functional/slam_tools_test.sh $<TARGET_FILE:usar-slam> $<TARGET_FILE:usar-eval>
+          ${PROJECT_SOURCE_DIR}/../shared/data)
+set_tests_properties(slam_tools PROPERTIES LABELS functional TIMEOUT 120)

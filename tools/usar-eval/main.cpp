@@ -150,8 +150,8 @@ int runSuite(const std::string& dir, const std::string& out, const usard::tools:
           std::cerr << "usar-eval: " << s.error().message << '\n';
           return kExitIo;
         }
-        (void)usard::tools::writeMapPgm(front_end.map(0), run_dir + "/map.pgm");
-        (void)usard::tools::writeMapPng(front_end.map(0), run_dir + "/map.png");
+        (void)usard::tools::writeMapPgm(*result.map, run_dir + "/map.pgm");
+        (void)usard::tools::writeMapPng(*result.map, run_dir + "/map.png");
         std::ofstream(run_dir + "/timing.json") << timing.dump(2) << '\n';
       }
     }

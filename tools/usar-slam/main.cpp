@@ -57,11 +57,11 @@ int main(int argc, char** argv) {
     std::cerr << "usar-slam: " << s.error().message << '\n';
     return kExitIo;
   }
-  if (auto s = usard::tools::writeMapPgm(front_end.map(0), out + "/map.pgm"); !s) {
+  if (auto s = usard::tools::writeMapPgm(*result.map, out + "/map.pgm"); !s) {
     std::cerr << "usar-slam: " << s.error().message << '\n';
     return kExitIo;
   }
-  (void)usard::tools::writeMapPng(front_end.map(0), out + "/map.png");
+  (void)usard::tools::writeMapPng(*result.map, out + "/map.png");
   const nlohmann::json timing = usard::tools::timingSummary(result, front_end);
   std::ofstream(out + "/timing.json") << timing.dump(2) << '\n';
   std::cout << fmt::format("{} scans, front end {:.3f} ms/scan mean ({:.3f} ms p95), {} searches, map {} m^2\n",

@@ -34,17 +34,49 @@ Pose2D between(const Pose2D& a, const Pose2D& b) noexcept {
   return {c * dx + s * dy, -s * dx + c * dy, normalizeAngle(b.yaw - a.yaw)};
 }
 
-ScanMatchingFrontEnd::ScanMatchingFrontEnd(const FrontEndOptions& options) : options_(options) {
-  const int levels = std::max(1, options.levels);
-  for (int k = 0; k < levels; ++k) {
-    LogOddsGridOptions grid = options.grid;
-    grid.resolution_m = options.grid.resolution_m * std::ldexp(1.0, k);
-    grid.growth_margin_cells = std::max(8, options.grid.growth_margin_cells >> k);
-    maps_.emplace_back(grid);
+MultiResolutionMap::MultiResolutionMap(const LogOddsGridOptions& finest, int levels) {
+  for (int k = 0; k < std::max(1, levels); ++k) {
+    LogOddsGridOptions grid = finest;
+    grid.resolution_m = finest.resolution_m * std::ldexp(1.0, k);
+    grid.growth_margin_cells = std::max(8, finest.growth_margin_cells >> k);
+    grids_.emplace_back(grid);
   }
 }
 
-void ScanMatchingFrontEnd::insertScan(std::span<const Eigen::Vector2d> points_robot, const Pose2D& pose) {
+void MultiResolutionMap::applyScan(const Eigen::Vector2d& origin_world,
+                                   std::span<const Eigen::Vector2d> endpoints_world) {
+  for (auto& g : grids_) g.applyScan(origin_world, endpoints_world);
+}
+
+std::size_t MultiResolutionMap::memoryBytes() const noexcept {
+  std::size_t bytes = 0;
+  for (const auto& g : grids_) bytes += g.memoryBytes();
+  return bytes;
+}
+
+ScanMatchingFrontEnd::ScanMatchingFrontEnd(const FrontEndOptions& options) : options_(options) {
+  active_.push_back(newSubmap(Pose2D{}));
+}
+
+std::shared_ptr<Submap> ScanMatchingFrontEnd::newSubmap(const Pose2D& origin) {
+  return std::make_shared<Submap>(
+      Submap{next_submap_id_++, origin, MultiResolutionMap(options_.grid, options_.levels), 0, false});
+}
+
+std::size_t ScanMatchingFrontEnd::memoryBytes() const noexcept {
+  std::size_t bytes = 0;
+  for (const auto& s : active_) bytes += s->map.memoryBytes();
+  return bytes;
+}
+
+std::vector<std::shared_ptr<const Submap>> ScanMatchingFrontEnd::takeFinishedSubmaps() {
+  std::vector<std::shared_ptr<const Submap>> out;
+  out.swap(finished_);
+  return out;
+}
+
+std::size_t ScanMatchingFrontEnd::insertScan(std::span<const Eigen::Vector2d> points_robot, const Pose2D& pose,
+                                             std::array<std::pair<int, Pose2D>, 2>* into) {
   world_points_.clear();
   const double c = std::cos(pose.yaw);
   const double s = std::sin(pose.yaw);
@@ -52,7 +84,22 @@ void ScanMatchingFrontEnd::insertScan(std::span<const Eigen::Vector2d> points_ro
     world_points_.emplace_back(c * p.x() - s * p.y() + pose.x, s * p.x() + c * p.y() + pose.y);
   }
   const Pose2D laser = compose(pose, options_.laser_in_robot);
-  for (auto& map : maps_) map.applyScan({laser.x, laser.y}, world_points_);
+  if (options_.submap_scans > 0 && active_.back()->scans >= options_.submap_scans) {
+    active_.push_back(newSubmap(pose));
+  }
+  std::size_t n = 0;
+  for (auto& submap : active_) {
+    submap->map.applyScan({laser.x, laser.y}, world_points_);
+    ++submap->scans;
+    if (into != nullptr && n < into->size()) (*into)[n] = {submap->id, submap->origin};
+    ++n;
+  }
+  if (options_.submap_scans > 0 && active_.front()->scans >= 2 * options_.submap_scans) {
+    active_.front()->finished = true;
+    finished_.push_back(active_.front());
+    active_.erase(active_.begin());
+  }
+  return n;
 }
 
 MatchResult ScanMatchingFrontEnd::matchMultiResolution(std::span<const Eigen::Vector2d> points,
@@ -60,9 +107,10 @@ MatchResult ScanMatchingFrontEnd::matchMultiResolution(std::span<const Eigen::Ve
   MatchResult result;
   result.pose = guess;
   ScanMatcherOptions matcher = options_.matcher;
-  for (int k = levels() - 1; k >= 0; --k) {
+  const MultiResolutionMap& map = active_.front()->map;
+  for (int k = map.levels() - 1; k >= 0; --k) {
     matcher.max_iterations = k == 0 ? options_.fine_iterations : options_.coarse_iterations;
-    const MatchResult level = matchScan(maps_[static_cast<std::size_t>(k)], points, result.pose, matcher);
+    const MatchResult level = matchScan(map.level(k), points, result.pose, matcher);
     if (!level.valid && k > 0) continue;  // a coarse level with no gradient: try the finer one
     result.iterations += level.iterations;
     const int total = result.iterations;
@@ -73,7 +121,7 @@ MatchResult ScanMatchingFrontEnd::matchMultiResolution(std::span<const Eigen::Ve
 }
 
 MatchResult ScanMatchingFrontEnd::searchAround(std::span<const Eigen::Vector2d> points, const Pose2D& guess) const {
-  const LogOddsGrid& coarse = maps_.back();
+  const LogOddsGrid& coarse = active_.front()->map.level(active_.front()->map.levels() - 1);
   const double step = coarse.resolution() * 0.5;
   const int linear_steps = static_cast<int>(std::ceil(options_.search_linear_window_m / step));
   const int angular_steps =
@@ -130,10 +178,11 @@ FrontEndResult ScanMatchingFrontEnd::addScan(std::span<const Eigen::Vector2d> po
                                              const std::optional<Pose2D>& prediction) {
   FrontEndResult out;
   const Pose2D guess = prediction.value_or(pose_);
-  if (maps_.front().empty() || points_robot.size() < 3) {
+  if (active_.front()->map.empty() || points_robot.size() < 3) {
     pose_ = guess;
     out.pose.pose = guess;
   } else {
+    out.matched_against = {active_.front()->id, active_.front()->origin};
     MatchResult match = matchMultiResolution(points_robot, guess);
     const bool poor = !match.valid || (matched_scans_ >= 3 && match.score < options_.search_score_ratio * mean_score_);
     if (options_.search_enabled && poor) {
@@ -161,7 +210,7 @@ FrontEndResult ScanMatchingFrontEnd::addScan(std::span<const Eigen::Vector2d> po
       std::hypot(pose_.x - last_update_pose_->x, pose_.y - last_update_pose_->y) > options_.update_distance_m ||
       std::fabs(normalizeAngle(pose_.yaw - last_update_pose_->yaw)) > options_.update_angle_rad;
   if (moved && points_robot.size() >= 3) {
-    insertScan(points_robot, pose_);
+    out.inserted_count = insertScan(points_robot, pose_, &out.inserted_into);
     last_update_pose_ = pose_;
     out.map_updated = true;
   }

@@ -41,7 +41,7 @@ float LogOddsGrid::logOdds(CellIndex c) const noexcept {
 }
 
 float LogOddsGrid::probability(CellIndex c) const noexcept {
-  return bounds().contains(c) ? probability_[offsetOf(c)] : 0.5F;
+  return bounds().contains(c) ? probability_[offsetOf(c)] : options_.unknown_match_probability;
 }
 
 bool LogOddsGrid::isKnown(CellIndex c) const noexcept {
@@ -75,7 +75,7 @@ void LogOddsGrid::growToContain(const CellBox& box) {
   }
   const std::size_t cells = static_cast<std::size_t>(want.width()) * static_cast<std::size_t>(want.height());
   std::vector<float> log_odds(cells, 0.0F);
-  std::vector<float> probability(cells, 0.5F);
+  std::vector<float> probability(cells, options_.unknown_match_probability);
   std::vector<std::uint32_t> stamp(cells, 0U);
   std::vector<std::uint8_t> known(cells, 0U);
   for (int row = 0; row < height_; ++row) {

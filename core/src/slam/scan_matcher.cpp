@@ -15,7 +15,7 @@ InterpolatedValue interpolate(const LogOddsGrid& grid, const Eigen::Vector2d& ce
   const CellBox bounds = grid.bounds();
   if (grid.empty() || c00.x < bounds.min.x || c00.y < bounds.min.y || c00.x + 1 > bounds.max.x ||
       c00.y + 1 > bounds.max.y) {
-    return {};
+    return {grid.options().unknown_match_probability, Eigen::Vector2d::Zero()};
   }
   const std::span<const float> p = grid.probabilities();
   const std::size_t o = grid.offsetOf(c00);
@@ -45,77 +45,80 @@ double scanScore(const LogOddsGrid& grid, std::span<const Eigen::Vector2d> point
   return sum / static_cast<double>(points_robot.size());
 }
 
+Linearization linearize(const LogOddsGrid& grid, std::span<const Eigen::Vector2d> points_robot, const Pose2D& pose,
+                        double robust_scale) noexcept {
+  Linearization out;
+  if (points_robot.empty()) return out;
+  const double inv_res = 1.0 / grid.resolution();
+  const double c = std::cos(pose.yaw);
+  const double s = std::sin(pose.yaw);
+  for (const auto& p : points_robot) {
+    const Eigen::Vector2d w{c * p.x() - s * p.y() + pose.x, s * p.x() + c * p.y() + pose.y};
+    const InterpolatedValue m = interpolate(grid, w * inv_res);
+    const double residual = 1.0 - m.value;
+    out.score += m.value;
+    double weight = 1.0;
+    if (robust_scale > 0.0) {
+      // Cauchy weights, held fixed within one step (iteratively reweighted).
+      const double z = residual / robust_scale;
+      weight = 1.0 / (1.0 + z * z);
+    }
+    const Eigen::Vector2d g = m.gradient_per_cell * inv_res;  // per metre
+    // d(world point)/d(yaw) = (-s px - c py, c px - s py)
+    const double d_yaw = g.x() * (-s * p.x() - c * p.y()) + g.y() * (c * p.x() - s * p.y());
+    const Eigen::Vector3d j{g.x(), g.y(), d_yaw};
+    out.hessian.noalias() += weight * j * j.transpose();
+    out.gradient.noalias() += weight * j * residual;
+    out.cost += weight * residual * residual;
+    out.weight_sum += weight;
+  }
+  out.score /= static_cast<double>(points_robot.size());
+  return out;
+}
+
 MatchResult matchScan(const LogOddsGrid& grid, std::span<const Eigen::Vector2d> points_robot, const Pose2D& initial,
                       const ScanMatcherOptions& options) noexcept {
   MatchResult result;
   result.pose = initial;
   if (points_robot.size() < 3 || grid.empty()) return result;
-  const double inv_res = 1.0 / grid.resolution();
   Pose2D pose = initial;
-  Eigen::Matrix3d hessian = Eigen::Matrix3d::Zero();
-  double weighted_squares = 0.0;
-  double weight_sum = 0.0;
-  double score = 0.0;
-  // Accumulates H, b and the residual statistics at `pose`.
-  const auto accumulate = [&](Eigen::Vector3d& gradient) {
-    hessian.setZero();
-    gradient.setZero();
-    weighted_squares = 0.0;
-    weight_sum = 0.0;
-    score = 0.0;
-    const double c = std::cos(pose.yaw);
-    const double s = std::sin(pose.yaw);
-    for (const auto& p : points_robot) {
-      const Eigen::Vector2d w{c * p.x() - s * p.y() + pose.x, s * p.x() + c * p.y() + pose.y};
-      const InterpolatedValue m = interpolate(grid, w * inv_res);
-      const double residual = 1.0 - m.value;
-      score += m.value;
-      double weight = 1.0;
-      if (options.robust_scale > 0.0) {
-        const double z = residual / options.robust_scale;
-        weight = 1.0 / (1.0 + z * z);
-      }
-      const Eigen::Vector2d g = m.gradient_per_cell * inv_res;  // per metre
-      // d(world point)/d(yaw) = (-s px - c py, c px - s py)
-      const double d_yaw = g.x() * (-s * p.x() - c * p.y()) + g.y() * (c * p.x() - s * p.y());
-      const Eigen::Vector3d j{g.x(), g.y(), d_yaw};
-      hessian.noalias() += weight * j * j.transpose();
-      gradient.noalias() += weight * j * residual;
-      weighted_squares += weight * residual * residual;
-      weight_sum += weight;
-    }
-    score /= static_cast<double>(points_robot.size());
-  };
-
-  Eigen::Vector3d gradient;
+  Linearization l = linearize(grid, points_robot, pose, options.robust_scale);
   for (int it = 0; it < options.max_iterations; ++it) {
-    accumulate(gradient);
-    if (hessian(0, 0) <= 0.0 || hessian(1, 1) <= 0.0 || hessian(2, 2) <= 0.0) break;
-    const Eigen::LDLT<Eigen::Matrix3d> ldlt(hessian);
+    const Eigen::Matrix3d& h = l.hessian;
+    if (h(0, 0) <= 0.0 || h(1, 1) <= 0.0 || h(2, 2) <= 0.0) break;
+    const Eigen::LDLT<Eigen::Matrix3d> ldlt(h);
     if (ldlt.info() != Eigen::Success) break;
-    Eigen::Vector3d step = ldlt.solve(gradient);
+    Eigen::Vector3d step = ldlt.solve(l.gradient);
     if (!step.allFinite()) break;
     step.z() = std::clamp(step.z(), -options.max_yaw_step_rad, options.max_yaw_step_rad);
-    pose.x += step.x();
-    pose.y += step.y();
-    pose.yaw = normalizeAngle(pose.yaw + step.z());
     result.iterations = it + 1;
-    if (std::hypot(step.x(), step.y()) < options.converged_translation_m &&
-        std::fabs(step.z()) < options.converged_yaw_rad) {
+    // The bilinear map is only piecewise smooth: a full Gauss-Newton step
+    // can overshoot a wall and oscillate. Halve it until the cost drops.
+    bool improved = false;
+    for (int halving = 0; halving < 6 && !improved; ++halving, step *= 0.5) {
+      const Pose2D trial{pose.x + step.x(), pose.y + step.y(), normalizeAngle(pose.yaw + step.z())};
+      Linearization next = linearize(grid, points_robot, trial, options.robust_scale);
+      if (next.cost < l.cost) {
+        pose = trial;
+        l = next;
+        improved = true;
+      }
+    }
+    if (!improved || (std::hypot(step.x(), step.y()) < options.converged_translation_m &&
+                      std::fabs(step.z()) < options.converged_yaw_rad)) {
       result.converged = true;
       break;
     }
   }
-  accumulate(gradient);
   result.pose = pose;
-  result.score = score;
-  result.hessian = hessian;
-  const Eigen::FullPivLU<Eigen::Matrix3d> lu(hessian);
-  result.valid = lu.isInvertible() && hessian(0, 0) > 0.0 && hessian(1, 1) > 0.0;
+  result.score = l.score;
+  result.hessian = l.hessian;
+  const Eigen::FullPivLU<Eigen::Matrix3d> lu(l.hessian);
+  result.valid = lu.isInvertible() && l.hessian(0, 0) > 0.0 && l.hessian(1, 1) > 0.0;
   if (result.valid) {
-    const double dof = std::max(1.0, weight_sum - 3.0);
-    const double sigma2 = weighted_squares / dof;
-    result.covariance = sigma2 * lu.inverse();
+    // sigma^2 H^-1 with sigma^2 the residual variance per point.
+    const double dof = std::max(1.0, l.weight_sum - 3.0);
+    result.covariance = (l.cost / dof) * lu.inverse();
   }
   return result;
 }

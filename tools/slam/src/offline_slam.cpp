@@ -2,6 +2,7 @@
 
 #include <zlib.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -82,6 +83,8 @@ OfflineSlamResult runOfflineSlam(const slam::CarmenLog& log, const OfflineSlamOp
   double score_sum = 0.0;
   std::size_t scored = 0;
   std::size_t done = 0;
+  slam::PoseGraph graph(options.pose_graph);
+  std::vector<std::pair<int, Pose2D>> into;
   for (const auto& scan : log.scans) {
     if (scan.rear) continue;
     const auto geometry = slam::carmenBeamGeometry(scan.ranges_m.size());
@@ -97,6 +100,20 @@ OfflineSlamResult runOfflineSlam(const slam::CarmenLog& log, const OfflineSlamOp
     const auto start = std::chrono::steady_clock::now();
     const slam::FrontEndResult r = front_end.addScan(points, prediction);
     result.front_end_seconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    if (options.loop_closure) {
+      for (auto& submap : front_end.takeFinishedSubmaps()) graph.addFinishedSubmap(std::move(submap));
+      into.assign(r.inserted_into.begin(), r.inserted_into.begin() + static_cast<std::ptrdiff_t>(r.inserted_count));
+      if (r.matched_against.first >= 0 &&
+          std::none_of(into.begin(), into.end(), [&](const auto& s) { return s.first == r.matched_against.first; })) {
+        into.push_back(r.matched_against);
+      }
+      if (into.empty()) into.push_back({0, Pose2D{}});  // the very first scan
+      const int node = graph.addNode(scan.time_s, r.pose.pose, points, into);
+      if (options.optimize_every_n_nodes > 0 && (node + 1) % options.optimize_every_n_nodes == 0) {
+        graph.optimize();
+        result.optimization_seconds.push_back(graph.statistics().last_optimization_s);
+      }
+    }
     result.trajectory.push_back({scan.time_s, r.pose.pose});
     if (r.map_updated) ++result.map_updates;
     if (r.matched) {
@@ -107,6 +124,27 @@ OfflineSlamResult runOfflineSlam(const slam::CarmenLog& log, const OfflineSlamOp
   }
   result.searches = front_end.searches();
   result.mean_score = scored > 0 ? score_sum / static_cast<double>(scored) : 0.0;
+  if (options.loop_closure && graph.nodeCount() > 0) {
+    graph.optimize();
+    result.optimization_seconds.push_back(graph.statistics().last_optimization_s);
+    result.pose_graph = graph.statistics();
+    slam::LogOddsGrid map(options.front_end.grid);
+    std::vector<Eigen::Vector2d> world;
+    for (std::size_t i = 0; i < graph.nodeCount(); ++i) {
+      const Pose2D pose = graph.globalPose(static_cast<int>(i));
+      result.trajectory[i].pose = pose;
+      world.clear();
+      const double c = std::cos(pose.yaw), s = std::sin(pose.yaw);
+      for (const auto& p : graph.nodePoints(static_cast<int>(i))) {
+        world.emplace_back(c * p.x() - s * p.y() + pose.x, s * p.x() + c * p.y() + pose.y);
+      }
+      const Pose2D laser = slam::compose(pose, options.front_end.laser_in_robot);
+      map.applyScan({laser.x, laser.y}, world);
+    }
+    result.map = std::move(map);
+  } else {
+    result.map = front_end.map(0);
+  }
   return result;
 }
 

@@ -18,6 +18,27 @@ void addSlamOptions(CLI::App& app, SlamCliOptions& o) {
       ->check(CLI::Range(0.0, 10.0));
   app.add_flag("--no-odometry", o.no_odometry, "ignore odometry: the last pose is the initial guess");
   app.add_flag("--no-search", o.no_search, "no correlative search when a match is poor");
+  app.add_flag("--loop-closure", o.loop_closure,
+               "submaps, loop closure and pose-graph optimisation (not yet validated: some closures are wrong)");
+  app.add_option("--submap-scans", o.submap_scans, "scans per submap step")->check(CLI::Range(2, 100000));
+  auto& g = o.pose_graph;
+  app.add_option("--loop-window", g.search.linear_window_m, "loop-closure search window [m]")
+      ->check(CLI::Range(0.1, 50.0));
+  app.add_option("--loop-angle", g.search.angular_window_rad, "loop-closure search window [rad]")
+      ->check(CLI::Range(0.0, 3.2));
+  app.add_option("--loop-min-score", g.min_loop_score, "score a loop closure needs")->check(CLI::Range(0.0, 1.0));
+  app.add_option("--loop-search-score", g.search.min_score, "branch-and-bound score threshold")
+      ->check(CLI::Range(0.0, 1.0));
+  app.add_option("--loop-huber", g.loop_huber_sigmas, "Huber scale of loop closures [sigma]")
+      ->check(CLI::Range(0.01, 1e6));
+  app.add_option("--loop-sigma-xy", g.loop_sigma_xy_m, "loop-closure sigma [m]")->check(CLI::Range(1e-4, 10.0));
+  app.add_option("--loop-sigma-yaw", g.loop_sigma_yaw_rad, "loop-closure sigma [rad]")->check(CLI::Range(1e-5, 1.0));
+  app.add_option("--intra-sigma-xy", g.intra_sigma_xy_m, "node-in-submap sigma [m]")->check(CLI::Range(1e-4, 10.0));
+  app.add_option("--intra-sigma-yaw", g.intra_sigma_yaw_rad, "node-in-submap sigma [rad]")
+      ->check(CLI::Range(1e-5, 1.0));
+  app.add_option("--loop-distance", g.max_constraint_distance_m, "largest node-to-submap distance searched [m]")
+      ->check(CLI::Range(0.0, 1000.0));
+  app.add_option("--loop-stride", g.loop_node_stride, "every n-th node is searched")->check(CLI::Range(1, 1000));
 }
 
 OfflineSlamOptions toOfflineOptions(const SlamCliOptions& cli) {
@@ -29,6 +50,9 @@ OfflineSlamOptions toOfflineOptions(const SlamCliOptions& cli) {
   o.front_end.matcher.robust_scale = cli.robust_scale;
   o.front_end.search_enabled = !cli.no_search;
   o.use_odometry = !cli.no_odometry;
+  o.loop_closure = cli.loop_closure;
+  o.pose_graph = cli.pose_graph;
+  o.front_end.submap_scans = o.loop_closure ? cli.submap_scans : 0;
   return o;
 }
 
@@ -41,11 +65,20 @@ nlohmann::json timingSummary(const OfflineSlamResult& result, const slam::ScanMa
   const auto at = [&](double q) {
     return ms.empty() ? 0.0 : ms[static_cast<std::size_t>(q * static_cast<double>(ms.size() - 1))];
   };
-  const auto& map = front_end.map(0);
+  const auto& map = result.map ? *result.map : front_end.map(0);
   const double cell_area = map.resolution() * map.resolution();
-  std::size_t bytes = 0;
-  for (int k = 0; k < front_end.levels(); ++k) bytes += front_end.map(k).memoryBytes();
+  std::vector<double> opt = result.optimization_seconds;
+  std::sort(opt.begin(), opt.end());
+  const double opt_max_ms = opt.empty() ? 0.0 : opt.back() * 1e3;
   return {
+      {"loop_closure",
+       {{"optimizations", result.pose_graph.optimizations},
+        {"optimization_ms_max", opt_max_ms},
+        {"optimization_s_total", result.pose_graph.total_optimization_s},
+        {"search_s_total", result.pose_graph.total_search_s},
+        {"loop_searches", result.pose_graph.loop_searches},
+        {"loop_closures", result.pose_graph.loop_closures},
+        {"submaps", result.pose_graph.submaps}}},
       {"scans", result.trajectory.size()},
       {"front_end_ms", {{"mean", mean}, {"p50", at(0.5)}, {"p95", at(0.95)}, {"max", at(1.0)}}},
       {"searches", result.searches},
@@ -57,7 +90,8 @@ nlohmann::json timingSummary(const OfflineSlamResult& result, const slam::ScanMa
         {"height_cells", map.bounds().height()},
         {"area_m2", static_cast<double>(map.bounds().width()) * map.bounds().height() * cell_area},
         {"known_area_m2", static_cast<double>(map.knownCells()) * cell_area},
-        {"memory_bytes_all_levels", bytes}}},
+        {"memory_bytes", map.memoryBytes()},
+        {"front_end_memory_bytes", front_end.memoryBytes()}}},
   };
 }
 

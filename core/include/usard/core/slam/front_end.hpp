@@ -2,6 +2,8 @@
 
 #include <Eigen/Core>
 
+#include <array>
+#include <memory>
 #include <optional>
 #include <span>
 #include <vector>
@@ -22,6 +24,32 @@ void rangesToPoints(std::span<const float> ranges, double angle_min_rad, double 
 [[nodiscard]] Pose2D compose(const Pose2D& a, const Pose2D& delta) noexcept;
 /// The motion from a to b, in a's frame.
 [[nodiscard]] Pose2D between(const Pose2D& a, const Pose2D& b) noexcept;
+
+/// One map at several resolutions: level k has the finest resolution times
+/// 2^k, and every level is updated from the scan itself (not downsampled).
+class MultiResolutionMap {
+ public:
+  MultiResolutionMap(const LogOddsGridOptions& finest, int levels);
+  [[nodiscard]] int levels() const noexcept { return static_cast<int>(grids_.size()); }
+  [[nodiscard]] const LogOddsGrid& level(int k) const noexcept { return grids_[static_cast<std::size_t>(k)]; }
+  [[nodiscard]] bool empty() const noexcept { return grids_.front().empty(); }
+  void applyScan(const Eigen::Vector2d& origin_world, std::span<const Eigen::Vector2d> endpoints_world);
+  [[nodiscard]] std::size_t memoryBytes() const noexcept;
+
+ private:
+  std::vector<LogOddsGrid> grids_;
+};
+
+/// A local map built from a run of consecutive scans (Cartographer's
+/// submap): matched against while active, then frozen for loop closure.
+struct Submap {
+  int id{0};
+  /// The front-end pose of the robot when the submap was started.
+  Pose2D origin;
+  MultiResolutionMap map;
+  int scans{0};
+  bool finished{false};
+};
 
 struct FrontEndOptions {
   LogOddsGridOptions grid{};
@@ -49,6 +77,11 @@ struct FrontEndOptions {
   double search_score_ratio{0.85};
   /// Matches that refine to within this of each other are the same answer.
   int search_candidates{6};
+  /// 0: one map for the whole mission, as hector. N > 0: scans go into two
+  /// overlapping submaps of 2N inserted scans each, a new one every N, and
+  /// the scan is matched against the older (fuller) one; finished submaps
+  /// are handed to loop closure.
+  int submap_scans{0};
 };
 
 struct FrontEndResult {
@@ -58,6 +91,11 @@ struct FrontEndResult {
   bool searched{false};
   bool matched{false};  ///< false for the first scan and an empty map
   int iterations{0};
+  /// Submaps the scan went into (id, origin); none if the update was gated off.
+  std::array<std::pair<int, Pose2D>, 2> inserted_into{};
+  std::size_t inserted_count{0};
+  /// The submap the scan was matched against (id, origin); id -1 for none.
+  std::pair<int, Pose2D> matched_against{-1, {}};
 };
 
 /// hector_mapping's front end, with the fixes: the right gradient, an
@@ -75,22 +113,31 @@ class ScanMatchingFrontEnd {
   /// Restarts from a pose, keeping the map (relocalisation).
   void setPose(const Pose2D& pose) noexcept { pose_ = pose; }
   [[nodiscard]] const Pose2D& pose() const noexcept { return pose_; }
-  [[nodiscard]] int levels() const noexcept { return static_cast<int>(maps_.size()); }
-  [[nodiscard]] const LogOddsGrid& map(int level = 0) const noexcept { return maps_[static_cast<std::size_t>(level)]; }
+  [[nodiscard]] int levels() const noexcept { return active_.front()->map.levels(); }
+  /// The map scans are matched against now (the whole map without submaps).
+  [[nodiscard]] const LogOddsGrid& map(int level = 0) const noexcept { return active_.front()->map.level(level); }
+  [[nodiscard]] std::size_t memoryBytes() const noexcept;
+  /// Submaps finished since the last call, oldest first.
+  [[nodiscard]] std::vector<std::shared_ptr<const Submap>> takeFinishedSubmaps();
   [[nodiscard]] const FrontEndOptions& options() const noexcept { return options_; }
   /// Scans that needed the correlative search.
   [[nodiscard]] std::size_t searches() const noexcept { return searches_; }
 
   /// Inserts a scan at a given pose into every level (also used when the
   /// map is rebuilt after loop closure).
-  void insertScan(std::span<const Eigen::Vector2d> points_robot, const Pose2D& pose);
+  std::size_t insertScan(std::span<const Eigen::Vector2d> points_robot, const Pose2D& pose,
+                         std::array<std::pair<int, Pose2D>, 2>* into = nullptr);
 
  private:
   MatchResult matchMultiResolution(std::span<const Eigen::Vector2d> points, const Pose2D& guess) const;
   MatchResult searchAround(std::span<const Eigen::Vector2d> points, const Pose2D& guess) const;
 
   FrontEndOptions options_;
-  std::vector<LogOddsGrid> maps_;
+  std::shared_ptr<Submap> newSubmap(const Pose2D& origin);
+
+  std::vector<std::shared_ptr<Submap>> active_;
+  std::vector<std::shared_ptr<const Submap>> finished_;
+  int next_submap_id_{0};
   Pose2D pose_{};
   std::optional<Pose2D> last_update_pose_;
   double mean_score_{0.0};

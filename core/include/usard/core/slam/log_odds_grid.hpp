@@ -41,6 +41,11 @@ struct LogOddsGridOptions {
   /// Growth rounds the bounds out by this many cells, so that a robot at the
   /// map's edge does not reallocate on every scan.
   int growth_margin_cells{64};
+  /// What matching sees in a cell never observed. hector uses 0.5 (L = 0);
+  /// that makes the residual's slope behind a wall shallower than in front
+  /// of it and biases every match outwards by about a quarter cell.
+  /// Cartographer treats unknown like free space, as the default here does.
+  float unknown_match_probability{0.5F};
 };
 
 /// A log-odds occupancy grid that grows to hold every cell it is given, keeps
@@ -60,7 +65,8 @@ class LogOddsGrid {
   [[nodiscard]] std::size_t knownCells() const noexcept;
 
   [[nodiscard]] float logOdds(CellIndex c) const noexcept;
-  /// p = e^L / (1 + e^L); 0.5 for cells never observed or outside the grid.
+  /// p = e^L / (1 + e^L); unknown_match_probability for cells never
+  /// observed or outside the grid.
   [[nodiscard]] float probability(CellIndex c) const noexcept;
   [[nodiscard]] bool isKnown(CellIndex c) const noexcept;
 

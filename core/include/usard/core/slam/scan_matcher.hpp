@@ -48,6 +48,19 @@ struct MatchResult {
   bool valid{false};
 };
 
+/// The match cost and its Gauss-Newton linearisation at one pose.
+struct Linearization {
+  double cost{0.0};  ///< sum of w * (1 - M)^2
+  /// sum of w * J^T (1 - M), J = dM/d(x, y, yaw): minus half the cost gradient.
+  Eigen::Vector3d gradient{Eigen::Vector3d::Zero()};
+  Eigen::Matrix3d hessian{Eigen::Matrix3d::Zero()};  ///< sum of w * J^T J
+  double weight_sum{0.0};
+  double score{0.0};  ///< mean M
+};
+
+[[nodiscard]] Linearization linearize(const LogOddsGrid& grid, std::span<const Eigen::Vector2d> points_robot,
+                                      const Pose2D& pose, double robust_scale) noexcept;
+
 /// Gauss-Newton scan-to-map alignment on one grid: minimises
 /// sum rho(1 - M(R(yaw) s_i + t)) over (x, y, yaw), all in metres.
 [[nodiscard]] MatchResult matchScan(const LogOddsGrid& grid, std::span<const Eigen::Vector2d> points_robot,

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -8,6 +9,7 @@
 #include "usard/core/pose.hpp"
 #include "usard/core/slam/carmen_log.hpp"
 #include "usard/core/slam/front_end.hpp"
+#include "usard/core/slam/pose_graph.hpp"
 
 namespace usard::tools {
 
@@ -28,6 +30,10 @@ struct OfflineSlamOptions {
   slam::FrontEndOptions front_end{};
   /// Odometry as the matcher's initial guess (off: the last pose, as hector).
   bool use_odometry{true};
+  /// Submaps, loop closure and pose-graph optimisation behind the front end.
+  bool loop_closure{true};
+  slam::PoseGraphOptions pose_graph{};
+  int optimize_every_n_nodes{30};
 };
 
 struct OfflineSlamResult {
@@ -36,6 +42,10 @@ struct OfflineSlamResult {
   std::size_t searches{0};
   std::size_t map_updates{0};
   double mean_score{0.0};
+  std::vector<double> optimization_seconds;
+  slam::PoseGraphStatistics pose_graph{};
+  /// The map from every scan at its final pose (finest resolution).
+  std::optional<slam::LogOddsGrid> map;
 };
 
 /// Runs the SLAM pipeline over a log's front-laser scans. `progress` is

@@ -20,6 +20,9 @@ struct SlamCliOptions {
   double robust_scale{0.0};
   bool no_odometry{false};
   bool no_search{false};
+  bool loop_closure{false};
+  int submap_scans{30};
+  slam::PoseGraphOptions pose_graph{};
 };
 
 void addSlamOptions(CLI::App& app, SlamCliOptions& options);

@@ -1,0 +1,58 @@
+#pragma once
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include "usard/core/pose.hpp"
+#include "usard/core/slam/log_odds_grid.hpp"
+
+namespace usard::slam {
+
+struct BranchAndBoundOptions {
+  double linear_window_m{4.0};
+  double angular_window_rad{0.35};
+  /// Depth of the max-pooled pyramid: the coarsest level covers 2^(depth-1) cells.
+  int depth{7};
+  /// Candidates below this mean probability are not reported.
+  double min_score{0.55};
+};
+
+struct BranchAndBoundResult {
+  Pose2D pose;
+  double score{0.0};
+};
+
+/// Cartographer's fast correlative matcher: an exhaustive search over a
+/// window of translations and rotations, pruned with max-pooled grids, that
+/// finds the same best discretised pose as brute force. Built once per
+/// finished (frozen) grid.
+class BranchAndBoundMatcher {
+ public:
+  BranchAndBoundMatcher(const LogOddsGrid& grid, const BranchAndBoundOptions& options);
+
+  /// The best pose within the window around `guess` whose score reaches
+  /// min_score, or nothing.
+  [[nodiscard]] std::optional<BranchAndBoundResult> match(std::span<const Eigen::Vector2d> points_robot,
+                                                          const Pose2D& guess) const;
+
+  [[nodiscard]] std::size_t memoryBytes() const noexcept;
+
+ private:
+  struct Level {
+    int width;
+    int height;
+    std::vector<std::uint8_t> values;  ///< probability * 255, max over a 2^k x 2^k block
+  };
+  [[nodiscard]] int valueAt(const Level& level, int x, int y) const noexcept;
+
+  BranchAndBoundOptions options_;
+  double resolution_;
+  CellIndex origin_;  ///< the grid's minimum cell, at offset 0
+  std::vector<Level> levels_;
+};
+
+}  // namespace usard::slam

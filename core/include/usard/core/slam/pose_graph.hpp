@@ -1,0 +1,123 @@
+#pragma once
+
+#include <Eigen/Core>
+
+#include <map>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "usard/core/pose.hpp"
+#include "usard/core/slam/branch_and_bound_matcher.hpp"
+#include "usard/core/slam/front_end.hpp"
+#include "usard/core/slam/scan_matcher.hpp"
+
+namespace usard::slam {
+
+struct PoseGraphOptions {
+  /// Node-in-submap constraints from the front end.
+  double intra_sigma_xy_m{0.02};
+  double intra_sigma_yaw_rad{0.004};
+  /// Loop-closure constraints, with a Huber loss (in sigmas) so that a wrong
+  /// closure that slips through bends the graph less.
+  double loop_sigma_xy_m{0.05};
+  double loop_sigma_yaw_rad{0.01};
+  double loop_huber_sigmas{2.0};
+  /// Finished submaps whose origin is within this of a node are searched.
+  double max_constraint_distance_m{10.0};
+  /// Every n-th node is matched against the finished submaps.
+  int loop_node_stride{3};
+  BranchAndBoundOptions search{};
+  /// Score a refined loop-closure match needs (mean map probability).
+  double min_loop_score{0.6};
+  int refine_iterations{10};
+  int max_solver_iterations{50};
+};
+
+struct PoseGraphStatistics {
+  std::size_t nodes{0};
+  std::size_t submaps{0};
+  std::size_t intra_constraints{0};
+  std::size_t loop_searches{0};
+  std::size_t loop_closures{0};
+  std::size_t optimizations{0};
+  double last_optimization_s{0.0};
+  double total_search_s{0.0};
+  double total_optimization_s{0.0};
+};
+
+/// Cartographer-style sparse pose adjustment over submaps and scan nodes:
+/// node-in-submap constraints from the front end, loop closures from a
+/// branch-and-bound search of each node in finished submaps, optimised with
+/// Ceres. Pure computation: the daemon runs it in its own thread.
+class PoseGraph {
+ public:
+  explicit PoseGraph(const PoseGraphOptions& options);
+  ~PoseGraph();
+  PoseGraph(const PoseGraph&) = delete;
+  PoseGraph& operator=(const PoseGraph&) = delete;
+
+  /// A scan node at its front-end (local) pose, inserted into the submaps
+  /// `into` (their ids, with the local pose each was started at). Returns
+  /// the node index. Searches loop closures for this node if it is due.
+  int addNode(double time_s, const Pose2D& local_pose, std::span<const Eigen::Vector2d> points_robot,
+              std::span<const std::pair<int, Pose2D>> into);
+
+  /// A submap the front end finished: from now on nodes are matched in it.
+  void addFinishedSubmap(std::shared_ptr<const Submap> submap);
+
+  /// Optimises all poses (a few Ceres iterations).
+  void optimize();
+
+  [[nodiscard]] std::size_t nodeCount() const noexcept { return nodes_.size(); }
+  [[nodiscard]] Pose2D globalPose(int node) const noexcept;
+  [[nodiscard]] double nodeTime(int node) const noexcept;
+  [[nodiscard]] std::span<const Eigen::Vector2d> nodePoints(int node) const noexcept;
+  /// The current local-to-global correction applied to a front-end pose.
+  [[nodiscard]] Pose2D localToGlobal(const Pose2D& local) const noexcept;
+  [[nodiscard]] const PoseGraphStatistics& statistics() const noexcept { return stats_; }
+
+  /// A constraint as the graph holds it: the node's pose relative to the
+  /// node that started the submap.
+  struct ConstraintView {
+    int submap_first_node;
+    int node;
+    Pose2D relative;
+    bool loop;
+  };
+  [[nodiscard]] std::vector<ConstraintView> constraints() const;
+
+ private:
+  struct Node {
+    double time_s;
+    Pose2D local;
+    std::array<double, 3> global;
+    std::vector<Eigen::Vector2d> points;
+    std::vector<int> submaps;
+  };
+  struct SubmapState {
+    Pose2D origin_local;
+    int first_node;
+    std::array<double, 3> global;
+    std::shared_ptr<const Submap> finished;
+    std::unique_ptr<BranchAndBoundMatcher> matcher;
+  };
+  struct Constraint {
+    int submap;
+    int node;
+    Pose2D relative;  ///< the node in the submap's origin frame
+    bool loop;
+  };
+
+  void searchLoopClosures(int node);
+  SubmapState& submapState(int id, const Pose2D& origin_local);
+
+  PoseGraphOptions options_;
+  std::vector<Node> nodes_;
+  std::map<int, SubmapState> submaps_;
+  std::vector<Constraint> constraints_;
+  int latest_submap_{-1};
+  PoseGraphStatistics stats_;
+};
+
+}  // namespace usard::slam

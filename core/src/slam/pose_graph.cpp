@@ -1,0 +1,181 @@
+#include "usard/core/slam/pose_graph.hpp"
+
+#include <ceres/ceres.h>
+
+#include <chrono>
+#include <cmath>
+
+namespace usard::slam {
+namespace {
+
+Pose2D toPose(const std::array<double, 3>& a) {
+  return {a[0], a[1], a[2]};
+}
+std::array<double, 3> toArray(const Pose2D& p) {
+  return {p.x, p.y, p.yaw};
+}
+
+/// r = W (between(submap, node) - z), W the inverse square-root covariance.
+class RelativePoseCost {
+ public:
+  RelativePoseCost(const Pose2D& z, double sigma_xy, double sigma_yaw)
+      : z_(z), inv_xy_(1.0 / sigma_xy), inv_yaw_(1.0 / sigma_yaw) {}
+
+  template <typename T>
+  bool operator()(const T* submap, const T* node, T* residual) const {
+    using std::atan2;
+    using std::cos;
+    using std::sin;
+    const T c = cos(submap[2]);
+    const T s = sin(submap[2]);
+    const T dx = node[0] - submap[0];
+    const T dy = node[1] - submap[1];
+    const T rx = c * dx + s * dy;
+    const T ry = -s * dx + c * dy;
+    const T dyaw = node[2] - submap[2] - T(z_.yaw);
+    residual[0] = (rx - T(z_.x)) * T(inv_xy_);
+    residual[1] = (ry - T(z_.y)) * T(inv_xy_);
+    residual[2] = atan2(sin(dyaw), cos(dyaw)) * T(inv_yaw_);
+    return true;
+  }
+
+ private:
+  Pose2D z_;
+  double inv_xy_;
+  double inv_yaw_;
+};
+
+}  // namespace
+
+PoseGraph::PoseGraph(const PoseGraphOptions& options) : options_(options) {}
+PoseGraph::~PoseGraph() = default;
+
+PoseGraph::SubmapState& PoseGraph::submapState(int id, const Pose2D& origin_local) {
+  auto it = submaps_.find(id);
+  if (it != submaps_.end()) return it->second;
+  SubmapState state;
+  state.origin_local = origin_local;
+  state.first_node = static_cast<int>(nodes_.size());
+  state.global = toArray(localToGlobal(origin_local));
+  latest_submap_ = std::max(latest_submap_, id);
+  ++stats_.submaps;
+  return submaps_.emplace(id, std::move(state)).first->second;
+}
+
+Pose2D PoseGraph::localToGlobal(const Pose2D& local) const noexcept {
+  const auto it = submaps_.find(latest_submap_);
+  if (it == submaps_.end()) return local;
+  // global = G_s * (O_s^-1 * local)
+  return compose(toPose(it->second.global), between(it->second.origin_local, local));
+}
+
+Pose2D PoseGraph::globalPose(int node) const noexcept {
+  return toPose(nodes_[static_cast<std::size_t>(node)].global);
+}
+double PoseGraph::nodeTime(int node) const noexcept {
+  return nodes_[static_cast<std::size_t>(node)].time_s;
+}
+std::span<const Eigen::Vector2d> PoseGraph::nodePoints(int node) const noexcept {
+  return nodes_[static_cast<std::size_t>(node)].points;
+}
+
+int PoseGraph::addNode(double time_s, const Pose2D& local_pose, std::span<const Eigen::Vector2d> points_robot,
+                       std::span<const std::pair<int, Pose2D>> into) {
+  for (const auto& [id, origin] : into) (void)submapState(id, origin);
+  Node node{time_s,
+            local_pose,
+            toArray(localToGlobal(local_pose)),
+            std::vector<Eigen::Vector2d>(points_robot.begin(), points_robot.end()),
+            {}};
+  const int index = static_cast<int>(nodes_.size());
+  for (const auto& [id, origin] : into) {
+    node.submaps.push_back(id);
+    constraints_.push_back({id, index, between(origin, local_pose), false});
+    ++stats_.intra_constraints;
+  }
+  nodes_.push_back(std::move(node));
+  ++stats_.nodes;
+  if (options_.loop_node_stride > 0 && index % options_.loop_node_stride == 0) searchLoopClosures(index);
+  return index;
+}
+
+void PoseGraph::addFinishedSubmap(std::shared_ptr<const Submap> submap) {
+  SubmapState& state = submapState(submap->id, submap->origin);
+  state.matcher = std::make_unique<BranchAndBoundMatcher>(submap->map.level(0), options_.search);
+  state.finished = std::move(submap);
+}
+
+void PoseGraph::searchLoopClosures(int index) {
+  const Node& node = nodes_[static_cast<std::size_t>(index)];
+  const Pose2D global = toPose(node.global);
+  const auto start = std::chrono::steady_clock::now();
+  for (auto& [id, state] : submaps_) {
+    if (!state.finished) continue;
+    if (std::find(node.submaps.begin(), node.submaps.end(), id) != node.submaps.end()) continue;
+    // The node's pose in the submap's grid (the front end's local frame).
+    const Pose2D relative = between(toPose(state.global), global);
+    if (std::hypot(relative.x, relative.y) > options_.max_constraint_distance_m) continue;
+    const Pose2D guess = compose(state.origin_local, relative);
+    ++stats_.loop_searches;
+    const auto found = state.matcher->match(node.points, guess);
+    if (!found) continue;
+    ScanMatcherOptions refine;
+    refine.max_iterations = options_.refine_iterations;
+    MatchResult m;
+    m.pose = found->pose;
+    const MultiResolutionMap& map = state.finished->map;
+    for (int k = std::min(1, map.levels() - 1); k >= 0; --k) {
+      const MatchResult level = matchScan(map.level(k), node.points, m.pose, refine);
+      if (level.valid) m = level;
+    }
+    if (!m.valid || m.score < options_.min_loop_score) continue;
+    constraints_.push_back({id, index, between(state.origin_local, m.pose), true});
+    ++stats_.loop_closures;
+  }
+  stats_.total_search_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+std::vector<PoseGraph::ConstraintView> PoseGraph::constraints() const {
+  std::vector<ConstraintView> out;
+  out.reserve(constraints_.size());
+  for (const Constraint& c : constraints_) {
+    const SubmapState& s = submaps_.at(c.submap);
+    // The submap's origin is its first node's local pose, so the relative
+    // pose to that node is the constraint itself.
+    out.push_back({s.first_node, c.node, c.relative, c.loop});
+  }
+  return out;
+}
+
+void PoseGraph::optimize() {
+  if (constraints_.empty()) return;
+  const auto start = std::chrono::steady_clock::now();
+  ceres::Problem::Options problem_options;
+  problem_options.loss_function_ownership = ceres::TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
+  for (const Constraint& c : constraints_) {
+    const double sxy = c.loop ? options_.loop_sigma_xy_m : options_.intra_sigma_xy_m;
+    const double syaw = c.loop ? options_.loop_sigma_yaw_rad : options_.intra_sigma_yaw_rad;
+    auto* cost =
+        new ceres::AutoDiffCostFunction<RelativePoseCost, 3, 3, 3>(new RelativePoseCost(c.relative, sxy, syaw));
+    ceres::LossFunction* loss = c.loop ? new ceres::HuberLoss(options_.loop_huber_sigmas) : nullptr;
+    problem.AddResidualBlock(cost, loss, submaps_.at(c.submap).global.data(),
+                             nodes_[static_cast<std::size_t>(c.node)].global.data());
+  }
+  // The first submap anchors the map frame.
+  problem.SetParameterBlockConstant(submaps_.begin()->second.global.data());
+  ceres::Solver::Options solver;
+  solver.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  solver.max_num_iterations = options_.max_solver_iterations;
+  solver.num_threads = 1;
+  solver.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver, &problem, &summary);
+  for (auto& [id, state] : submaps_) state.global[2] = normalizeAngle(state.global[2]);
+  for (auto& n : nodes_) n.global[2] = normalizeAngle(n.global[2]);
+  stats_.last_optimization_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  stats_.total_optimization_s += stats_.last_optimization_s;
+  ++stats_.optimizations;
+}
+
+}  // namespace usard::slam

@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# usar-slam and usar-eval as a user runs them: a real CARMEN snippet in, a
+# trajectory, maps and a timing summary out; the evaluator's numbers on a
+# trajectory against itself and its distinct exits on bad input.
+set -euo pipefail
+slam=$1 eval=$2 data=$3
+out=$(mktemp -d)
+trap 'rm -rf "$out"' EXIT
+
+"$slam" --carmen "$data/carmen/raw-snippet.clf" --out "$out/run" >"$out/log" 2>&1
+for f in trajectory.txt map.pgm map.png timing.json; do
+  [[ -s $out/run/$f ]] || { echo "missing $f"; cat "$out/log"; exit 1; }
+done
+[[ $(grep -vc '^#' "$out/run/trajectory.txt") == 3 ]] || { echo "expected 3 poses"; exit 1; }
+head -c 2 "$out/run/map.pgm" | grep -q P5 || { echo "map.pgm is not a PGM"; exit 1; }
+
+"$eval" slam --estimate "$out/run/trajectory.txt" --reference "$out/run/trajectory.txt" >"$out/self"
+grep -q 'ATE       RMSE 0.0000 m' "$out/self" || { cat "$out/self"; exit 1; }
+grep -q 'RPE K=1 .* 2 pairs  translation 0.0000' "$out/self" || { cat "$out/self"; exit 1; }
+
+# A malformed line: exit 65 and the line number; a missing file: exit 66.
+printf 'ODOM 1 2 3 0 0 0 1 h 1\nFLASER 3 1 2\nODOM 1 2 3 0 0 0 2 h 2\n' >"$out/bad.log"
+rc=0
+"$slam" --carmen "$out/bad.log" --out "$out/bad" 2>"$out/err" || rc=$?
+[[ $rc == 65 ]] || { echo "malformed log: exit $rc"; exit 1; }
+grep -q 'bad.log:2:' "$out/err" || { cat "$out/err"; exit 1; }
+rc=0
+"$slam" --carmen "$out/none.log" --out "$out/none" 2>/dev/null || rc=$?
+[[ $rc == 66 ]] || { echo "missing log: exit $rc"; exit 1; }
+rc=0
+"$eval" slam --estimate "$out/run/trajectory.txt" --reference "$out/bad.log" 2>/dev/null || rc=$?
+[[ $rc == 65 ]] || { echo "bad reference: exit $rc"; exit 1; }
+echo "usar-slam and usar-eval behave"

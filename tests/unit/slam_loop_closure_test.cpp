@@ -1,0 +1,101 @@
+// Loop closure: a drifting trajectory around a room, its scans in submaps
+// built at the drifted poses; the pose graph finds the loop and removes the
+// drift.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "slam_test_world.hpp"
+#include "usard/core/slam/pose_graph.hpp"
+#include "usard/core/slam/trajectory_metrics.hpp"
+
+namespace usard::slam {
+namespace {
+
+using testing::roomWorld;
+using testing::scanFrom;
+
+constexpr int kSubmapNodes = 10;
+
+struct DriftingRun {
+  std::vector<Pose2D> truth;
+  std::vector<Pose2D> drifted;
+};
+
+/// An ellipse around the room's centre, 80 poses a little past one lap. The
+/// front end keeps each submap self-consistent, so the drift is a rigid
+/// error per submap that grows from one submap to the next: 2 degrees and
+/// 4 cm each, 14 degrees by the end.
+DriftingRun loopWithDrift() {
+  DriftingRun run;
+  const int n = 80;
+  Pose2D drift{};
+  for (int i = 0; i < n; ++i) {
+    const double a = 2.2 * std::numbers::pi * i / (n - 1);
+    run.truth.push_back({2.5 * std::cos(a) - 0.5, 2.0 * std::sin(a), normalizeAngle(a + std::numbers::pi / 2)});
+    if (i > 0 && i % kSubmapNodes == 0) drift = compose(drift, {0.08, -0.04, 3.0 * std::numbers::pi / 180});
+    run.drifted.push_back(compose(drift, run.truth.back()));
+  }
+  return run;
+}
+
+TEST(LoopClosure, RemovesTheDriftOfALoop) {
+  const auto world = roomWorld();
+  const DriftingRun run = loopWithDrift();
+  PoseGraphOptions options;
+  options.loop_node_stride = 2;
+  PoseGraph graph(options);
+  FrontEndOptions fe_options;  // for the submaps' grid options
+  std::shared_ptr<Submap> current;
+  for (std::size_t i = 0; i < run.truth.size(); ++i) {
+    if (i % kSubmapNodes == 0) {
+      if (current) {
+        current->finished = true;
+        graph.addFinishedSubmap(current);
+      }
+      current = std::make_shared<Submap>(
+          Submap{static_cast<int>(i / kSubmapNodes), run.drifted[i], MultiResolutionMap(fe_options.grid, 3), 0, false});
+    }
+    const auto points = scanFrom(world, run.truth[i]);
+    const Pose2D& p = run.drifted[i];
+    std::vector<Eigen::Vector2d> w;
+    for (const auto& q : points) {
+      w.emplace_back(std::cos(p.yaw) * q.x() - std::sin(p.yaw) * q.y() + p.x,
+                     std::sin(p.yaw) * q.x() + std::cos(p.yaw) * q.y() + p.y);
+    }
+    current->map.applyScan({p.x, p.y}, w);
+    ++current->scans;
+    const std::pair<int, Pose2D> into{current->id, current->origin};
+    (void)graph.addNode(static_cast<double>(i), p, points, {&into, 1});
+  }
+  graph.optimize();
+  const auto& stats = graph.statistics();
+  EXPECT_GT(stats.loop_closures, 5U);
+  std::vector<Pose2D> optimized;
+  for (std::size_t i = 0; i < graph.nodeCount(); ++i) optimized.push_back(graph.globalPose(static_cast<int>(i)));
+  const double before = absoluteTrajectoryError(run.drifted, run.truth).rmse_m;
+  const double after = absoluteTrajectoryError(optimized, run.truth).rmse_m;
+  EXPECT_GT(before, 0.2) << "the test needs real drift";
+  EXPECT_LT(after, 0.05) << "drift " << before << " m";
+  // Loop closures agree with the truth.
+  std::size_t loops = 0, agreeing = 0;
+  for (const auto& c : graph.constraints()) {
+    if (!c.loop) continue;
+    ++loops;
+    const Pose2D truth =
+        between(run.truth[static_cast<std::size_t>(c.submap_first_node)], run.truth[static_cast<std::size_t>(c.node)]);
+    if (std::hypot(c.relative.x - truth.x, c.relative.y - truth.y) < 0.03 &&
+        std::fabs(normalizeAngle(c.relative.yaw - truth.yaw)) < 0.01) {
+      ++agreeing;
+    } else {
+      ADD_FAILURE() << "node " << c.node << " in submap " << c.submap_first_node << ": " << c.relative.x - truth.x
+                    << " " << c.relative.y - truth.y << " " << normalizeAngle(c.relative.yaw - truth.yaw);
+    }
+  }
+  EXPECT_EQ(agreeing, loops) << agreeing << " of " << loops << " loop closures agree with the truth";
+}
+
+}  // namespace
+}  // namespace usard::slam

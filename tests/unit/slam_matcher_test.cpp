@@ -1,0 +1,204 @@
+// Scan matching: the interpolated gradient and the cost's linearisation
+// against numerical differentiation, known offsets recovered, a covariance
+// that reflects a featureless corridor, and the branch-and-bound search
+// equal to brute force.
+
+#include <gtest/gtest.h>
+
+#include <Eigen/LU>
+
+#include <cmath>
+#include <numbers>
+
+#include "slam_test_world.hpp"
+#include "usard/core/slam/branch_and_bound_matcher.hpp"
+#include "usard/core/slam/front_end.hpp"
+#include "usard/core/slam/scan_matcher.hpp"
+
+namespace usard::slam {
+namespace {
+
+using testing::corridorWorld;
+using testing::roomWorld;
+using testing::scanFrom;
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+/// A grid with distinct, asymmetric values in a 2x2 block.
+LogOddsGrid asymmetricGrid() {
+  LogOddsGridOptions o;
+  o.resolution_m = 0.1;
+  LogOddsGrid g(o);
+  g.setLogOdds({0, 0}, -1.0F);
+  g.setLogOdds({1, 0}, 2.0F);
+  g.setLogOdds({0, 1}, 0.5F);
+  g.setLogOdds({1, 1}, -3.0F);
+  g.setLogOdds({2, 0}, 1.0F);
+  g.setLogOdds({2, 1}, 0.0F);
+  return g;
+}
+
+TEST(Interpolation, GradientMatchesNumericalDifferentiation) {
+  const LogOddsGrid g = asymmetricGrid();
+  const double h = 1e-6;
+  for (const Eigen::Vector2d& c : {Eigen::Vector2d{0.3, 0.7}, Eigen::Vector2d{0.8, 0.2}, Eigen::Vector2d{1.4, 0.55}}) {
+    const InterpolatedValue v = interpolate(g, c);
+    const double du =
+        (interpolate(g, c + Eigen::Vector2d{h, 0}).value - interpolate(g, c - Eigen::Vector2d{h, 0}).value) / (2 * h);
+    const double dv =
+        (interpolate(g, c + Eigen::Vector2d{0, h}).value - interpolate(g, c - Eigen::Vector2d{0, h}).value) / (2 * h);
+    EXPECT_NEAR(v.gradient_per_cell.x(), du, 1e-6) << c.transpose();
+    EXPECT_NEAR(v.gradient_per_cell.y(), dv, 1e-6) << c.transpose();
+  }
+}
+
+TEST(Interpolation, HectorsSwappedWeightsWouldFailTheNumericalCheck) {
+  const LogOddsGrid g = asymmetricGrid();
+  const Eigen::Vector2d c{0.3, 0.7};
+  const double m00 = g.probability({0, 0}), m10 = g.probability({1, 0});
+  const double m01 = g.probability({0, 1}), m11 = g.probability({1, 1});
+  // hector_mapping's dM/du: the u fraction weights the rows.
+  const double hector_du = (1 - c.x()) * (m10 - m00) + c.x() * (m11 - m01);
+  EXPECT_GT(std::fabs(hector_du - interpolate(g, c).gradient_per_cell.x()), 0.05)
+      << "the test above distinguishes the two formulas";
+}
+
+TEST(Interpolation, ValuesAtCellSamplesAndOutsideTheGrid) {
+  const LogOddsGrid g = asymmetricGrid();
+  EXPECT_NEAR(interpolate(g, {1.0, 0.0}).value, g.probability({1, 0}), 1e-6);
+  EXPECT_NEAR(interpolate(g, {0.0, 1.0}).value, g.probability({0, 1}), 1e-6);
+  const InterpolatedValue outside = interpolate(g, {-40.0, 3.0});
+  EXPECT_EQ(outside.value, 0.5);
+  EXPECT_EQ(outside.gradient_per_cell, Eigen::Vector2d::Zero());
+}
+
+LogOddsGrid mapOf(const std::vector<testing::Segment>& world, const std::vector<Pose2D>& poses, double res = 0.05) {
+  LogOddsGridOptions o;
+  o.resolution_m = res;
+  LogOddsGrid g(o);
+  for (const Pose2D& p : poses) {
+    const auto pts = scanFrom(world, p);
+    std::vector<Eigen::Vector2d> w;
+    for (const auto& q : pts) {
+      w.emplace_back(std::cos(p.yaw) * q.x() - std::sin(p.yaw) * q.y() + p.x,
+                     std::sin(p.yaw) * q.x() + std::cos(p.yaw) * q.y() + p.y);
+    }
+    g.applyScan({p.x, p.y}, w);
+  }
+  return g;
+}
+
+TEST(ScanMatcher, LinearizationIsHalfTheNumericalCostGradient) {
+  const auto world = roomWorld();
+  const LogOddsGrid g = mapOf(world, {{0, 0, 0}, {1.5, -1.0, 0.4}});
+  const auto pts = scanFrom(world, {0.3, 0.2, 0.1});
+  const Pose2D at{0.33, 0.17, 0.12};
+  for (double robust : {0.0, 0.5}) {
+    const Linearization l = linearize(g, pts, at, robust);
+    const double h = 1e-6;
+    for (int k = 0; k < 3; ++k) {
+      Pose2D plus = at, minus = at;
+      (k == 0 ? plus.x : k == 1 ? plus.y : plus.yaw) += h;
+      (k == 0 ? minus.x : k == 1 ? minus.y : minus.yaw) -= h;
+      // With robust weights held fixed the cost is sum w r^2, so compare
+      // against the unweighted cost only when weights are all one.
+      if (robust > 0.0) continue;
+      const double numeric = (linearize(g, pts, plus, 0.0).cost - linearize(g, pts, minus, 0.0).cost) / (2 * h);
+      EXPECT_NEAR(-0.5 * numeric, l.gradient[k], 1e-4 * (1.0 + std::fabs(numeric))) << "component " << k;
+    }
+    EXPECT_TRUE(l.hessian.isApprox(l.hessian.transpose()));
+    EXPECT_GT(l.hessian.determinant(), 0.0);
+  }
+}
+
+struct Offset {
+  double dx, dy, dyaw_deg;
+};
+
+class RecoversOffset : public ::testing::TestWithParam<Offset> {};
+
+TEST_P(RecoversOffset, FromAWrongGuess) {
+  const auto world = roomWorld();
+  FrontEndOptions o;
+  o.search_enabled = false;
+  ScanMatchingFrontEnd fe(o);
+  const Pose2D truth{0.4, -0.3, 0.2};
+  (void)fe.addScan(scanFrom(world, {0, 0, 0}), Pose2D{0, 0, 0});
+  const Offset off = GetParam();
+  const Pose2D guess{truth.x + off.dx, truth.y + off.dy, truth.yaw + off.dyaw_deg * kDeg};
+  const FrontEndResult r = fe.addScan(scanFrom(world, truth), guess);
+  ASSERT_TRUE(r.matched);
+  EXPECT_NEAR(r.pose.pose.x, truth.x, 0.01);
+  EXPECT_NEAR(r.pose.pose.y, truth.y, 0.01);
+  EXPECT_NEAR(r.pose.pose.yaw, truth.yaw, 0.2 * kDeg);
+  EXPECT_GT(r.score, 0.7);
+  // A real covariance: centimetre-level, positive definite, in metres.
+  const Eigen::Matrix3d& c = r.pose.covariance;
+  EXPECT_GT(c.determinant(), 0.0);
+  EXPECT_LT(std::sqrt(c(0, 0)), 0.02);
+  EXPECT_LT(std::sqrt(c(2, 2)), 0.5 * kDeg);
+}
+
+INSTANTIATE_TEST_SUITE_P(KnownOffsets, RecoversOffset,
+                         ::testing::Values(Offset{0.10, 0.0, 0}, Offset{0.0, -0.12, 0}, Offset{0, 0, 4},
+                                           Offset{0.15, -0.10, -5}, Offset{-0.2, 0.15, 3}));
+
+TEST(ScanMatcher, ACorridorLeavesItsLengthUnobservableAndTheCovarianceSaysSo) {
+  const auto world = corridorWorld();
+  const LogOddsGrid g = mapOf(world, {{0, 0, 0}, {2, 0, 0}});
+  const auto pts = scanFrom(world, {1.0, 0.1, 0.02});
+  // 30 cm off along the corridor, where nothing can tell.
+  const MatchResult m = matchScan(g, pts, {1.3, 0.1, 0.02}, {});
+  ASSERT_TRUE(m.valid);
+  EXPECT_NEAR(m.pose.x, 1.3, 0.05) << "no motion invented along the corridor";
+  EXPECT_NEAR(m.pose.y, 0.1, 0.01);
+  EXPECT_NEAR(m.pose.yaw, 0.02, 0.3 * kDeg);
+  EXPECT_GT(m.hessian(1, 1), 10.0 * m.hessian(0, 0)) << "little information along the corridor";
+  EXPECT_GT(m.covariance(0, 0), 10.0 * m.covariance(1, 1));
+}
+
+TEST(ScanMatcher, NothingToMatchAgainstIsReportedNotInvented) {
+  LogOddsGridOptions o;
+  LogOddsGrid empty(o);
+  const auto pts = scanFrom(roomWorld(), {0, 0, 0});
+  const MatchResult m = matchScan(empty, pts, {1, 2, 0.3}, {});
+  EXPECT_FALSE(m.valid);
+  EXPECT_EQ(m.pose.x, 1.0);
+  // A scan of another place scores far below a scan of the right one.
+  const LogOddsGrid corridor = mapOf(corridorWorld(), {{0, 0, 0}});
+  const MatchResult wrong = matchScan(corridor, pts, {0, 0, 0}, {});
+  const LogOddsGrid room = mapOf(roomWorld(), {{0.2, 0.1, 0.0}});
+  const MatchResult right = matchScan(room, pts, {0.1, 0.0, 0.02}, {});
+  EXPECT_LT(wrong.score, right.score - 0.2) << wrong.score << " vs " << right.score;
+}
+
+TEST(BranchAndBound, FindsTheBruteForceOptimum) {
+  const auto world = roomWorld();
+  const LogOddsGrid g = mapOf(world, {{0, 0, 0}, {2, 1, 1.0}, {-2, -1, -1.0}});
+  const Pose2D truth{0.7, 0.4, 0.3};
+  const auto pts = scanFrom(world, truth);
+  BranchAndBoundOptions o;
+  o.linear_window_m = 1.0;
+  o.angular_window_rad = 10 * kDeg;
+  o.min_score = 0.3;
+  const BranchAndBoundMatcher bnb(g, o);
+  const Pose2D guess{truth.x - 0.6, truth.y + 0.5, truth.yaw - 6 * kDeg};
+  const auto found = bnb.match(pts, guess);
+  ASSERT_TRUE(found.has_value());
+  EXPECT_NEAR(found->pose.x, truth.x, 0.06);
+  EXPECT_NEAR(found->pose.y, truth.y, 0.06);
+  EXPECT_NEAR(found->pose.yaw, truth.yaw, 1.0 * kDeg);
+  // Brute force over the same discretisation: no pose scores higher.
+  o.depth = 1;
+  const BranchAndBoundMatcher exhaustive(g, o);
+  const auto brute = exhaustive.match(pts, guess);
+  ASSERT_TRUE(brute.has_value());
+  EXPECT_NEAR(found->score, brute->score, 1e-9);
+  // Above the best score: nothing.
+  o.depth = 7;
+  o.min_score = std::min(1.0, found->score + 0.01);
+  EXPECT_FALSE(BranchAndBoundMatcher(g, o).match(pts, guess).has_value());
+}
+
+}  // namespace
+}  // namespace usard::slam
