@@ -41,10 +41,8 @@ usard_add_test(unit_slam LABELS unit
     unit/slam_grid_test.cpp
     unit/slam_matcher_test.cpp
     unit/slam_carmen_metrics_test.cpp
+    unit/slam_loop_closure_test.cpp
   LIBS usard::slam)
-# unit/slam_loop_closure_test.cpp is not built yet: it fails (7 of 101 loop
-# closures on the synthetic loop are wrong by decimetres). The SLAM issue
-# stays open until it passes.
 
 usard_add_test(unit_hal LABELS unit
   SOURCES

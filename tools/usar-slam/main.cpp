@@ -32,6 +32,10 @@ int main(int argc, char** argv) {
   usard::tools::SlamCliOptions cli;
   app.add_option("--carmen", carmen, "CARMEN log (.log or .log.gz)")->required();
   app.add_option("--out", out, "output directory");
+  std::string constraints_path;
+  app.add_option(
+      "--constraints", constraints_path,
+      "with --loop-closure: write the pose graph's constraints (submap's first scan, scan, loop, x, y, yaw)");
   usard::tools::addSlamOptions(app, cli);
   CLI11_PARSE(app, argc, argv);
 
@@ -62,6 +66,14 @@ int main(int argc, char** argv) {
     return kExitIo;
   }
   (void)usard::tools::writeMapPng(*result.map, out + "/map.png");
+  if (!constraints_path.empty()) {
+    std::ofstream c(constraints_path);
+    c << "# first_scan_of_submap scan is_loop_closure x_m y_m yaw_rad\n";
+    for (const auto& k : result.constraints) {
+      c << fmt::format("{} {} {} {:.4f} {:.4f} {:.5f}\n", k.submap_first_node, k.node, k.loop ? 1 : 0, k.relative.x,
+                       k.relative.y, k.relative.yaw);
+    }
+  }
   const nlohmann::json timing = usard::tools::timingSummary(result, front_end);
   std::ofstream(out + "/timing.json") << timing.dump(2) << '\n';
   std::cout << fmt::format("{} scans, front end {:.3f} ms/scan mean ({:.3f} ms p95), {} searches, map {} m^2\n",

@@ -16,9 +16,28 @@ BranchAndBoundMatcher::BranchAndBoundMatcher(const LogOddsGrid& grid, const Bran
   base.values.resize(static_cast<std::size_t>(base.width) * static_cast<std::size_t>(base.height));
   const std::span<const float> p = grid.probabilities();
   const std::span<const float> l = grid.logOddsValues();
-  for (std::size_t i = 0; i < base.values.size(); ++i) {
+  std::vector<std::uint8_t> sharp(base.values.size());
+  for (std::size_t i = 0; i < sharp.size(); ++i) {
     // Unknown cells (L == 0 exactly) score 0: only observed walls count.
-    base.values[i] = l[i] == 0.0F ? 0 : static_cast<std::uint8_t>(std::lround(255.0F * p[i]));
+    sharp[i] = l[i] == 0.0F ? 0 : static_cast<std::uint8_t>(std::lround(255.0F * p[i]));
+  }
+  // Walls are one cell thick, so a pose half a cell off the discretisation
+  // would lose half its points to the free cells beside them, and a wrong
+  // pose that happens to sit on the lattice would win. Each cell therefore
+  // scores the best of its 3x3 neighbourhood, discounted with distance;
+  // Gauss-Newton refines the result afterwards.
+  const auto at = [&](int x, int y) -> int {
+    if (x < 0 || y < 0 || x >= base.width || y >= base.height) return 0;
+    return sharp[static_cast<std::size_t>(y) * static_cast<std::size_t>(base.width) + static_cast<std::size_t>(x)];
+  };
+  for (int y = 0; y < base.height; ++y) {
+    for (int x = 0; x < base.width; ++x) {
+      int best = at(x, y) * 8;
+      best = std::max({best, at(x - 1, y) * 7, at(x + 1, y) * 7, at(x, y - 1) * 7, at(x, y + 1) * 7});
+      best = std::max({best, at(x - 1, y - 1) * 6, at(x + 1, y - 1) * 6, at(x - 1, y + 1) * 6, at(x + 1, y + 1) * 6});
+      base.values[static_cast<std::size_t>(y) * static_cast<std::size_t>(base.width) + static_cast<std::size_t>(x)] =
+          static_cast<std::uint8_t>(best / 8);
+    }
   }
   levels_.push_back(std::move(base));
   std::vector<std::uint8_t> row_max;

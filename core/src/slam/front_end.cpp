@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "usard/core/slam/branch_and_bound_matcher.hpp"
+
 namespace usard::slam {
 
 void rangesToPoints(std::span<const float> ranges, double angle_min_rad, double angle_increment_rad, double min_range_m,
@@ -121,56 +123,17 @@ MatchResult ScanMatchingFrontEnd::matchMultiResolution(std::span<const Eigen::Ve
 }
 
 MatchResult ScanMatchingFrontEnd::searchAround(std::span<const Eigen::Vector2d> points, const Pose2D& guess) const {
-  const LogOddsGrid& coarse = active_.front()->map.level(active_.front()->map.levels() - 1);
-  const double step = coarse.resolution() * 0.5;
-  const int linear_steps = static_cast<int>(std::ceil(options_.search_linear_window_m / step));
-  const int angular_steps =
-      static_cast<int>(std::ceil(options_.search_angular_window_rad / options_.search_angular_step_rad));
-  struct Candidate {
-    double score;
-    Pose2D pose;
-  };
-  std::vector<Candidate> best;
-  const auto keep = [&](const Candidate& c) {
-    const auto n = static_cast<std::size_t>(std::max(1, options_.search_candidates));
-    if (best.size() < n) {
-      best.push_back(c);
-    } else if (c.score > best.back().score) {
-      best.back() = c;
-    } else {
-      return;
-    }
-    std::sort(best.begin(), best.end(), [](const Candidate& a, const Candidate& b) { return a.score > b.score; });
-  };
-  std::vector<Eigen::Vector2d> rotated(points.size());
-  const double inv_res = 1.0 / coarse.resolution();
-  for (int a = -angular_steps; a <= angular_steps; ++a) {
-    const double yaw = guess.yaw + a * options_.search_angular_step_rad;
-    const double c = std::cos(yaw);
-    const double s = std::sin(yaw);
-    for (std::size_t i = 0; i < points.size(); ++i) {
-      rotated[i] = {c * points[i].x() - s * points[i].y(), s * points[i].x() + c * points[i].y()};
-    }
-    // Best translation for this angle; each angle offers one candidate so
-    // that the refinement sees distinct rotations.
-    Candidate angle_best{-1.0, guess};
-    for (int ix = -linear_steps; ix <= linear_steps; ++ix) {
-      for (int iy = -linear_steps; iy <= linear_steps; ++iy) {
-        const Eigen::Vector2d t{guess.x + ix * step, guess.y + iy * step};
-        double sum = 0.0;
-        for (const auto& r : rotated) sum += interpolate(coarse, (r + t) * inv_res).value;
-        if (sum > angle_best.score) angle_best = {sum, {t.x(), t.y(), normalizeAngle(yaw)}};
-      }
-    }
-    keep(angle_best);
-  }
+  // An exhaustive search of the window on the finest level, pruned by
+  // branch and bound, then Gauss-Newton from its best pose.
+  BranchAndBoundOptions search;
+  search.linear_window_m = options_.search_linear_window_m;
+  search.angular_window_rad = options_.search_angular_window_rad;
+  search.min_score = 0.0;
+  const BranchAndBoundMatcher matcher(active_.front()->map.level(0), search);
   MatchResult winner;
   winner.pose = guess;
-  winner.score = -1.0;
-  for (const auto& candidate : best) {
-    MatchResult refined = matchMultiResolution(points, candidate.pose);
-    if (refined.valid && refined.score > winner.score) winner = refined;
-  }
+  const auto found = matcher.match(points, guess);
+  if (found) winner = matchMultiResolution(points, found->pose);
   return winner;
 }
 

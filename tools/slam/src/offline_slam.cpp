@@ -128,6 +128,7 @@ OfflineSlamResult runOfflineSlam(const slam::CarmenLog& log, const OfflineSlamOp
     graph.optimize();
     result.optimization_seconds.push_back(graph.statistics().last_optimization_s);
     result.pose_graph = graph.statistics();
+    result.constraints = graph.constraints();
     slam::LogOddsGrid map(options.front_end.grid);
     std::vector<Eigen::Vector2d> world;
     for (std::size_t i = 0; i < graph.nodeCount(); ++i) {

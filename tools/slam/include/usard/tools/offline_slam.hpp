@@ -44,6 +44,8 @@ struct OfflineSlamResult {
   double mean_score{0.0};
   std::vector<double> optimization_seconds;
   slam::PoseGraphStatistics pose_graph{};
+  /// The pose graph's constraints, for inspection (usar-slam --constraints).
+  std::vector<slam::PoseGraph::ConstraintView> constraints;
   /// The map from every scan at its final pose (finest resolution).
   std::optional<slam::LogOddsGrid> map;
 };
