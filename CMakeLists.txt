@@ -33,6 +33,10 @@ find_package(CLI11 REQUIRED)
 find_package(OpenCV 4.5 REQUIRED COMPONENTS core imgproc imgcodecs objdetect)
 find_package(tl-expected REQUIRED)
 find_package(Ceres 2.1 REQUIRED)
+find_package(TIFF REQUIRED)
+# libgeotiff ships no CMake package on Debian 12.
+find_path(GEOTIFF_INCLUDE_DIR geotiff/geotiff.h REQUIRED)
+find_library(GEOTIFF_LIBRARY geotiff REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 

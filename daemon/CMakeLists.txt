@@ -7,12 +7,15 @@ usard_add_library(daemon
     src/detection_stage.cpp
     src/device_runner.cpp
     src/fusion.cpp
+    src/map_export.cpp
     src/notifier.cpp
     src/persistence.cpp
     src/status_protocol.cpp
     src/status_server.cpp
-  PUBLIC_DEPS usard::hal usard::hal_sim usard::drivers usard::yaml_schema nlohmann_json::nlohmann_json
-  PRIVATE_DEPS yaml-cpp spdlog::spdlog fmt::fmt CLI11::CLI11 Boost::headers PkgConfig::SYSTEMD)
+  PUBLIC_DEPS usard::hal usard::hal_sim usard::drivers usard::slam usard::yaml_schema nlohmann_json::nlohmann_json
+  PRIVATE_DEPS yaml-cpp spdlog::spdlog fmt::fmt CLI11::CLI11 Boost::headers PkgConfig::SYSTEMD
+               opencv_core opencv_imgproc opencv_imgcodecs ${GEOTIFF_LIBRARY} TIFF::TIFF)
+target_include_directories(usard_daemon PRIVATE ${GEOTIFF_INCLUDE_DIR})
 target_compile_definitions(usard_daemon PRIVATE USARD_VERSION="${PROJECT_VERSION}")
 target_link_libraries(usard_daemon PUBLIC fmt::fmt)
 

@@ -64,6 +64,7 @@ usard_add_test(unit_daemon LABELS unit
     unit/status_protocol_test.cpp
     unit/persistence_test.cpp
     unit/fusion_test.cpp
+    unit/map_export_test.cpp
   LIBS usard::daemon)
 
 # Its own binary: it replaces the global operator new.

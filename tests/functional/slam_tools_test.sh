@@ -8,7 +8,7 @@ out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 
 "$slam" --carmen "$data/carmen/raw-snippet.clf" --out "$out/run" >"$out/log" 2>&1
-for f in trajectory.txt map.pgm map.png timing.json; do
+for f in trajectory.txt map.pgm map.yaml map.png map.tif timing.json; do
   [[ -s $out/run/$f ]] || { echo "missing $f"; cat "$out/log"; exit 1; }
 done
 [[ $(grep -vc '^#' "$out/run/trajectory.txt") == 3 ]] || { echo "expected 3 poses"; exit 1; }

@@ -5,4 +5,4 @@ usard_add_library(offline_slam
   PUBLIC_DEPS usard::slam
   PRIVATE_DEPS ZLIB::ZLIB fmt::fmt)
 target_sources(usard_offline_slam PRIVATE src/slam_cli.cpp)
-target_link_libraries(usard_offline_slam PUBLIC CLI11::CLI11 nlohmann_json::nlohmann_json PRIVATE opencv_core opencv_imgcodecs)
+target_link_libraries(usard_offline_slam PUBLIC CLI11::CLI11 nlohmann_json::nlohmann_json PRIVATE usard::daemon)

@@ -150,8 +150,10 @@ int runSuite(const std::string& dir, const std::string& out, const usard::tools:
           std::cerr << "usar-eval: " << s.error().message << '\n';
           return kExitIo;
         }
-        (void)usard::tools::writeMapPgm(*result.map, run_dir + "/map.pgm");
-        (void)usard::tools::writeMapPng(*result.map, run_dir + "/map.png");
+        if (auto s = usard::tools::writeMaps(*result.map, result.trajectory, run_dir); !s) {
+          std::cerr << "usar-eval: " << s.error().message << '\n';
+          return kExitIo;
+        }
         std::ofstream(run_dir + "/timing.json") << timing.dump(2) << '\n';
       }
     }

@@ -61,11 +61,10 @@ int main(int argc, char** argv) {
     std::cerr << "usar-slam: " << s.error().message << '\n';
     return kExitIo;
   }
-  if (auto s = usard::tools::writeMapPgm(*result.map, out + "/map.pgm"); !s) {
+  if (auto s = usard::tools::writeMaps(*result.map, result.trajectory, out); !s) {
     std::cerr << "usar-slam: " << s.error().message << '\n';
     return kExitIo;
   }
-  (void)usard::tools::writeMapPng(*result.map, out + "/map.png");
   if (!constraints_path.empty()) {
     std::ofstream c(constraints_path);
     c << "# first_scan_of_submap scan is_loop_closure x_m y_m yaw_rad\n";
@@ -80,6 +79,6 @@ int main(int argc, char** argv) {
                            result.trajectory.size(), timing["front_end_ms"]["mean"].get<double>(),
                            timing["front_end_ms"]["p95"].get<double>(), result.searches,
                            timing["map"]["area_m2"].get<double>());
-  std::cout << "wrote " << out << "/trajectory.txt, map.pgm, timing.json\n";
+  std::cout << "wrote " << out << "/trajectory.txt, map.pgm, map.yaml, map.png, map.tif, timing.json\n";
   return 0;
 }

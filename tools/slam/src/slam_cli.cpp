@@ -1,11 +1,12 @@
 #include "usard/tools/slam_cli.hpp"
 
+#include "usard/daemon/map_export.hpp"
+
 #include <algorithm>
 #include <fstream>
 #include <numeric>
 
 #include <fmt/format.h>
-#include <opencv2/imgcodecs.hpp>
 
 namespace usard::tools {
 
@@ -95,38 +96,13 @@ nlohmann::json timingSummary(const OfflineSlamResult& result, const slam::ScanMa
   };
 }
 
-Status writeMapPng(const slam::LogOddsGrid& grid, const std::string& path) {
-  const slam::CellBox b = grid.bounds();
-  cv::Mat image(b.height(), b.width(), CV_8UC1);
-  for (int y = b.max.y; y >= b.min.y; --y) {
-    auto* row = image.ptr<unsigned char>(b.max.y - y);
-    for (int x = b.min.x; x <= b.max.x; ++x) {
-      const slam::CellIndex c{x, y};
-      row[x - b.min.x] = grid.isKnown(c) ? static_cast<unsigned char>(255.0F * (1.0F - grid.probability(c))) : 205;
-    }
-  }
-  if (!cv::imwrite(path, image)) return fail(Error::io(fmt::format("{}: cannot write", path)));
-  return {};
-}
-
-Status writeMapPgm(const slam::LogOddsGrid& grid, const std::string& path) {
-  std::ofstream out(path, std::ios::binary);
-  if (!out) return fail(Error::io(fmt::format("{}: cannot write", path)));
-  const slam::CellBox b = grid.bounds();
-  out << "P5\n" << b.width() << ' ' << b.height() << "\n255\n";
-  std::string row(static_cast<std::size_t>(b.width()), '\0');
-  for (int y = b.max.y; y >= b.min.y; --y) {  // top row first
-    for (int x = b.min.x; x <= b.max.x; ++x) {
-      const slam::CellIndex c{x, y};
-      const float p = grid.probability(c);
-      unsigned char v = 205;
-      if (grid.isKnown(c)) v = p > 0.65F ? 0 : (p < 0.196F ? 254 : 205);
-      row[static_cast<std::size_t>(x - b.min.x)] = static_cast<char>(v);
-    }
-    out.write(row.data(), static_cast<std::streamsize>(row.size()));
-  }
-  if (!out) return fail(Error::io(fmt::format("{}: write failed", path)));
-  return {};
+Status writeMaps(const slam::LogOddsGrid& grid, const std::vector<TimedPose>& trajectory, const std::string& dir) {
+  if (auto s = daemon::writeMapServerPair(grid, dir + "/map"); !s) return s;
+  if (auto s = daemon::writeMapPng(grid, dir + "/map.png"); !s) return s;
+  std::vector<Pose2D> path;
+  path.reserve(trajectory.size());
+  for (const auto& p : trajectory) path.push_back(p.pose);
+  return daemon::writeGeoTiff(grid, path, dir + "/map.tif");
 }
 
 }  // namespace usard::tools

@@ -32,8 +32,9 @@ void addSlamOptions(CLI::App& app, SlamCliOptions& options);
 [[nodiscard]] nlohmann::json timingSummary(const OfflineSlamResult& result,
                                            const slam::ScanMatchingFrontEnd& front_end);
 
-/// A quick PGM of the finest level (0 occupied, 254 free, 205 unknown).
-[[nodiscard]] Status writeMapPng(const slam::LogOddsGrid& grid, const std::string& path);
-[[nodiscard]] Status writeMapPgm(const slam::LogOddsGrid& grid, const std::string& path);
+/// map.pgm + map.yaml (map_server), map.png and map.tif (GeoTIFF with the
+/// path) of a grid into `dir`.
+[[nodiscard]] Status writeMaps(const slam::LogOddsGrid& grid, const std::vector<TimedPose>& trajectory,
+                               const std::string& dir);
 
 }  // namespace usard::tools

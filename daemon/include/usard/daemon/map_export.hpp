@@ -1,0 +1,49 @@
+#pragma once
+
+#include <span>
+#include <string>
+
+#include "usard/core/error.hpp"
+#include "usard/core/pose.hpp"
+#include "usard/core/slam/log_odds_grid.hpp"
+
+namespace usard::daemon {
+
+/// map_server's thresholds: p > 0.65 occupied (0), p < 0.196 free (254),
+/// otherwise and never seen unknown (205).
+inline constexpr double kOccupiedThreshold = 0.65;
+inline constexpr double kFreeThreshold = 0.196;
+
+/// Writes `<stem>.pgm` and `<stem>.yaml` for map_server (ROS 1 and 2): the
+/// trinary image, the resolution, and the origin of the lower-left pixel's
+/// corner in the map frame. Both are written atomically.
+[[nodiscard]] Status writeMapServerPair(const slam::LogOddsGrid& grid, const std::string& stem);
+
+/// A grid read back from a map_server pair: occupied, free and unknown cells
+/// become the grid's clamp values and unknown.
+[[nodiscard]] Expected<slam::LogOddsGrid> readMapServerPair(const std::string& yaml_path);
+
+/// A greyscale PNG of the cell probabilities, unknown in mid grey.
+[[nodiscard]] Status writeMapPng(const slam::LogOddsGrid& grid, const std::string& path);
+
+/// A GeoTIFF in the RoboCup rescue (hector_geotiff) look: a 1 m checkerboard
+/// where the map is unknown, free space white, walls dark blue, 1 m grid
+/// lines, the robot's path, a scale bar and the map axes. Georeferenced with
+/// libgeotiff in the map frame (user-defined projected system, metres).
+[[nodiscard]] Status writeGeoTiff(const slam::LogOddsGrid& grid, std::span<const Pose2D> path, const std::string& file);
+
+/// What a GeoTIFF says about where it is: the world position of the upper
+/// left corner and the pixel size, read back with libgeotiff.
+struct GeoReference {
+  double upper_left_x{0.0};
+  double upper_left_y{0.0};
+  double pixel_size_x{0.0};
+  double pixel_size_y{0.0};
+  int width{0};
+  int height{0};
+  bool projected_user_defined{false};
+  bool metres{false};
+};
+[[nodiscard]] Expected<GeoReference> readGeoReference(const std::string& file);
+
+}  // namespace usard::daemon

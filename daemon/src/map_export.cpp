@@ -1,0 +1,276 @@
+#include "usard/daemon/map_export.hpp"
+
+#include <geotiff/geo_normalize.h>
+#include <geotiff/geotiff.h>
+#include <geotiff/geotiffio.h>
+#include <geotiff/xtiffio.h>
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <vector>
+
+#include <fmt/format.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "usard/daemon/persistence.hpp"
+
+namespace usard::daemon {
+namespace {
+
+using slam::CellBox;
+using slam::CellIndex;
+using slam::LogOddsGrid;
+
+unsigned char trinary(const LogOddsGrid& grid, CellIndex c) {
+  if (!grid.isKnown(c)) return 205;
+  const float p = grid.probability(c);
+  if (p > kOccupiedThreshold) return 0;
+  if (p < kFreeThreshold) return 254;
+  return 205;
+}
+
+/// The map frame position of the lower-left corner of the lower-left cell.
+Eigen::Vector2d lowerLeftCorner(const LogOddsGrid& grid) {
+  const CellBox b = grid.bounds();
+  return {(b.min.x - 0.5) * grid.resolution(), (b.min.y - 0.5) * grid.resolution()};
+}
+
+}  // namespace
+
+Status writeMapServerPair(const LogOddsGrid& grid, const std::string& stem) {
+  if (grid.empty()) return fail(Error::invalidArgument("the map is empty"));
+  const CellBox b = grid.bounds();
+  std::string pgm =
+      fmt::format("P5\n# usard map, {} m per cell\n{} {}\n255\n", grid.resolution(), b.width(), b.height());
+  pgm.reserve(pgm.size() + static_cast<std::size_t>(b.width()) * static_cast<std::size_t>(b.height()));
+  for (int y = b.max.y; y >= b.min.y; --y) {  // the image's first row is the map's top
+    for (int x = b.min.x; x <= b.max.x; ++x) pgm.push_back(static_cast<char>(trinary(grid, {x, y})));
+  }
+  if (auto s = writeFileAtomically(stem + ".pgm", pgm); !s) return s;
+  const Eigen::Vector2d origin = lowerLeftCorner(grid);
+  const std::string image = std::filesystem::path(stem + ".pgm").filename().string();
+  const std::string yaml = fmt::format(
+      "image: {}\nmode: trinary\nresolution: {}\norigin: [{:.6f}, {:.6f}, 0.0]\nnegate: 0\noccupied_thresh: {}\n"
+      "free_thresh: {}\n",
+      image, grid.resolution(), origin.x(), origin.y(), kOccupiedThreshold, kFreeThreshold);
+  return writeFileAtomically(stem + ".yaml", yaml);
+}
+
+Expected<LogOddsGrid> readMapServerPair(const std::string& yaml_path) {
+  YAML::Node doc;
+  try {
+    doc = YAML::LoadFile(yaml_path);
+  } catch (const YAML::Exception& e) {
+    return fail(Error::invalidArgument(fmt::format("{}: {}", yaml_path, e.what())));
+  }
+  double resolution = 0.0;
+  std::string image;
+  std::vector<double> origin;
+  try {
+    resolution = doc["resolution"].as<double>();
+    image = doc["image"].as<std::string>();
+    origin = doc["origin"].as<std::vector<double>>();
+  } catch (const YAML::Exception& e) {
+    return fail(Error::invalidArgument(fmt::format("{}: needs image, resolution and origin: {}", yaml_path, e.what())));
+  }
+  if (!(resolution > 0.0 && resolution < 10.0) || origin.size() != 3) {
+    return fail(Error::invalidArgument(fmt::format("{}: bad resolution or origin", yaml_path)));
+  }
+  const std::filesystem::path pgm_path = std::filesystem::path(yaml_path).parent_path() / image;
+  std::ifstream in(pgm_path, std::ios::binary);
+  if (!in) return fail(Error::unavailable(fmt::format("{}: cannot open", pgm_path.string())));
+  std::string magic;
+  in >> magic;
+  const auto skipComments = [&] {
+    in >> std::ws;
+    while (in.peek() == '#') {
+      std::string line;
+      std::getline(in, line);
+      in >> std::ws;
+    }
+  };
+  int width = 0, height = 0, maxval = 0;
+  skipComments();
+  in >> width;
+  skipComments();
+  in >> height;
+  skipComments();
+  in >> maxval;
+  in.get();
+  constexpr int kMaxSide = 1 << 15;
+  if (magic != "P5" || !in || width <= 0 || height <= 0 || width > kMaxSide || height > kMaxSide || maxval != 255) {
+    return fail(Error::invalidArgument(fmt::format("{}: not an 8-bit binary PGM", pgm_path.string())));
+  }
+  std::vector<unsigned char> pixels(static_cast<std::size_t>(width) * static_cast<std::size_t>(height));
+  in.read(reinterpret_cast<char*>(pixels.data()), static_cast<std::streamsize>(pixels.size()));
+  if (in.gcount() != static_cast<std::streamsize>(pixels.size())) {
+    return fail(Error::invalidArgument(fmt::format("{}: truncated image", pgm_path.string())));
+  }
+  slam::LogOddsGridOptions options;
+  options.resolution_m = resolution;
+  LogOddsGrid grid(options);
+  const CellIndex min{static_cast<int>(std::lround(origin[0] / resolution + 0.5)),
+                      static_cast<int>(std::lround(origin[1] / resolution + 0.5))};
+  grid.growToContain({min, {min.x + width - 1, min.y + height - 1}});
+  for (int row = 0; row < height; ++row) {
+    for (int col = 0; col < width; ++col) {
+      const unsigned char v =
+          pixels[static_cast<std::size_t>(row) * static_cast<std::size_t>(width) + static_cast<std::size_t>(col)];
+      const double p = (255.0 - v) / 255.0;
+      const CellIndex c{min.x + col, min.y + height - 1 - row};
+      if (p > kOccupiedThreshold) {
+        grid.setLogOdds(c, options.max_log_odds);
+      } else if (p < kFreeThreshold) {
+        grid.setLogOdds(c, options.min_log_odds);
+      }
+    }
+  }
+  return grid;
+}
+
+Status writeMapPng(const LogOddsGrid& grid, const std::string& path) {
+  if (grid.empty()) return fail(Error::invalidArgument("the map is empty"));
+  const CellBox b = grid.bounds();
+  cv::Mat image(b.height(), b.width(), CV_8UC1);
+  for (int y = b.max.y; y >= b.min.y; --y) {
+    auto* row = image.ptr<unsigned char>(b.max.y - y);
+    for (int x = b.min.x; x <= b.max.x; ++x) {
+      const CellIndex c{x, y};
+      row[x - b.min.x] = grid.isKnown(c) ? static_cast<unsigned char>(255.0F * (1.0F - grid.probability(c))) : 205;
+    }
+  }
+  std::vector<unsigned char> png;
+  if (!cv::imencode(".png", image, png)) return fail(Error::internal("PNG encoding failed"));
+  return writeFileAtomically(path, std::string(png.begin(), png.end()));
+}
+
+Status writeGeoTiff(const LogOddsGrid& grid, std::span<const Pose2D> path, const std::string& file) {
+  if (grid.empty()) return fail(Error::invalidArgument("the map is empty"));
+  const CellBox b = grid.bounds();
+  const double res = grid.resolution();
+  const int width = b.width(), height = b.height();
+  // Colours (BGR) as in the RoboCup rescue GeoTIFF maps.
+  const cv::Vec3b kLight(226, 226, 226), kDark(190, 190, 190), kFree(255, 255, 255), kWall(112, 35, 0);
+  const cv::Vec3b kGrid(160, 160, 160), kPath(0, 128, 255);
+  cv::Mat image(height, width, CV_8UC3);
+  const int cells_per_metre = std::max(1, static_cast<int>(std::lround(1.0 / res)));
+  for (int y = b.max.y; y >= b.min.y; --y) {
+    auto* row = image.ptr<cv::Vec3b>(b.max.y - y);
+    for (int x = b.min.x; x <= b.max.x; ++x) {
+      const CellIndex c{x, y};
+      const unsigned char t = trinary(grid, c);
+      const int mx = static_cast<int>(std::floor(x * res)), my = static_cast<int>(std::floor(y * res));
+      cv::Vec3b colour = ((mx + my) & 1) != 0 ? kDark : kLight;
+      if (t == 254) colour = kFree;
+      if (t == 0) colour = kWall;
+      if (t != 0 && (x % cells_per_metre == 0 || y % cells_per_metre == 0)) colour = kGrid;
+      row[x - b.min.x] = colour;
+    }
+  }
+  const auto toPixel = [&](double wx, double wy) {
+    return cv::Point(static_cast<int>(std::lround(wx / res)) - b.min.x,
+                     b.max.y - static_cast<int>(std::lround(wy / res)));
+  };
+  for (std::size_t i = 1; i < path.size(); ++i) {
+    cv::line(image, toPixel(path[i - 1].x, path[i - 1].y), toPixel(path[i].x, path[i].y), kPath, 2, cv::LINE_AA);
+  }
+  // Axes at the map origin (x red, y green, 1 m) and a 1 m scale bar.
+  const cv::Point o = toPixel(0, 0);
+  cv::arrowedLine(image, o, toPixel(1, 0), {0, 0, 220}, 2);
+  cv::arrowedLine(image, o, toPixel(0, 1), {0, 160, 0}, 2);
+  const cv::Point bar{10, height - 12};
+  cv::line(image, bar, bar + cv::Point(cells_per_metre, 0), {0, 0, 0}, 3);
+  cv::putText(image, "1 m", bar + cv::Point(cells_per_metre + 4, 4), cv::FONT_HERSHEY_PLAIN, 1.0, {0, 0, 0}, 1);
+
+  const std::string tmp = file + ".tmp";
+  TIFF* tif = XTIFFOpen(tmp.c_str(), "w");
+  if (tif == nullptr) return fail(Error::io(fmt::format("{}: cannot create", tmp)));
+  GTIF* gtif = GTIFNew(tif);
+  TIFFSetField(tif, TIFFTAG_IMAGEWIDTH, static_cast<std::uint32_t>(width));
+  TIFFSetField(tif, TIFFTAG_IMAGELENGTH, static_cast<std::uint32_t>(height));
+  TIFFSetField(tif, TIFFTAG_BITSPERSAMPLE, 8);
+  TIFFSetField(tif, TIFFTAG_SAMPLESPERPIXEL, 3);
+  TIFFSetField(tif, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_RGB);
+  TIFFSetField(tif, TIFFTAG_PLANARCONFIG, PLANARCONFIG_CONTIG);
+  TIFFSetField(tif, TIFFTAG_COMPRESSION, COMPRESSION_ADOBE_DEFLATE);
+  TIFFSetField(tif, TIFFTAG_ROWSPERSTRIP, 16);
+  // Pixel (0, 0)'s upper-left corner in the map frame, and the pixel size.
+  const double upper_left_x = (b.min.x - 0.5) * res;
+  const double upper_left_y = (b.max.y + 0.5) * res;
+  double tiepoint[6] = {0.0, 0.0, 0.0, upper_left_x, upper_left_y, 0.0};
+  double scale[3] = {res, res, 0.0};
+  TIFFSetField(tif, TIFFTAG_GEOTIEPOINTS, 6, tiepoint);
+  TIFFSetField(tif, TIFFTAG_GEOPIXELSCALE, 3, scale);
+  GTIFKeySet(gtif, GTModelTypeGeoKey, TYPE_SHORT, 1, ModelTypeProjected);
+  GTIFKeySet(gtif, GTRasterTypeGeoKey, TYPE_SHORT, 1, RasterPixelIsArea);
+  GTIFKeySet(gtif, ProjectedCSTypeGeoKey, TYPE_SHORT, 1, KvUserDefined);
+  GTIFKeySet(gtif, ProjLinearUnitsGeoKey, TYPE_SHORT, 1, Linear_Meter);
+  GTIFKeySet(gtif, GTCitationGeoKey, TYPE_ASCII, 0, "usard map frame (local, metres)");
+  GTIFWriteKeys(gtif);
+  bool ok = true;
+  std::vector<unsigned char> rgb(static_cast<std::size_t>(width) * 3);
+  for (int r = 0; r < height && ok; ++r) {
+    const auto* src = image.ptr<cv::Vec3b>(r);
+    for (int c = 0; c < width; ++c) {
+      rgb[static_cast<std::size_t>(c) * 3 + 0] = src[c][2];
+      rgb[static_cast<std::size_t>(c) * 3 + 1] = src[c][1];
+      rgb[static_cast<std::size_t>(c) * 3 + 2] = src[c][0];
+    }
+    ok = TIFFWriteScanline(tif, rgb.data(), static_cast<std::uint32_t>(r), 0) == 1;
+  }
+  GTIFFree(gtif);
+  XTIFFClose(tif);
+  std::error_code ec;
+  if (!ok) {
+    std::filesystem::remove(tmp, ec);
+    return fail(Error::io(fmt::format("{}: write failed", tmp)));
+  }
+  std::filesystem::rename(tmp, file, ec);
+  if (ec) return fail(Error::io(fmt::format("{}: {}", file, ec.message())));
+  return {};
+}
+
+Expected<GeoReference> readGeoReference(const std::string& file) {
+  TIFF* tif = XTIFFOpen(file.c_str(), "r");
+  if (tif == nullptr) return fail(Error::unavailable(fmt::format("{}: cannot open as TIFF", file)));
+  GeoReference ref;
+  std::uint32_t w = 0, h = 0;
+  TIFFGetField(tif, TIFFTAG_IMAGEWIDTH, &w);
+  TIFFGetField(tif, TIFFTAG_IMAGELENGTH, &h);
+  ref.width = static_cast<int>(w);
+  ref.height = static_cast<int>(h);
+  std::uint16_t count = 0;
+  double* values = nullptr;
+  bool have_tie = false, have_scale = false;
+  if (TIFFGetField(tif, TIFFTAG_GEOTIEPOINTS, &count, &values) == 1 && count >= 6) {
+    ref.upper_left_x = values[3];
+    ref.upper_left_y = values[4];
+    have_tie = true;
+  }
+  if (TIFFGetField(tif, TIFFTAG_GEOPIXELSCALE, &count, &values) == 1 && count >= 2) {
+    ref.pixel_size_x = values[0];
+    ref.pixel_size_y = values[1];
+    have_scale = true;
+  }
+  GTIF* gtif = GTIFNew(tif);
+  if (gtif != nullptr) {
+    geocode_t model = 0, pcs = 0, units = 0;
+    GTIFKeyGet(gtif, GTModelTypeGeoKey, &model, 0, 1);
+    GTIFKeyGet(gtif, ProjectedCSTypeGeoKey, &pcs, 0, 1);
+    GTIFKeyGet(gtif, ProjLinearUnitsGeoKey, &units, 0, 1);
+    ref.projected_user_defined = model == ModelTypeProjected && pcs == KvUserDefined;
+    ref.metres = units == Linear_Meter;
+    GTIFFree(gtif);
+  }
+  XTIFFClose(tif);
+  if (!have_tie || !have_scale) return fail(Error::invalidArgument(fmt::format("{}: no georeference", file)));
+  return ref;
+}
+
+}  // namespace usard::daemon

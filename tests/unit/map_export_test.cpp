@@ -1,0 +1,163 @@
+// Map exports: the map_server pair reads back to the same trinary grid, the
+// GeoTIFF's georeference reads back through libgeotiff, and bad files give
+// clear errors.
+
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <vector>
+
+#include "usard/daemon/map_export.hpp"
+#include "usard/daemon/persistence.hpp"
+
+namespace usard::daemon {
+namespace {
+
+using slam::CellIndex;
+using slam::LogOddsGrid;
+
+class MapExport : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() / ("usard-map-" + std::to_string(::getpid()));
+    std::filesystem::remove_all(dir_);
+    ASSERT_TRUE(ensureDirectory(dir_.string()).has_value());
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::filesystem::path dir_;
+};
+
+/// A room scanned from two places: free, occupied and unknown cells, with an
+/// origin away from (0, 0) and negative cell indices.
+LogOddsGrid scannedRoom() {
+  slam::LogOddsGridOptions o;
+  o.resolution_m = 0.05;
+  o.growth_margin_cells = 4;
+  LogOddsGrid g(o);
+  std::vector<Eigen::Vector2d> ends;
+  for (int i = 0; i < 90; ++i) {
+    const double a = i * 0.07;
+    ends.emplace_back(-1.0 + 3.0 * std::cos(a), 0.5 + 2.0 * std::sin(a));
+  }
+  // Five scans: free cells need four updates of logit(0.4) to fall below
+  // map_server's free threshold.
+  for (int k = 0; k < 5; ++k) g.applyScan({-1.0 + 0.1 * k, 0.5 - 0.06 * k}, ends);
+  return g;
+}
+
+unsigned char classOf(const LogOddsGrid& g, CellIndex c) {
+  if (!g.isKnown(c)) return 'u';
+  const float p = g.probability(c);
+  return p > kOccupiedThreshold ? 'o' : (p < kFreeThreshold ? 'f' : 'u');
+}
+
+TEST_F(MapExport, TheMapServerPairReadsBackToTheSameGrid) {
+  const LogOddsGrid g = scannedRoom();
+  const std::string stem = (dir_ / "map").string();
+  ASSERT_TRUE(writeMapServerPair(g, stem).has_value());
+  std::ifstream yaml(stem + ".yaml");
+  std::string text((std::istreambuf_iterator<char>(yaml)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("image: map.pgm"), std::string::npos) << text;
+  EXPECT_NE(text.find("occupied_thresh: 0.65"), std::string::npos);
+  EXPECT_NE(text.find("free_thresh: 0.196"), std::string::npos);
+  EXPECT_NE(text.find("negate: 0"), std::string::npos);
+  const auto back = readMapServerPair(stem + ".yaml");
+  ASSERT_TRUE(back.has_value()) << back.error().message;
+  EXPECT_DOUBLE_EQ(back->resolution(), g.resolution());
+  EXPECT_TRUE(back->bounds().contains(g.bounds().min));
+  EXPECT_TRUE(back->bounds().contains(g.bounds().max));
+  std::size_t occupied = 0, free = 0;
+  for (int y = g.bounds().min.y; y <= g.bounds().max.y; ++y) {
+    for (int x = g.bounds().min.x; x <= g.bounds().max.x; ++x) {
+      const unsigned char want = classOf(g, {x, y});
+      ASSERT_EQ(classOf(*back, {x, y}), want) << x << "," << y;
+      occupied += want == 'o';
+      free += want == 'f';
+    }
+  }
+  // Every cell outside the saved image is unknown in the loaded grid.
+  for (int x = back->bounds().min.x; x <= back->bounds().max.x; ++x) {
+    EXPECT_EQ(classOf(*back, {x, back->bounds().max.y}),
+              g.bounds().contains({x, back->bounds().max.y}) ? classOf(g, {x, back->bounds().max.y}) : 'u');
+  }
+  EXPECT_GT(occupied, 50U);
+  EXPECT_GT(free, 1000U);
+}
+
+TEST_F(MapExport, PixelValuesFollowMapServer) {
+  slam::LogOddsGridOptions o;
+  o.resolution_m = 0.1;
+  LogOddsGrid g(o);
+  g.setLogOdds({0, 0}, 3.0F);   // occupied
+  g.setLogOdds({1, 0}, -3.0F);  // free
+  g.setLogOdds({2, 0}, 0.1F);   // in between: unknown
+  const std::string stem = (dir_ / "tiny").string();
+  ASSERT_TRUE(writeMapServerPair(g, stem).has_value());
+  std::ifstream in(stem + ".pgm", std::ios::binary);
+  std::string magic, comment;
+  int w = 0, h = 0, maxval = 0;
+  in >> magic >> std::ws;
+  std::getline(in, comment);
+  in >> w >> h >> maxval;
+  in.get();
+  std::vector<unsigned char> px(static_cast<std::size_t>(w * h));
+  in.read(reinterpret_cast<char*>(px.data()), static_cast<std::streamsize>(px.size()));
+  const auto at = [&](CellIndex c) {
+    const int col = c.x - g.bounds().min.x, row = g.bounds().max.y - c.y;
+    return px[static_cast<std::size_t>(row * w + col)];
+  };
+  EXPECT_EQ(at({0, 0}), 0);
+  EXPECT_EQ(at({1, 0}), 254);
+  EXPECT_EQ(at({2, 0}), 205);
+  EXPECT_EQ(at({5, 5}), 205) << "never observed";
+}
+
+TEST_F(MapExport, BadPairsAreClearErrors) {
+  const std::string yaml = (dir_ / "bad.yaml").string();
+  std::ofstream(yaml) << "image: missing.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n";
+  auto r = readMapServerPair(yaml);
+  ASSERT_FALSE(r.has_value());
+  EXPECT_NE(r.error().message.find("missing.pgm"), std::string::npos);
+  std::ofstream(yaml) << "image: cut.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n";
+  std::ofstream(dir_ / "cut.pgm", std::ios::binary) << "P5\n10 10\n255\n" << std::string(30, '\0');
+  r = readMapServerPair(yaml);
+  ASSERT_FALSE(r.has_value());
+  EXPECT_NE(r.error().message.find("truncated"), std::string::npos) << r.error().message;
+  std::ofstream(yaml) << "image: cut.pgm\nresolution: -1\norigin: [0, 0, 0]\n";
+  EXPECT_FALSE(readMapServerPair(yaml).has_value());
+  std::ofstream(yaml) << "resolution: [oops\n";
+  EXPECT_FALSE(readMapServerPair(yaml).has_value());
+}
+
+TEST_F(MapExport, TheGeoTiffCarriesItsGeoreference) {
+  const LogOddsGrid g = scannedRoom();
+  const std::vector<Pose2D> path{{-1.0, 0.5, 0.0}, {-0.5, 0.2, 0.3}};
+  const std::string file = (dir_ / "map.tif").string();
+  ASSERT_TRUE(writeGeoTiff(g, path, file).has_value());
+  const auto ref = readGeoReference(file);
+  ASSERT_TRUE(ref.has_value()) << ref.error().message;
+  EXPECT_EQ(ref->width, g.bounds().width());
+  EXPECT_EQ(ref->height, g.bounds().height());
+  EXPECT_DOUBLE_EQ(ref->pixel_size_x, 0.05);
+  EXPECT_DOUBLE_EQ(ref->pixel_size_y, 0.05);
+  EXPECT_NEAR(ref->upper_left_x, (g.bounds().min.x - 0.5) * 0.05, 1e-9);
+  EXPECT_NEAR(ref->upper_left_y, (g.bounds().max.y + 0.5) * 0.05, 1e-9);
+  EXPECT_TRUE(ref->projected_user_defined);
+  EXPECT_TRUE(ref->metres);
+  EXPECT_FALSE(std::filesystem::exists(file + ".tmp"));
+  // A PNG is not a GeoTIFF.
+  ASSERT_TRUE(writeMapPng(g, (dir_ / "map.png").string()).has_value());
+  EXPECT_FALSE(readGeoReference((dir_ / "map.png").string()).has_value());
+}
+
+TEST_F(MapExport, AnEmptyMapIsRefused) {
+  const LogOddsGrid empty(slam::LogOddsGridOptions{});
+  EXPECT_FALSE(writeMapServerPair(empty, (dir_ / "e").string()).has_value());
+  EXPECT_FALSE(writeGeoTiff(empty, {}, (dir_ / "e.tif").string()).has_value());
+}
+
+}  // namespace
+}  // namespace usard::daemon
