@@ -18,6 +18,15 @@ fusion:
   snapshot_rate_hz: 20
   max_sensor_latency_s: 0.1
 
+# The SLAM front end and the robot-state EKF. Measure the laser's mount on
+# the robot and enter it here.
+slam:
+  enabled: true
+  resolution_m: 0.05
+  levels: 3
+  laser_position: [0.0, 0.0]
+  laser_yaw_deg: 0
+
 devices:
   laser:
     backend: hokuyo-serial

@@ -30,6 +30,15 @@ fusion:
   snapshot_rate_hz: 20
   wheel_noise_per_m: 0.02
 
+# The SLAM front end and the robot-state EKF; the laser sits 0.2 m ahead
+# of the robot's centre (the scenario default).
+slam:
+  enabled: true
+  resolution_m: 0.05
+  levels: 3
+  laser_position: [0.2, 0.0]
+  laser_yaw_deg: 0
+
 devices:
   laser:
     backend: sim

@@ -30,6 +30,18 @@ fusion:
   snapshot_rate_hz: 20
   wheel_noise_per_m: 0.02
 
+# The SLAM front end and the robot-state EKF. The laser sits 0.2 m ahead of
+# the robot's centre in the office-loop scenario.
+slam:
+  enabled: true
+  resolution_m: 0.05
+  levels: 3
+  update_distance_m: 0.4
+  update_angle_deg: 51.6
+  laser_position: [0.2, 0.0]
+  laser_yaw_deg: 0
+  min_match_score: 0.45
+
 devices:
   laser:
     backend: sim

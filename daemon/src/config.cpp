@@ -183,6 +183,18 @@ void readDocument(const YAML::Node& root, DaemonConfig& c, Context& ctx) {
     s.finish();
   }
   {
+    Section s = top.child("slam");
+    s.boolean("enabled", c.slam.enabled);
+    s.number("resolution_m", c.slam.resolution_m, {0.01, 0.5, "m"});
+    s.integer("levels", c.slam.levels, {1, 5, ""});
+    s.number("update_distance_m", c.slam.update_distance_m, {0.0, 5.0, "m"});
+    s.number("update_angle_deg", c.slam.update_angle_deg, {0.0, 180.0, "deg"});
+    (void)s.point("laser_position", c.slam.laser_x_m, c.slam.laser_y_m, {-2.0, 2.0, "m"});
+    s.number("laser_yaw_deg", c.slam.laser_yaw_deg, {-180.0, 180.0, "deg"});
+    s.number("min_match_score", c.slam.min_match_score, {0.0, 1.0, ""});
+    s.finish();
+  }
+  {
     Section devices = top.child("devices", true);
     readDevices(devices, c, ctx);
   }

@@ -14,6 +14,7 @@
 #include "usard/daemon/detection_stage.hpp"
 #include "usard/daemon/device_runner.hpp"
 #include "usard/daemon/fusion.hpp"
+#include "usard/daemon/map_export.hpp"
 #include "usard/daemon/persistence.hpp"
 #include "usard/daemon/snapshot.hpp"
 #include "usard/daemon/status_protocol.hpp"
@@ -316,6 +317,18 @@ void Daemon::sampleCpuLoad() {
   }
 }
 
+namespace {
+const char* localizationName(FusionSnapshot::Localization l) {
+  switch (l) {
+    case FusionSnapshot::Localization::kOff: return "off";
+    case FusionSnapshot::Localization::kInitializing: return "initializing";
+    case FusionSnapshot::Localization::kTracking: return "tracking";
+    case FusionSnapshot::Localization::kLost: return "lost";
+  }
+  return "off";
+}
+}  // namespace
+
 nlohmann::json Daemon::poseJson() const {
   FusionSnapshot s;
   parts_->snapshots.read(s);
@@ -329,7 +342,7 @@ nlohmann::json Daemon::poseJson() const {
           {"roll_rad", s.roll_rad},
           {"pitch_rad", s.pitch_rad},
           {"compass_heading_rad", s.compass_heading_rad},
-          {"source", "wheel odometry"}};
+          {"source", parts_->config.slam.enabled ? "EKF: IMU, compass, wheels, SLAM" : "wheel odometry"}};
 }
 
 nlohmann::json Daemon::victimsJson() const {
@@ -421,7 +434,22 @@ nlohmann::json Daemon::statusJson() const {
         {"hotspots_seen", s.hotspots_seen}}},
       {"pose", poseJson()},
       {"distance_travelled_m", s.distance_travelled_m},
-      {"map", {{"cells", 0}, {"resolution_m", nullptr}, {"built", false}}},
+      {"map",
+       {{"built", s.map_updates > 0},
+        {"resolution_m", p.config.slam.enabled ? nlohmann::json(p.config.slam.resolution_m) : nlohmann::json(nullptr)},
+        {"width_m", s.map_width_m},
+        {"height_m", s.map_height_m},
+        {"updates", s.map_updates}}},
+      {"slam",
+       {{"enabled", p.config.slam.enabled},
+        {"localization", localizationName(s.localization)},
+        {"match_score", s.match_score},
+        {"searches", s.match_searches},
+        {"slam_poses_gated", s.slam_poses_gated},
+        {"front_end_ms_last", s.front_end_ms_last},
+        {"forward_speed_m_s", s.forward_speed_m_s},
+        {"yaw_rate_rad_s", s.yaw_rate_rad_s},
+        {"gyro_bias_z_rad_s", s.gyro_bias_z_rad_s}}},
       {"trajectory",
        {{"points", p.trajectory.size()}, {"capacity", p.trajectory.capacity()}, {"dropped", p.trajectory.dropped()}}},
       {"victims", s.victim_count},
@@ -490,6 +518,21 @@ Expected<std::vector<std::string>> Daemon::saveOutputs() {
         hal::sim::CameraIntrinsics::fromHorizontalFov(p.config.thermal_camera.width, p.config.thermal_camera.height,
                                                       p.sim_world->robot().thermal_camera.hfov_rad)};
     ok = put("truth.json", hal::sim::truthDocument(*p.sim_world, cameras, until).dump(1) + "\n");
+  }
+  // The map belongs to the fusion thread: it is written once that thread
+  // has stopped (at the end of the mission or on shutdown).
+  if (ok && !p.fusion_thread.joinable() && p.fusion) {
+    if (const slam::LogOddsGrid* map = p.fusion->mapWhenStopped(); map != nullptr && !map->empty()) {
+      std::vector<Pose2D> path;
+      for (std::size_t i = 0; i < n; ++i) path.push_back(p.trajectory[i].pose);
+      const std::string stem = (std::filesystem::path(p.output_dir) / "map").string();
+      ok = writeMapServerPair(*map, stem);
+      if (ok) ok = writeMapPng(*map, stem + ".png");
+      if (ok) ok = writeGeoTiff(*map, path, stem + ".tif");
+      if (ok) {
+        for (const char* ext : {".pgm", ".yaml", ".png", ".tif"}) written.push_back(stem + ext);
+      }
+    }
   }
   std::lock_guard note(p.note_mutex);
   if (!ok) {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -26,7 +27,28 @@ Fusion::Fusion(const DaemonConfig& config, hal::Clock& clock, FusionInputs input
       max_latency_(durationFromSeconds(config.fusion.max_sensor_latency_s)),
       snapshot_period_(durationFromSeconds(1.0 / config.fusion.snapshot_rate_hz)),
       trajectory_period_(durationFromSeconds(1.0 / config.outputs.trajectory_rate_hz)),
-      odometry_(config.diffDrive()) {}
+      odometry_(config.diffDrive()),
+      slam_config_(config.slam) {
+  if (config.slam.enabled) {
+    slam::FrontEndOptions o;
+    o.grid.resolution_m = config.slam.resolution_m;
+    o.levels = config.slam.levels;
+    o.update_distance_m = config.slam.update_distance_m;
+    o.update_angle_rad = config.slam.update_angle_deg * std::numbers::pi / 180.0;
+    o.laser_in_robot = {config.slam.laser_x_m, config.slam.laser_y_m,
+                        config.slam.laser_yaw_deg * std::numbers::pi / 180.0};
+    front_end_ = std::make_unique<slam::ScanMatchingFrontEnd>(o);
+    ekf_ = std::make_unique<state::RobotStateEkf>();
+    scan_points_.reserve(hal::LaserScan::kMaxBeams);
+    state_.localization = FusionSnapshot::Localization::kInitializing;
+  }
+}
+
+void Fusion::initialiseFilter(TimePoint t) noexcept {
+  if (filter_started_ || !ekf_) return;
+  ekf_->reset(toSeconds(t), 0.0, 0.0, 0.0);
+  filter_started_ = true;
+}
 
 void Fusion::run(const std::stop_token& stop) noexcept {
   while (!stop.stop_requested()) {
@@ -92,6 +114,18 @@ void Fusion::noteTime(TimePoint t) noexcept {
   }
   state_.fused_until = t;
   clock_.advanceTo(t);  // a free-running simulation's notion of now
+  if (ekf_ && filter_started_) {
+    // The EKF's estimate is the robot's pose; its covariance over (x, y, yaw).
+    const auto& x = ekf_->state();
+    state_.pose.pose = {x[state::kX], x[state::kY], normalizeAngle(x[state::kYaw])};
+    const int idx[3] = {state::kX, state::kY, state::kYaw};
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) state_.pose.covariance(i, j) = ekf_->covariance()(idx[i], idx[j]);
+    state_.forward_speed_m_s = x[state::kVx];
+    state_.yaw_rate_rad_s = x[state::kWz];
+    state_.gyro_bias_z_rad_s = x[state::kBz];
+    state_.slam_poses_gated = ekf_->counters(state::MeasurementKind::kSlamPose).gated;
+  }
   if (t >= next_trajectory_) {
     (void)trajectory_.append({t, state_.pose.pose});
     next_trajectory_ = t + trajectory_period_;
@@ -100,8 +134,20 @@ void Fusion::noteTime(TimePoint t) noexcept {
 
 void Fusion::fuse(const hal::WheelEncoderSample& s) noexcept {
   odometry_.update(s.left_ticks, s.right_ticks);
-  state_.pose = odometry_.estimate();
+  const PoseWithCovariance2D odom = odometry_.estimate();
+  if (!ekf_) state_.pose = odom;
   state_.distance_travelled_m = odometry_.distanceTravelledM();
+  if (ekf_) {
+    initialiseFilter(s.header.sample_time);
+    // Wheel odometry enters as velocities (robot_localization's convention).
+    const double dt = last_wheel_pose_ ? toSeconds(s.header.sample_time - last_wheel_time_) : 0.0;
+    if (last_wheel_pose_ && dt > 1e-4 && dt < 1.0) {
+      const Pose2D d = slam::between(*last_wheel_pose_, odom.pose);
+      ekf_->addWheels(toSeconds(s.header.sample_time), d.x / dt, d.yaw / dt, 0.05, 0.05);
+    }
+    last_wheel_pose_ = odom.pose;
+    last_wheel_time_ = s.header.sample_time;
+  }
   ++state_.wheel_samples;
   noteTime(s.header.sample_time);
 }
@@ -118,6 +164,25 @@ void Fusion::fuse(const hal::ImuSample& s) noexcept {
     const double yaw_from_east = std::atan2(s.magnetic_field_ut[0], s.magnetic_field_ut[1]);
     state_.compass_heading_rad = normalizeAngle(std::numbers::pi / 2.0 - yaw_from_east);
   }
+  if (ekf_) {
+    initialiseFilter(s.header.sample_time);
+    const double t = toSeconds(s.header.sample_time);
+    const Eigen::Vector3d gyro{s.angular_velocity_rad_s[0], s.angular_velocity_rad_s[1], s.angular_velocity_rad_s[2]};
+    ekf_->addImu(t, gyro, state_.roll_rad, state_.pitch_rad, 0.02);
+    if (s.has_magnetic_field) {
+      const double yaw_from_east = std::atan2(s.magnetic_field_ut[0], s.magnetic_field_ut[1]);
+      const double field = std::hypot(s.magnetic_field_ut[0], s.magnetic_field_ut[1], s.magnetic_field_ut[2]);
+      // The map frame starts at the robot's first pose: the compass gives
+      // yaw relative to its first reading, and the field's usual magnitude
+      // is learnt from the first second of readings.
+      if (field_samples_ < 100) {
+        field_reference_ut_ += (field - field_reference_ut_) / ++field_samples_;
+      }
+      if (!compass_offset_) compass_offset_ = -yaw_from_east;
+      const double ratio = field_reference_ut_ > 0.0 ? field / field_reference_ut_ : 1.0;
+      ekf_->addCompass(t, normalizeAngle(yaw_from_east + *compass_offset_), 0.1, ratio);
+    }
+  }
   ++state_.imu_samples;
   noteTime(s.header.sample_time);
 }
@@ -133,6 +198,36 @@ void Fusion::fuse(const hal::LaserScan& s) noexcept {
   }
   state_.nearest_obstacle_m = nearest;
   state_.latest_scan_valid_beams = valid;
+  if (front_end_ && filter_started_) {
+    const auto start = std::chrono::steady_clock::now();
+    slam::rangesToPoints({s.ranges.data(), s.beam_count}, s.angle_min_rad, s.angle_increment_rad,
+                         std::max(0.05, static_cast<double>(s.range_min_m)), s.range_max_m,
+                         front_end_->options().laser_in_robot, scan_points_);
+    const auto& x = ekf_->state();
+    const Pose2D prediction{x[state::kX], x[state::kY], normalizeAngle(x[state::kYaw])};
+    const slam::FrontEndResult r = front_end_->addScan(scan_points_, prediction);
+    state_.match_score = r.score;
+    if (r.matched && r.score >= slam_config_.min_match_score) {
+      // The match's covariance, with a floor: neighbouring scans share map
+      // cells, so the residuals are not independent and sigma^2 H^-1 is
+      // optimistic.
+      Eigen::Matrix3d c = r.pose.covariance;
+      c(0, 0) = std::max(c(0, 0), 0.02 * 0.02);
+      c(1, 1) = std::max(c(1, 1), 0.02 * 0.02);
+      c(2, 2) = std::max(c(2, 2), 0.01 * 0.01);
+      ekf_->addSlamPose(toSeconds(s.header.sample_time), r.pose.pose.x, r.pose.pose.y, r.pose.pose.yaw, c);
+      state_.localization = FusionSnapshot::Localization::kTracking;
+    } else if (r.matched) {
+      state_.localization = FusionSnapshot::Localization::kLost;
+    }
+    if (r.map_updated) ++state_.map_updates;
+    state_.match_searches = front_end_->searches();
+    const slam::LogOddsGrid& map = front_end_->map(0);
+    state_.map_width_m = map.bounds().width() * map.resolution();
+    state_.map_height_m = map.bounds().height() * map.resolution();
+    state_.front_end_ms_last =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  }
   ++state_.laser_scans;
   noteTime(s.header.sample_time);
 }

@@ -59,8 +59,22 @@ TEST(FusionNoMalloc, SteadyStateFusionDoesNotAllocate) {
   std::jthread thread([&](const std::stop_token& st) { fusion.run(st); });
   std::this_thread::sleep_for(std::chrono::milliseconds(50));  // warm up: the loop idles
 
-  g_counting = true;
-  for (int i = 0; i < 2000; ++i) {
+  // The first 400 IMU samples (4 s) warm up: the map is created and grows
+  // to the room; counting starts once fusion has taken them all.
+  constexpr int kWarmUp = 400;
+  for (int i = 0; i < 2000 + kWarmUp; ++i) {
+    if (i == kWarmUp) {
+      // The newest samples wait for the next watermark; the rest are fused.
+      FusionSnapshot now;
+      const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+      do {
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        snapshots.read(now);
+      } while (now.imu_samples + 5 < static_cast<std::uint64_t>(kWarmUp) &&
+               std::chrono::steady_clock::now() < deadline);
+      ASSERT_GE(now.imu_samples + 5, static_cast<std::uint64_t>(kWarmUp));
+      g_counting = true;
+    }
     const TimePoint t = timeFromNanos(static_cast<std::int64_t>(i) * 10'000'000);
     hal::ImuSample s;
     s.header.sample_time = t;
@@ -69,15 +83,20 @@ TEST(FusionNoMalloc, SteadyStateFusionDoesNotAllocate) {
     if (i % 2 == 0) {
       hal::WheelEncoderSample w;
       w.header.sample_time = t;
-      w.left_ticks = i * 10;
-      w.right_ticks = i * 11;
+      // Turning slowly on the spot in a round room: the scans stay the same.
+      w.left_ticks = -i;
+      w.right_ticks = i;
       while (!wheels.ring.tryPush(w)) std::this_thread::yield();
     }
     if (i % 4 == 0) {
       hal::LaserScan scan;
       scan.header.sample_time = t;
       scan.beam_count = 1081;
-      scan.ranges.fill(3.0F);
+      scan.angle_min_rad = -2.356F;
+      scan.angle_increment_rad = 0.004363F;
+      scan.range_min_m = 0.1F;
+      scan.range_max_m = 30.0F;
+      scan.ranges.fill(3.0F);  // a round room, 3 m around the laser
       while (!laser.ring.tryPush(scan)) std::this_thread::yield();
     }
     if (i % 10 == 0) {
@@ -98,8 +117,10 @@ TEST(FusionNoMalloc, SteadyStateFusionDoesNotAllocate) {
 
   FusionSnapshot snap;
   snapshots.read(snap);
-  EXPECT_EQ(snap.imu_samples, 2000U) << "the window covered real work";
-  EXPECT_EQ(snap.laser_scans, 500U);
+  EXPECT_EQ(snap.imu_samples, 2400U) << "the window covered real work";
+  EXPECT_EQ(snap.laser_scans, 600U);
+  EXPECT_GT(snap.map_updates, 0U) << "SLAM ran: the scans built a map";
+  EXPECT_GT(snap.match_score, 0.5) << "and were matched against it";
   EXPECT_EQ(allocations, 0U) << "the fusion thread allocated in steady state";
 }
 

@@ -51,8 +51,18 @@ std::string formatStatus(const nlohmann::json& s, bool color) {
                      "Pose:", num(pose, "x_m"), num(pose, "y_m"), num(pose, "yaw_rad"), sx, sy, syaw,
                      str(pose, "source"));
   const auto map = s.value("map", nlohmann::json::object());
-  out << fmt::format("{:>12} {}\n",
-                     "Map:", map.value("built", false) ? fmt::format("{} cells", count(map, "cells")) : "not built");
+  out << fmt::format("{:>12} {}\n", "Map:",
+                     map.value("built", false)
+                         ? fmt::format("{:.1f} m x {:.1f} m at {:.3f} m, {} updates", num(map, "width_m"),
+                                       num(map, "height_m"), num(map, "resolution_m"), count(map, "updates"))
+                         : "not built");
+  const auto slam = s.value("slam", nlohmann::json::object());
+  if (slam.value("enabled", false)) {
+    const std::string loc = str(slam, "localization");
+    out << fmt::format("{:>12} {}{}{}, last match score {:.2f}, {} searches\n",
+                       "SLAM:", loc == "tracking" ? green : (loc == "lost" ? red : yellow), loc, reset,
+                       num(slam, "match_score"), count(slam, "searches"));
+  }
   out << fmt::format("{:>12} {} victims, {} hazmats\n", "World:", count(s, "victims"), count(s, "hazmats"));
   out << fmt::format("{:>12} {:.0f}%\n", "CPU:", 100.0 * num(s, "cpu_load"));
   const auto fusion = s.value("fusion", nlohmann::json::object());

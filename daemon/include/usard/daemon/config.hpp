@@ -60,6 +60,22 @@ struct FusionConfig {
   double max_sensor_latency_s{0.1};
 };
 
+/// The SLAM front end and the robot-state EKF in the fusion thread.
+struct SlamConfig {
+  bool enabled{true};
+  double resolution_m{0.05};
+  int levels{3};
+  double update_distance_m{0.4};
+  double update_angle_deg{51.6};  ///< hector's node default, 0.9 rad
+  /// The laser's position and heading on the robot (base frame).
+  double laser_x_m{0.0};
+  double laser_y_m{0.0};
+  double laser_yaw_deg{0.0};
+  /// Below this match score (mean map probability at the endpoints) the
+  /// match is not trusted: localisation is reported lost.
+  double min_match_score{0.45};
+};
+
 struct DaemonConfig {
   std::string source_file;
   int version{kConfigVersion};
@@ -70,6 +86,7 @@ struct DaemonConfig {
   StatusConfig status;
   DetectionConfig detection;
   FusionConfig fusion;
+  SlamConfig slam;
   hal::LaserOptions laser;
   hal::VisualCameraOptions visual_camera;
   hal::ThermalCameraOptions thermal_camera;

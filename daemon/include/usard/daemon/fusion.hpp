@@ -3,7 +3,13 @@
 #include <atomic>
 #include <stop_token>
 
+#include <memory>
+#include <optional>
+#include <vector>
+
 #include "usard/core/diff_drive_odometry.hpp"
+#include "usard/core/slam/front_end.hpp"
+#include "usard/core/state/robot_state_ekf.hpp"
 #include "usard/daemon/config.hpp"
 #include "usard/daemon/snapshot.hpp"
 #include "usard/daemon/trajectory_log.hpp"
@@ -40,6 +46,12 @@ class Fusion {
   /// Any thread: every input has ended and all samples are fused.
   bool missionComplete() const noexcept { return mission_complete_.load(std::memory_order_acquire); }
 
+  /// The map the front end is building; only while the fusion thread is not
+  /// running (it alone owns the map). Null with SLAM off.
+  [[nodiscard]] const slam::LogOddsGrid* mapWhenStopped() const noexcept {
+    return front_end_ ? &front_end_->map(0) : nullptr;
+  }
+
  private:
   void dispatch(std::size_t source) noexcept;
   void fuse(const hal::WheelEncoderSample& s) noexcept;
@@ -61,7 +73,19 @@ class Fusion {
   TimePoint next_snapshot_{};
   TimePoint next_trajectory_{};
 
+  void initialiseFilter(TimePoint t) noexcept;
+
   DiffDriveOdometry odometry_;
+  SlamConfig slam_config_;
+  std::unique_ptr<slam::ScanMatchingFrontEnd> front_end_;
+  std::unique_ptr<state::RobotStateEkf> ekf_;
+  std::vector<Eigen::Vector2d> scan_points_;
+  bool filter_started_{false};
+  std::optional<Pose2D> last_wheel_pose_;
+  TimePoint last_wheel_time_{};
+  std::optional<double> compass_offset_;  ///< map yaw minus compass yaw, from the first reading
+  double field_reference_ut_{0.0};
+  std::uint32_t field_samples_{0};
   FusionSnapshot state_{};  ///< the fusion thread's working copy
   std::atomic<std::uint64_t> iterations_{0};
   std::atomic<bool> mission_complete_{false};

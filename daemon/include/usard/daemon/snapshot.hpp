@@ -54,6 +54,21 @@ struct FusionSnapshot {
   std::array<VictimSummary, kMaxVictims> victims{};
   std::array<HazmatSummary, kMaxHazmats> hazmats{};
 
+  /// SLAM: the last scan match and the map.
+  enum class Localization : std::uint8_t { kOff, kInitializing, kTracking, kLost };
+  Localization localization{Localization::kOff};
+  double match_score{0.0};
+  std::uint64_t map_updates{0};
+  std::uint64_t match_searches{0};
+  std::uint64_t slam_poses_gated{0};
+  double map_width_m{0.0}, map_height_m{0.0};
+  double map_known_m2{0.0};
+  double front_end_ms_last{0.0};
+  /// The EKF's velocities and gyro bias.
+  double forward_speed_m_s{0.0};
+  double yaw_rate_rad_s{0.0};
+  double gyro_bias_z_rad_s{0.0};
+
   bool mission_complete{false};
   std::int32_t blocking_stream{-1};  ///< the input fusion is waiting for, -1 for none
 };
