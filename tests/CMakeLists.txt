@@ -90,7 +90,7 @@ usard_add_test(functional_daemon LABELS functional TIMEOUT 300 RUN_SERIAL
   SOURCES
     functional/daemon_functional_test.cpp
     functional/status_socket_test.cpp
-  LIBS usard_test_process)
+  LIBS usard_test_process usard::slam)
 
 # The systemd unit must pass systemd-analyze verify.
 add_test(NAME systemd_unit_verify

@@ -8,13 +8,17 @@
 #include <sys/un.h>
 #include <unistd.h>
 
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
+#include <map>
 #include <fstream>
 #include <iostream>
 #include <sstream>
 #include <thread>
 
 #include "daemon_process.hpp"
+#include "usard/core/slam/trajectory_metrics.hpp"
 
 namespace usard::testing {
 namespace {
@@ -153,6 +157,34 @@ TEST(DaemonFunctional, RunsAScenarioFileToTheEnd) {
   EXPECT_EQ(status.at("fusion").at("laser_scans"), 800);
   EXPECT_GT(status.at("distance_travelled_m").get<double>(), 7.0) << "the robot drove the room's loop";
   EXPECT_LT(status.at("fusion").at("nearest_obstacle_m").get<double>(), 3.0);
+  // SLAM and the EKF kept track: the trajectory against the simulator's
+  // truth, after a rigid fit, and the map the daemon built.
+  EXPECT_EQ(status.at("slam").at("localization"), "tracking");
+  EXPECT_TRUE(status.at("map").at("built").get<bool>());
+  for (const char* f : {"map.pgm", "map.yaml", "map.png", "map.tif"}) {
+    EXPECT_TRUE(std::filesystem::exists(d.outputs() + "/" + f)) << f;
+  }
+  const auto truth = nlohmann::json::parse(slurp(d.outputs() + "/truth.json"));
+  std::map<long, Pose2D> truth_at;
+  for (const auto& row : truth.at("trajectory").at("rows")) {
+    truth_at[std::lround(row[0].get<double>() * 100)] = {row[1].get<double>(), row[2].get<double>(),
+                                                         row[3].get<double>()};
+  }
+  std::vector<Pose2D> estimate, reference;
+  std::istringstream csv(slurp(d.outputs() + "/trajectory.csv"));
+  std::string line;
+  std::getline(csv, line);  // header
+  while (std::getline(csv, line)) {
+    double t = 0, x = 0, y = 0, yaw = 0;
+    if (std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf", &t, &x, &y, &yaw) != 4) continue;
+    const auto it = truth_at.find(std::lround(t * 100));
+    if (it == truth_at.end()) continue;
+    estimate.push_back({x, y, yaw});
+    reference.push_back(it->second);
+  }
+  ASSERT_GT(estimate.size(), 150U);
+  const auto ate = slam::absoluteTrajectoryError(estimate, reference);
+  EXPECT_LT(ate.rmse_m, 0.05) << "ATE against truth.json";
 }
 
 TEST(DaemonFunctional, ALaserThatGoesOffShowsStalledAndTheRestCarriesOn) {

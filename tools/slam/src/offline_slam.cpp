@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 namespace usard::tools {
 
@@ -38,6 +39,21 @@ Expected<slam::CarmenLog> readCarmenFile(const std::string& path) {
 Expected<std::vector<TimedPose>> readTrajectoryFile(const std::string& path) {
   std::ifstream in(path);
   if (!in) return fail(Error::unavailable(fmt::format("{}: cannot open", path)));
+  if (path.size() > 5 && path.ends_with(".json")) {
+    // The simulator's truth.json: trajectory.rows of [time_s, x_m, y_m, yaw_rad, ...].
+    const nlohmann::json doc = nlohmann::json::parse(in, nullptr, false);
+    if (doc.is_discarded() || !doc.contains("trajectory") || !doc["trajectory"].contains("rows")) {
+      return fail(Error::protocol(fmt::format("{}: not a truth.json with a trajectory", path)));
+    }
+    std::vector<TimedPose> poses;
+    for (const auto& row : doc["trajectory"]["rows"]) {
+      if (!row.is_array() || row.size() < 4 || !row[0].is_number() || !row[3].is_number()) {
+        return fail(Error::protocol(fmt::format("{}: a trajectory row is not [time, x, y, yaw, ...]", path)));
+      }
+      poses.push_back({row[0].get<double>(), {row[1].get<double>(), row[2].get<double>(), row[3].get<double>()}});
+    }
+    return poses;
+  }
   std::vector<TimedPose> poses;
   std::string line;
   std::size_t number = 0;
@@ -45,6 +61,9 @@ Expected<std::vector<TimedPose>> readTrajectoryFile(const std::string& path) {
     ++number;
     const auto hash = line.find('#');
     if (hash != std::string::npos) line.resize(hash);
+    // The daemon's trajectory.csv: a header, then comma-separated fields.
+    if (number == 1 && line.rfind("time_s,", 0) == 0) continue;
+    std::replace(line.begin(), line.end(), ',', ' ');
     std::istringstream fields(line);
     std::vector<double> values;
     double v = 0.0;
@@ -56,8 +75,8 @@ Expected<std::vector<TimedPose>> readTrajectoryFile(const std::string& path) {
     } else if (values.size() == 5) {
       poses.push_back({values[1], {values[2], values[3], values[4]}});
     } else {
-      return fail(Error::protocol(fmt::format("{}:{}: {} fields; expected 'time x y yaw' or 'index time x y yaw'", path,
-                                              number, values.size())));
+      return fail(Error::protocol(
+          fmt::format("{}:{}: {} fields; expected 'time x y yaw' or 'index time x y yaw'", path, number, values.size())));
     }
   }
   return poses;

@@ -22,7 +22,8 @@ struct TimedPose {
 [[nodiscard]] Expected<slam::CarmenLog> readCarmenFile(const std::string& path);
 
 /// Reads a trajectory: one pose per line, "time x y yaw", or the noisy-odometry
-/// references' "index time x y yaw"; '#' starts a comment.
+/// references' "index time x y yaw"; '#' starts a comment. Also the daemon's
+/// trajectory.csv and the simulator's truth.json.
 [[nodiscard]] Expected<std::vector<TimedPose>> readTrajectoryFile(const std::string& path);
 [[nodiscard]] Status writeTrajectoryFile(const std::string& path, const std::vector<TimedPose>& poses);
 
