@@ -5,3 +5,11 @@ add_executable(sim_bench sim_bench.cpp)
 target_link_libraries(sim_bench PRIVATE usard::hal_sim benchmark::benchmark)
 target_compile_definitions(sim_bench PRIVATE USARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 usard_target_warnings(sim_bench)
+
+# SLAM costs (front end per scan against hector's schedule, loop-closure
+# search, pose-graph optimisation, EKF steps, map memory).
+add_executable(slam_bench slam_bench.cpp)
+target_link_libraries(slam_bench PRIVATE usard::slam usard::offline_slam benchmark::benchmark)
+target_include_directories(slam_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/unit)
+target_compile_definitions(slam_bench PRIVATE USARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+usard_target_warnings(slam_bench)

@@ -67,6 +67,7 @@ void RobotStateEkf::reset(double time_s, double x, double y, double yaw) noexcep
   time_ = time_s;
   started_ = true;
   history_size_ = 0;
+  history_head_ = 0;
   start_valid_ = true;
   x_start_ = x_;
   p_start_ = p_;
@@ -203,33 +204,31 @@ void RobotStateEkf::apply(Measurement& m, bool count) noexcept {
   counting_ = true;
 }
 
+void RobotStateEkf::dropOldest() noexcept {
+  history_head_ = (history_head_ + 1) % kHistory;
+  --history_size_;
+  start_valid_ = false;
+}
+
 void RobotStateEkf::add(const Measurement& incoming) noexcept {
   auto& counter = counters_[static_cast<std::size_t>(incoming.kind)];
   if (!started_ || !std::isfinite(incoming.time_s) || incoming.time_s < time_start_) {
     ++counter.too_late;
     return;
   }
-  // Forget what is older than the history window (keeping one entry as the
-  // state to re-filter from).
-  while (history_size_ > 1 && history_[1].time_s < time_ - options_.history_s) {
-    std::move(history_.begin() + 1, history_.begin() + static_cast<std::ptrdiff_t>(history_size_), history_.begin());
-    --history_size_;
-    start_valid_ = false;
-  }
-  if (history_size_ == kHistory) {
-    std::move(history_.begin() + 1, history_.end(), history_.begin());
-    --history_size_;
-    start_valid_ = false;
-  }
+  // Forget what is older than the history window, keeping one entry as the
+  // state to re-filter from.
+  while (history_size_ > 1 && entry(1).time_s < time_ - options_.history_s) dropOldest();
+  if (history_size_ == kHistory) dropOldest();
   if (incoming.time_s >= time_) {
-    Measurement& slot = history_[history_size_++];
+    Measurement& slot = entry(history_size_++);
     slot = incoming;
     apply(slot, true);
     return;
   }
   // Late: find where it belongs, restore the state before it and re-filter.
   std::size_t at = history_size_;
-  while (at > 0 && history_[at - 1].time_s > incoming.time_s) --at;
+  while (at > 0 && entry(at - 1).time_s > incoming.time_s) --at;
   if (at == 0 && !start_valid_) {
     ++counter.too_late;
     return;
@@ -240,19 +239,18 @@ void RobotStateEkf::add(const Measurement& incoming) noexcept {
     gyro_.setZero();
     time_ = time_start_;
   } else {
-    x_ = history_[at - 1].x_after;
-    p_ = history_[at - 1].p_after;
-    gyro_ = history_[at - 1].gyro_after;
-    time_ = history_[at - 1].time_s;
+    const Measurement& before = entry(at - 1);
+    x_ = before.x_after;
+    p_ = before.p_after;
+    gyro_ = before.gyro_after;
+    time_ = before.time_s;
   }
-  std::move_backward(history_.begin() + static_cast<std::ptrdiff_t>(at),
-                     history_.begin() + static_cast<std::ptrdiff_t>(history_size_),
-                     history_.begin() + static_cast<std::ptrdiff_t>(history_size_ + 1));
-  history_[at] = incoming;
+  for (std::size_t i = history_size_; i > at; --i) entry(i) = entry(i - 1);
+  entry(at) = incoming;
   ++history_size_;
   ++counter.refiltered;
   // Re-filter in time order; only the late measurement is counted again.
-  for (std::size_t i = at; i < history_size_; ++i) apply(history_[i], i == at);
+  for (std::size_t i = at; i < history_size_; ++i) apply(entry(i), i == at);
 }
 
 void RobotStateEkf::addImu(double time_s, const Eigen::Vector3d& gyro, double roll, double pitch,

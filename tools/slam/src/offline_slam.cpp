@@ -75,8 +75,8 @@ Expected<std::vector<TimedPose>> readTrajectoryFile(const std::string& path) {
     } else if (values.size() == 5) {
       poses.push_back({values[1], {values[2], values[3], values[4]}});
     } else {
-      return fail(Error::protocol(
-          fmt::format("{}:{}: {} fields; expected 'time x y yaw' or 'index time x y yaw'", path, number, values.size())));
+      return fail(Error::protocol(fmt::format("{}:{}: {} fields; expected 'time x y yaw' or 'index time x y yaw'", path,
+                                              number, values.size())));
     }
   }
   return poses;

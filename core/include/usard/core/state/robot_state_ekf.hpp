@@ -102,8 +102,11 @@ class RobotStateEkf {
   Eigen::Vector3d gyro_{Eigen::Vector3d::Zero()};
   double time_{0.0};
   bool started_{false};
-  // Applied measurements in time order, oldest first.
+  // Applied measurements in time order, oldest first, in a ring.
+  [[nodiscard]] Measurement& entry(std::size_t i) noexcept { return history_[(history_head_ + i) % kHistory]; }
+  void dropOldest() noexcept;
   std::array<Measurement, kHistory> history_{};
+  std::size_t history_head_{0};
   std::size_t history_size_{0};
   std::array<UpdateCounters, static_cast<std::size_t>(MeasurementKind::kCount)> counters_{};
   // The state at reset, for re-filtering from before the first measurement.
