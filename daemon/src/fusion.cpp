@@ -158,10 +158,11 @@ void Fusion::fuse(const hal::ImuSample& s) noexcept {
     state_.roll_rad = std::atan2(2.0 * (q[0] * q[1] + q[2] * q[3]), 1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]));
     state_.pitch_rad = std::asin(std::clamp(2.0 * (q[0] * q[2] - q[3] * q[1]), -1.0, 1.0));
   }
+  double yaw_from_east = 0.0;
   if (s.has_magnetic_field) {
     // Level body frame (x forward, y left) in ENU: the field's body components
     // give the yaw from east; the compass heading runs clockwise from north.
-    const double yaw_from_east = std::atan2(s.magnetic_field_ut[0], s.magnetic_field_ut[1]);
+    yaw_from_east = std::atan2(s.magnetic_field_ut[0], s.magnetic_field_ut[1]);
     state_.compass_heading_rad = normalizeAngle(std::numbers::pi / 2.0 - yaw_from_east);
   }
   if (ekf_) {
@@ -170,7 +171,6 @@ void Fusion::fuse(const hal::ImuSample& s) noexcept {
     const Eigen::Vector3d gyro{s.angular_velocity_rad_s[0], s.angular_velocity_rad_s[1], s.angular_velocity_rad_s[2]};
     ekf_->addImu(t, gyro, state_.roll_rad, state_.pitch_rad, 0.02);
     if (s.has_magnetic_field) {
-      const double yaw_from_east = std::atan2(s.magnetic_field_ut[0], s.magnetic_field_ut[1]);
       const double field = std::hypot(s.magnetic_field_ut[0], s.magnetic_field_ut[1], s.magnetic_field_ut[2]);
       // The map frame starts at the robot's first pose: the compass gives
       // yaw relative to its first reading, and the field's usual magnitude

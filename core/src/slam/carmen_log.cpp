@@ -29,7 +29,7 @@ class Tokens {
   std::vector<std::string_view> tokens_;
 };
 
-std::optional<double> toDouble(std::string_view s) {
+std::optional<double> parseDouble(std::string_view s) {
   double v = 0.0;
   const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
   if (ec != std::errc{} || end != s.data() + s.size() || !std::isfinite(v)) return std::nullopt;
@@ -50,7 +50,7 @@ LineError readNumbers(const Tokens& t, std::size_t first, std::size_t count, std
                       std::string_view what) {
   out.clear();
   for (std::size_t k = 0; k < count; ++k) {
-    const auto v = toDouble(t[first + k]);
+    const auto v = parseDouble(t[first + k]);
     if (!v) return fmt::format("{}: field {} is '{}', not a number", what, first + k + 1, t[first + k]);
     out.push_back(*v);
   }
@@ -81,7 +81,7 @@ LineError parseLaser(const Tokens& t, bool rear, CarmenLog& log) {
   if (auto e = readNumbers(t, 2 + beams, 6, values, what)) return e;
   scan.pose = {values[0], values[1], values[2]};
   scan.odometry = {values[3], values[4], values[5]};
-  const auto time = toDouble(t[2 + beams + 6]);
+  const auto time = parseDouble(t[2 + beams + 6]);
   if (!time) return fmt::format("{}: timestamp '{}' is not a number", what, t[2 + beams + 6]);
   scan.time_s = *time;
   log.scans.push_back(std::move(scan));
@@ -93,7 +93,7 @@ LineError parseOdometry(const Tokens& t, CarmenLog& log) {
   if (t.size() != 10) return fmt::format("ODOM: needs 10 fields, the line has {}", t.size());
   std::vector<double> values;
   if (auto e = readNumbers(t, 1, 6, values, "ODOM")) return e;
-  const auto time = toDouble(t[7]);
+  const auto time = parseDouble(t[7]);
   if (!time) return fmt::format("ODOM: timestamp '{}' is not a number", t[7]);
   log.odometry.push_back({*time, {values[0], values[1], values[2]}, values[3], values[4]});
   return std::nullopt;

@@ -72,11 +72,8 @@ struct FrontEndOptions {
   bool search_enabled{true};
   double search_linear_window_m{0.6};
   double search_angular_window_rad{0.45};
-  double search_angular_step_rad{0.0175};
   /// Search when the score is below this fraction of the recent mean.
   double search_score_ratio{0.85};
-  /// Matches that refine to within this of each other are the same answer.
-  int search_candidates{6};
   /// 0: one map for the whole mission, as hector. N > 0: scans go into two
   /// overlapping submaps of 2N inserted scans each, a new one every N, and
   /// the scan is matched against the older (fuller) one; finished submaps
