@@ -42,6 +42,7 @@ usard_add_test(unit_slam LABELS unit
     unit/slam_matcher_test.cpp
     unit/slam_carmen_metrics_test.cpp
     unit/slam_loop_closure_test.cpp
+    unit/slam_localization_test.cpp
     unit/robot_state_ekf_test.cpp
   LIBS usard::slam)
 

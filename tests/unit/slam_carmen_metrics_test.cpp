@@ -82,10 +82,19 @@ TEST(CarmenLog, OtherMessageTypesAreCountedNotFatal) {
   EXPECT_TRUE(log->scans[0].rear);
 }
 
-TEST(CarmenLog, BeamsSpanHalfACircle) {
-  const auto g = carmenBeamGeometry(180);
-  EXPECT_NEAR(g.angle_min_rad, -std::numbers::pi / 2, 1e-12);
-  EXPECT_NEAR(g.angle_min_rad + 179 * g.angle_increment_rad, std::numbers::pi / 2, 1e-12);
+TEST(CarmenLog, BeamsFollowCarmensConvention) {
+  // 181 and 361 beams: -90 to +90 degrees.
+  const auto full = carmenBeamGeometry(181);
+  EXPECT_NEAR(full.angle_min_rad, -std::numbers::pi / 2, 1e-12);
+  EXPECT_NEAR(full.angle_increment_rad, std::numbers::pi / 180, 1e-12);
+  // 180 and 360 beams: the same steps, one beam fewer, centred.
+  const auto intel = carmenBeamGeometry(180);
+  EXPECT_NEAR(intel.angle_increment_rad, std::numbers::pi / 180, 1e-12);
+  EXPECT_NEAR(intel.angle_min_rad, -89.5 * std::numbers::pi / 180, 1e-12);
+  EXPECT_NEAR(intel.angle_min_rad + 179 * intel.angle_increment_rad, 89.5 * std::numbers::pi / 180, 1e-12);
+  const auto fr079 = carmenBeamGeometry(360);
+  EXPECT_NEAR(fr079.angle_increment_rad, std::numbers::pi / 360, 1e-12);
+  EXPECT_NEAR(fr079.angle_min_rad, -89.75 * std::numbers::pi / 180, 1e-12);
 }
 
 std::vector<Pose2D> loop(int n) {

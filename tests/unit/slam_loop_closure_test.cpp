@@ -99,5 +99,62 @@ TEST(LoopClosure, RemovesTheDriftOfALoop) {
   EXPECT_GE(agreeing * 10, loops * 9) << agreeing << " of " << loops << " loop closures agree with the truth";
 }
 
+TEST(LoopClosure, WrongClosuresAreSetAsideAndTheMapStaysRight) {
+  const auto world = roomWorld();
+  const DriftingRun run = loopWithDrift();
+  PoseGraphOptions options;
+  options.loop_node_stride = 2;
+  PoseGraph graph(options);
+  FrontEndOptions fe_options;
+  std::shared_ptr<Submap> current;
+  for (std::size_t i = 0; i < run.truth.size(); ++i) {
+    if (i % kSubmapNodes == 0) {
+      if (current) {
+        current->finished = true;
+        graph.addFinishedSubmap(current);
+      }
+      current = std::make_shared<Submap>(
+          Submap{static_cast<int>(i / kSubmapNodes), run.drifted[i], MultiResolutionMap(fe_options.grid, 3), 0, false});
+    }
+    const auto points = scanFrom(world, run.truth[i]);
+    const Pose2D& p = run.drifted[i];
+    std::vector<Eigen::Vector2d> w;
+    for (const auto& q : points) {
+      w.emplace_back(std::cos(p.yaw) * q.x() - std::sin(p.yaw) * q.y() + p.x,
+                     std::sin(p.yaw) * q.x() + std::cos(p.yaw) * q.y() + p.y);
+    }
+    current->map.applyScan({p.x, p.y}, w);
+    ++current->scans;
+    const std::pair<int, Pose2D> into{current->id, current->origin};
+    (void)graph.addNode(static_cast<double>(i), p, points, {&into, 1});
+  }
+  // Three closures that a corridor-like ambiguity could produce: right
+  // rotation, translation 1.5 m off.
+  const std::vector<std::pair<int, int>> wrong{{0, 45}, {1, 63}, {2, 71}};
+  for (const auto& [submap, node] : wrong) {
+    const Pose2D truth =
+        between(run.truth[static_cast<std::size_t>(submap * kSubmapNodes)], run.truth[static_cast<std::size_t>(node)]);
+    graph.addLoopClosure(submap, node, {truth.x + 1.5, truth.y - 0.4, truth.yaw});
+  }
+  graph.optimize();
+  EXPECT_GE(graph.statistics().rejected_closures, wrong.size());
+  std::size_t wrong_active = 0;
+  for (const auto& c : graph.constraints()) {
+    for (const auto& [submap, node] : wrong) {
+      if (c.loop && c.node == node && c.submap_first_node == submap * kSubmapNodes &&
+          std::fabs(c.relative.x - between(run.truth[static_cast<std::size_t>(c.submap_first_node)],
+                                           run.truth[static_cast<std::size_t>(node)])
+                                       .x) > 1.0 &&
+          c.active) {
+        ++wrong_active;
+      }
+    }
+  }
+  EXPECT_EQ(wrong_active, 0U) << "every injected wrong closure is set aside";
+  std::vector<Pose2D> optimized;
+  for (std::size_t i = 0; i < graph.nodeCount(); ++i) optimized.push_back(graph.globalPose(static_cast<int>(i)));
+  EXPECT_LT(absoluteTrajectoryError(optimized, run.truth).rmse_m, 0.05);
+}
+
 }  // namespace
 }  // namespace usard::slam

@@ -19,6 +19,7 @@ namespace usard::slam {
 namespace {
 
 using testing::corridorWorld;
+using testing::mapOf;
 using testing::roomWorld;
 using testing::scanFrom;
 
@@ -70,22 +71,6 @@ TEST(Interpolation, ValuesAtCellSamplesAndOutsideTheGrid) {
   const InterpolatedValue outside = interpolate(g, {-40.0, 3.0});
   EXPECT_EQ(outside.value, 0.5);
   EXPECT_EQ(outside.gradient_per_cell, Eigen::Vector2d::Zero());
-}
-
-LogOddsGrid mapOf(const std::vector<testing::Segment>& world, const std::vector<Pose2D>& poses, double res = 0.05) {
-  LogOddsGridOptions o;
-  o.resolution_m = res;
-  LogOddsGrid g(o);
-  for (const Pose2D& p : poses) {
-    const auto pts = scanFrom(world, p);
-    std::vector<Eigen::Vector2d> w;
-    for (const auto& q : pts) {
-      w.emplace_back(std::cos(p.yaw) * q.x() - std::sin(p.yaw) * q.y() + p.x,
-                     std::sin(p.yaw) * q.x() + std::cos(p.yaw) * q.y() + p.y);
-    }
-    g.applyScan({p.x, p.y}, w);
-  }
-  return g;
 }
 
 TEST(ScanMatcher, LinearizationIsHalfTheNumericalCostGradient) {

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "usard/core/pose.hpp"
+#include "usard/core/slam/log_odds_grid.hpp"
 
 namespace usard::slam::testing {
 
@@ -74,6 +75,23 @@ inline std::vector<Eigen::Vector2d> scanFrom(const std::vector<Segment>& world, 
     if (std::isfinite(r)) points.emplace_back(r * std::cos(a), r * std::sin(a));
   }
   return points;
+}
+
+/// A grid built from exact scans of `world` taken at `poses`.
+inline LogOddsGrid mapOf(const std::vector<Segment>& world, const std::vector<Pose2D>& poses, double res = 0.05) {
+  LogOddsGridOptions o;
+  o.resolution_m = res;
+  LogOddsGrid g(o);
+  for (const Pose2D& p : poses) {
+    const auto pts = scanFrom(world, p);
+    std::vector<Eigen::Vector2d> w;
+    for (const auto& q : pts) {
+      w.emplace_back(std::cos(p.yaw) * q.x() - std::sin(p.yaw) * q.y() + p.x,
+                     std::sin(p.yaw) * q.x() + std::cos(p.yaw) * q.y() + p.y);
+    }
+    g.applyScan({p.x, p.y}, w);
+  }
+  return g;
 }
 
 }  // namespace usard::slam::testing

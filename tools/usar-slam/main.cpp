@@ -35,7 +35,7 @@ int main(int argc, char** argv) {
   std::string constraints_path;
   app.add_option(
       "--constraints", constraints_path,
-      "with --loop-closure: write the pose graph's constraints (submap's first scan, scan, loop, x, y, yaw)");
+      "with --loop-closure: write the pose graph's constraints (submap's first scan, scan, loop, x, y, yaw, active)");
   usard::tools::addSlamOptions(app, cli);
   CLI11_PARSE(app, argc, argv);
 
@@ -67,10 +67,10 @@ int main(int argc, char** argv) {
   }
   if (!constraints_path.empty()) {
     std::ofstream c(constraints_path);
-    c << "# first_scan_of_submap scan is_loop_closure x_m y_m yaw_rad\n";
+    c << "# first_scan_of_submap scan is_loop_closure x_m y_m yaw_rad active\n";
     for (const auto& k : result.constraints) {
-      c << fmt::format("{} {} {} {:.4f} {:.4f} {:.5f}\n", k.submap_first_node, k.node, k.loop ? 1 : 0, k.relative.x,
-                       k.relative.y, k.relative.yaw);
+      c << fmt::format("{} {} {} {:.4f} {:.4f} {:.5f} {}\n", k.submap_first_node, k.node, k.loop ? 1 : 0, k.relative.x,
+                       k.relative.y, k.relative.yaw, k.active ? 1 : 0);
     }
   }
   const nlohmann::json timing = usard::tools::timingSummary(result, front_end);

@@ -73,6 +73,20 @@ std::size_t BranchAndBoundMatcher::memoryBytes() const noexcept {
   return bytes;
 }
 
+double BranchAndBoundMatcher::scoreAt(std::span<const Eigen::Vector2d> points_robot,
+                                      const Pose2D& pose) const noexcept {
+  if (points_robot.empty() || levels_.empty()) return 0.0;
+  const double c = std::cos(pose.yaw), s = std::sin(pose.yaw);
+  int sum = 0;
+  for (const auto& p : points_robot) {
+    const double u = (c * p.x() - s * p.y() + pose.x) / resolution_;
+    const double v = (s * p.x() + c * p.y() + pose.y) / resolution_;
+    sum += valueAt(levels_.front(), static_cast<int>(std::lround(u)) - origin_.x,
+                   static_cast<int>(std::lround(v)) - origin_.y);
+  }
+  return static_cast<double>(sum) / (255.0 * static_cast<double>(points_robot.size()));
+}
+
 int BranchAndBoundMatcher::valueAt(const Level& level, int x, int y) const noexcept {
   if (x < 0 || y < 0 || x >= level.width || y >= level.height) return 0;
   return level
@@ -137,43 +151,50 @@ std::optional<BranchAndBoundResult> BranchAndBoundMatcher::match(std::span<const
     }
   }
   std::sort(roots.begin(), roots.end(), [](const Candidate& a, const Candidate& b) { return a.score > b.score; });
-  const int min_sum = static_cast<int>(std::ceil(options_.min_score * 255.0 * static_cast<double>(n)));
-  int best_score = min_sum - 1;
-  std::optional<Candidate> best;
+  // Branch and bound over the roots; `excluded` removes leaves (the upper
+  // bounds of branches stay valid for any subset of their leaves).
   std::vector<Candidate> stack;
-  for (const Candidate& root : roots) {
-    if (root.score <= best_score) break;
-    stack.clear();
-    stack.push_back(root);
-    while (!stack.empty()) {
-      const Candidate c = stack.back();
-      stack.pop_back();
-      if (c.score <= best_score) continue;
-      if (c.level == 0) {
-        best_score = c.score;
-        best = c;
-        continue;
-      }
-      const int half = 1 << (c.level - 1);
-      Candidate children[4];
-      int count = 0;
-      for (int ox : {0, half}) {
-        for (int oy : {0, half}) {
-          const int dx = c.dx + ox, dy = c.dy + oy;
-          if (dx > linear_cells || dy > linear_cells) continue;
-          children[count++] = {c.level - 1, c.rotation, dx, dy, score(c.level - 1, c.rotation, dx, dy)};
+  const auto search = [&](int min_sum, const auto& excluded) {
+    int best_score = min_sum - 1;
+    std::optional<Candidate> best;
+    for (const Candidate& root : roots) {
+      if (root.score <= best_score) break;
+      stack.clear();
+      stack.push_back(root);
+      while (!stack.empty()) {
+        const Candidate c = stack.back();
+        stack.pop_back();
+        if (c.score <= best_score) continue;
+        if (c.level == 0) {
+          if (excluded(c)) continue;
+          best_score = c.score;
+          best = c;
+          continue;
+        }
+        const int half = 1 << (c.level - 1);
+        Candidate children[4];
+        int count = 0;
+        for (int ox : {0, half}) {
+          for (int oy : {0, half}) {
+            const int dx = c.dx + ox, dy = c.dy + oy;
+            if (dx > linear_cells || dy > linear_cells) continue;
+            children[count++] = {c.level - 1, c.rotation, dx, dy, score(c.level - 1, c.rotation, dx, dy)};
+          }
+        }
+        // Insertion sort, ascending: the best child ends on top of the stack.
+        for (int a = 1; a < count; ++a) {
+          for (int b = a; b > 0 && children[b].score < children[b - 1].score; --b)
+            std::swap(children[b], children[b - 1]);
+        }
+        for (int k = 0; k < count; ++k) {
+          if (children[k].score > best_score) stack.push_back(children[k]);  // best ends on top
         }
       }
-      // Insertion sort, ascending: the best child ends on top of the stack.
-      for (int a = 1; a < count; ++a) {
-        for (int b = a; b > 0 && children[b].score < children[b - 1].score; --b)
-          std::swap(children[b], children[b - 1]);
-      }
-      for (int k = 0; k < count; ++k) {
-        if (children[k].score > best_score) stack.push_back(children[k]);  // best ends on top
-      }
     }
-  }
+    return best;
+  };
+  const auto to_sum = [&](double s) { return static_cast<int>(std::ceil(s * 255.0 * static_cast<double>(n))); };
+  const std::optional<Candidate> best = search(to_sum(options_.min_score), [](const Candidate&) { return false; });
   if (!best) return std::nullopt;
   BranchAndBoundResult result;
   // The translation is the guess's plus whole cells: the guess's fraction
@@ -181,6 +202,16 @@ std::optional<BranchAndBoundResult> BranchAndBoundMatcher::match(std::span<const
   result.pose = {guess.x + best->dx * resolution_, guess.y + best->dy * resolution_,
                  normalizeAngle(guess.yaw + (static_cast<double>(best->rotation) - angular_steps) * angular_step)};
   result.score = static_cast<double>(best->score) / (255.0 * static_cast<double>(n));
+  if (options_.ambiguity_radius_m > 0.0) {
+    // The best pose farther than the radius from the winner: a corridor or a
+    // row of identical rooms matches in more than one place.
+    const double radius_cells = options_.ambiguity_radius_m / resolution_;
+    const auto near_best = [&](const Candidate& c) {
+      return std::hypot(c.dx - best->dx, c.dy - best->dy) < radius_cells;
+    };
+    const auto runner_up = search(to_sum(options_.ambiguity_floor * result.score), near_best);
+    result.runner_up_score = runner_up ? static_cast<double>(runner_up->score) / (255.0 * static_cast<double>(n)) : 0.0;
+  }
   return result;
 }
 

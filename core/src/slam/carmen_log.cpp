@@ -102,9 +102,15 @@ LineError parseOdometry(const Tokens& t, CarmenLog& log) {
 }  // namespace
 
 CarmenBeamGeometry carmenBeamGeometry(std::size_t beams) noexcept {
-  // A 180-degree sweep with the first and last beams at -90 and +90.
-  const double n = static_cast<double>(beams > 1 ? beams - 1 : 1);
-  return {-std::numbers::pi / 2.0, std::numbers::pi / n};
+  // CARMEN's convention for SICK LMS logs: 181 or 361 beams sweep the full
+  // 180 degrees (first at -90, last at +90); 180 or 360 beams are the same
+  // 1 or 0.5 degree steps with the last beam dropped, centred on the
+  // heading (-89.5 to +89.5 for 180). A step of 180/179 degrees instead
+  // stretches every scan by 0.56 % and bends straight corridors.
+  if (beams < 2) return {0.0, 0.0};
+  const double n = static_cast<double>(beams);
+  const double increment = beams % 2 == 1 ? std::numbers::pi / (n - 1.0) : std::numbers::pi / n;
+  return {-0.5 * increment * (n - 1.0), increment};
 }
 
 Expected<CarmenLog> parseCarmenLog(std::string_view text, std::string_view source) {

@@ -50,14 +50,157 @@ void MultiResolutionMap::applyScan(const Eigen::Vector2d& origin_world,
   for (auto& g : grids_) g.applyScan(origin_world, endpoints_world);
 }
 
+MultiResolutionMap MultiResolutionMap::fromFinest(const LogOddsGrid& finest, int levels) {
+  MultiResolutionMap out(finest.options(), levels);
+  out.grids_.front() = finest;
+  if (finest.empty()) return out;
+  const CellBox b = finest.bounds();
+  const double res = finest.resolution();
+  const auto world = [&](int x, int y) { return Eigen::Vector2d{x * res, y * res}; };
+  std::vector<float> most_occupied, most_free;
+  std::vector<std::uint8_t> known;
+  for (int k = 1; k < out.levels(); ++k) {
+    LogOddsGrid& coarse = out.grids_[static_cast<std::size_t>(k)];
+    // Each fine cell goes to the coarse cell nearest its sample point, as a
+    // scan endpoint there would have.
+    coarse.growToContain({coarse.cellOf(world(b.min.x, b.min.y)), coarse.cellOf(world(b.max.x, b.max.y))});
+    const CellBox cb = coarse.bounds();
+    const auto cells = static_cast<std::size_t>(cb.width()) * static_cast<std::size_t>(cb.height());
+    most_occupied.assign(cells, 0.0F);
+    most_free.assign(cells, 0.0F);
+    known.assign(cells, 0);
+    for (int y = b.min.y; y <= b.max.y; ++y) {
+      for (int x = b.min.x; x <= b.max.x; ++x) {
+        if (!finest.isKnown({x, y})) continue;
+        const std::size_t i = coarse.offsetOf(coarse.cellOf(world(x, y)));
+        const float l = finest.logOdds({x, y});
+        known[i] = 1;
+        most_occupied[i] = std::max(most_occupied[i], l);
+        most_free[i] = std::min(most_free[i], l);
+      }
+    }
+    for (int y = cb.min.y; y <= cb.max.y; ++y) {
+      for (int x = cb.min.x; x <= cb.max.x; ++x) {
+        const std::size_t i = coarse.offsetOf({x, y});
+        if (known[i] != 0) coarse.setLogOdds({x, y}, most_occupied[i] > 0.0F ? most_occupied[i] : most_free[i]);
+      }
+    }
+  }
+  return out;
+}
+
 std::size_t MultiResolutionMap::memoryBytes() const noexcept {
   std::size_t bytes = 0;
   for (const auto& g : grids_) bytes += g.memoryBytes();
   return bytes;
 }
 
+const char* toString(LocalizationState state) noexcept {
+  switch (state) {
+    case LocalizationState::kMapping: return "mapping";
+    case LocalizationState::kTracking: return "tracking";
+    case LocalizationState::kRelocalizing: return "relocalizing";
+    case LocalizationState::kLost: return "lost";
+  }
+  return "unknown";
+}
+
 ScanMatchingFrontEnd::ScanMatchingFrontEnd(const FrontEndOptions& options) : options_(options) {
   active_.push_back(newSubmap(Pose2D{}));
+}
+
+void ScanMatchingFrontEnd::useFixedMap(const LogOddsGrid& map, const Pose2D& start) {
+  options_.grid = map.options();
+  options_.submap_scans = 0;
+  active_.clear();
+  finished_.clear();
+  active_.push_back(std::make_shared<Submap>(
+      Submap{next_submap_id_++, Pose2D{}, MultiResolutionMap::fromFinest(map, options_.levels), 0, true}));
+  BranchAndBoundOptions search;
+  search.linear_window_m = options_.relocalization_linear_window_m;
+  search.angular_window_rad = options_.relocalization_angular_window_rad;
+  search.min_score = options_.lost_score;
+  search.ambiguity_radius_m = options_.relocalization_ambiguity_radius_m;
+  search.ambiguity_floor = options_.relocalization_max_ambiguity;
+  relocalizer_ = std::make_unique<BranchAndBoundMatcher>(active_.front()->map.level(0), search);
+  fixed_map_ = true;
+  last_update_pose_.reset();
+  mean_score_ = 0.0;
+  matched_scans_ = 0;
+  relocalize(start);
+}
+
+void ScanMatchingFrontEnd::relocalize(const Pose2D& start) {
+  pose_ = start;
+  if (!fixed_map_) return;
+  state_ = LocalizationState::kRelocalizing;
+  good_in_row_ = 0;
+  poor_in_row_ = 0;
+}
+
+MatchResult ScanMatchingFrontEnd::relocalizeAround(std::span<const Eigen::Vector2d> points, const Pose2D& guess) const {
+  MatchResult result;
+  result.pose = guess;
+  const auto found = relocalizer_->match(points, guess);
+  if (!found || found->runner_up_score >= options_.relocalization_max_ambiguity * found->score) return result;
+  return matchMultiResolution(points, found->pose);
+}
+
+void ScanMatchingFrontEnd::trackLocalization(bool good) noexcept {
+  if (state_ == LocalizationState::kTracking) {
+    poor_in_row_ = good ? 0 : poor_in_row_ + 1;
+    if (poor_in_row_ >= options_.lost_after_scans) {
+      state_ = LocalizationState::kLost;
+      good_in_row_ = 0;
+    }
+    return;
+  }
+  good_in_row_ = good ? good_in_row_ + 1 : 0;
+  if (good_in_row_ >= options_.found_after_scans) {
+    state_ = LocalizationState::kTracking;
+    poor_in_row_ = 0;
+  }
+}
+
+FrontEndResult ScanMatchingFrontEnd::addScanOnFixedMap(std::span<const Eigen::Vector2d> points_robot,
+                                                       const Pose2D& guess) {
+  FrontEndResult out;
+  out.matched_against = {active_.front()->id, active_.front()->origin};
+  MatchResult match;
+  if (points_robot.size() >= 3) {
+    if (state_ == LocalizationState::kTracking) {
+      match = matchMultiResolution(points_robot, guess);
+      if (options_.search_enabled && (!match.valid || match.score < options_.lost_score)) {
+        const MatchResult searched = searchAround(points_robot, guess);
+        out.searched = true;
+        ++searches_;
+        if (searched.valid && (!match.valid || searched.score > match.score)) match = searched;
+      }
+    } else {
+      match = relocalizeAround(points_robot, guess);
+      out.searched = true;
+      ++searches_;
+      // A second relocalisation must agree with the first one's motion.
+      if (match.valid && good_in_row_ > 0 &&
+          (std::hypot(match.pose.x - guess.x, match.pose.y - guess.y) > 0.3 ||
+           std::fabs(normalizeAngle(match.pose.yaw - guess.yaw)) > 0.2)) {
+        match.valid = false;
+        good_in_row_ = 0;
+      }
+    }
+  }
+  // The fraction of endpoints on the map's walls: unlike the match score,
+  // endpoints past the map's edge count nothing.
+  const double fit = match.valid ? relocalizer_->scoreAt(points_robot, match.pose) : 0.0;
+  const bool good = match.valid && fit >= options_.lost_score;
+  trackLocalization(good);
+  pose_ = good ? match.pose : guess;  // dead reckoning while the match is poor
+  out.matched = good;
+  out.score = fit;
+  out.iterations = match.iterations;
+  out.pose.pose = pose_;
+  if (good) out.pose.covariance = match.covariance;
+  return out;
 }
 
 std::shared_ptr<Submap> ScanMatchingFrontEnd::newSubmap(const Pose2D& origin) {
@@ -139,8 +282,9 @@ MatchResult ScanMatchingFrontEnd::searchAround(std::span<const Eigen::Vector2d> 
 
 FrontEndResult ScanMatchingFrontEnd::addScan(std::span<const Eigen::Vector2d> points_robot,
                                              const std::optional<Pose2D>& prediction) {
-  FrontEndResult out;
   const Pose2D guess = prediction.value_or(pose_);
+  if (fixed_map_) return addScanOnFixedMap(points_robot, guess);
+  FrontEndResult out;
   if (active_.front()->map.empty() || points_robot.size() < 3) {
     pose_ = guess;
     out.pose.pose = guess;

@@ -119,6 +119,10 @@ void PoseGraph::searchLoopClosures(int index) {
     ++stats_.loop_searches;
     const auto found = state.matcher->match(node.points, guess);
     if (!found) continue;
+    if (found->runner_up_score >= options_.max_ambiguity_ratio * found->score) {
+      ++stats_.ambiguous_closures;
+      continue;
+    }
     ScanMatcherOptions refine;
     refine.max_iterations = options_.refine_iterations;
     MatchResult m;
@@ -135,6 +139,12 @@ void PoseGraph::searchLoopClosures(int index) {
   stats_.total_search_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
+void PoseGraph::addLoopClosure(int submap_id, int node, const Pose2D& node_in_submap) {
+  if (submaps_.count(submap_id) == 0 || node < 0 || node >= static_cast<int>(nodes_.size())) return;
+  constraints_.push_back({submap_id, node, node_in_submap, true});
+  ++stats_.loop_closures;
+}
+
 std::vector<PoseGraph::ConstraintView> PoseGraph::constraints() const {
   std::vector<ConstraintView> out;
   out.reserve(constraints_.size());
@@ -142,18 +152,28 @@ std::vector<PoseGraph::ConstraintView> PoseGraph::constraints() const {
     const SubmapState& s = submaps_.at(c.submap);
     // The submap's origin is its first node's local pose, so the relative
     // pose to that node is the constraint itself.
-    out.push_back({s.first_node, c.node, c.relative, c.loop});
+    out.push_back({s.first_node, c.node, c.relative, c.loop, c.active});
   }
   return out;
 }
 
-void PoseGraph::optimize() {
-  if (constraints_.empty()) return;
-  const auto start = std::chrono::steady_clock::now();
+double PoseGraph::residualSigmas(const Constraint& c) const {
+  const Pose2D relative =
+      between(toPose(submaps_.at(c.submap).global), toPose(nodes_[static_cast<std::size_t>(c.node)].global));
+  const double sxy = c.loop ? options_.loop_sigma_xy_m : options_.intra_sigma_xy_m;
+  const double syaw = c.loop ? options_.loop_sigma_yaw_rad : options_.intra_sigma_yaw_rad;
+  const double ex = (relative.x - c.relative.x) / sxy;
+  const double ey = (relative.y - c.relative.y) / sxy;
+  const double eyaw = normalizeAngle(relative.yaw - c.relative.yaw) / syaw;
+  return std::sqrt(ex * ex + ey * ey + eyaw * eyaw);
+}
+
+void PoseGraph::solve() {
   ceres::Problem::Options problem_options;
   problem_options.loss_function_ownership = ceres::TAKE_OWNERSHIP;
   ceres::Problem problem(problem_options);
   for (const Constraint& c : constraints_) {
+    if (!c.active) continue;
     const double sxy = c.loop ? options_.loop_sigma_xy_m : options_.intra_sigma_xy_m;
     const double syaw = c.loop ? options_.loop_sigma_yaw_rad : options_.intra_sigma_yaw_rad;
     auto* cost =
@@ -173,6 +193,35 @@ void PoseGraph::optimize() {
   ceres::Solve(solver, &problem, &summary);
   for (auto& [id, state] : submaps_) state.global[2] = normalizeAngle(state.global[2]);
   for (auto& n : nodes_) n.global[2] = normalizeAngle(n.global[2]);
+}
+
+void PoseGraph::optimize() {
+  if (constraints_.empty()) return;
+  const auto start = std::chrono::steady_clock::now();
+  // Solve, set aside the loop closures the solution disagrees with most,
+  // and solve again: a Huber loss bounds a wrong closure's pull but does not
+  // remove it. Only the worst ones go each round, since a wrong closure also
+  // drags the right ones' residuals up until it is gone.
+  for (int round = 0;; ++round) {
+    solve();
+    if (round >= options_.max_rejection_rounds || options_.loop_reject_sigmas <= 0.0) break;
+    double worst = 0.0;
+    for (const Constraint& c : constraints_) {
+      if (c.loop && c.active) worst = std::max(worst, residualSigmas(c));
+    }
+    if (worst <= options_.loop_reject_sigmas) break;
+    const double cut = std::max(options_.loop_reject_sigmas, 0.5 * worst);
+    for (Constraint& c : constraints_) {
+      if (c.loop && c.active && residualSigmas(c) > cut) c.active = false;
+    }
+  }
+  // Set-aside closures the final solution agrees with come back next time.
+  stats_.rejected_closures = 0;
+  for (Constraint& c : constraints_) {
+    if (!c.loop) continue;
+    if (!c.active && residualSigmas(c) <= options_.loop_reject_sigmas) c.active = true;
+    if (!c.active) ++stats_.rejected_closures;
+  }
   stats_.last_optimization_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   stats_.total_optimization_s += stats_.last_optimization_s;
   ++stats_.optimizations;

@@ -17,6 +17,10 @@ void addSlamOptions(CLI::App& app, SlamCliOptions& o) {
   app.add_option("--update-angle", o.update_angle_rad, "map update gate [rad]")->check(CLI::Range(0.0, 6.3));
   app.add_option("--robust-scale", o.robust_scale, "Cauchy scale on the match residual (0: off)")
       ->check(CLI::Range(0.0, 10.0));
+  app.add_option("--coarse-iterations", o.coarse_iterations, "Gauss-Newton iterations on the coarser levels")
+      ->check(CLI::Range(1, 100));
+  app.add_option("--fine-iterations", o.fine_iterations, "Gauss-Newton iterations on the finest level")
+      ->check(CLI::Range(1, 100));
   app.add_flag("--no-odometry", o.no_odometry, "ignore odometry: the last pose is the initial guess");
   app.add_flag("--no-search", o.no_search, "no correlative search when a match is poor");
   app.add_flag("--loop-closure", o.loop_closure,
@@ -39,6 +43,14 @@ void addSlamOptions(CLI::App& app, SlamCliOptions& o) {
       ->check(CLI::Range(1e-5, 1.0));
   app.add_option("--loop-distance", g.max_constraint_distance_m, "largest node-to-submap distance searched [m]")
       ->check(CLI::Range(0.0, 1000.0));
+  app.add_option("--loop-ambiguity", g.max_ambiguity_ratio,
+                 "drop a closure whose runner-up (farther than --loop-ambiguity-radius) scores this fraction of it")
+      ->check(CLI::Range(0.0, 1.0));
+  app.add_option("--loop-ambiguity-radius", g.search.ambiguity_radius_m, "runner-up distance [m] (0: no check)")
+      ->check(CLI::Range(0.0, 10.0));
+  app.add_option("--loop-reject", g.loop_reject_sigmas,
+                 "set aside closures the optimised graph disagrees with by more sigmas (0: never)")
+      ->check(CLI::Range(0.0, 1e6));
   app.add_option("--loop-stride", g.loop_node_stride, "every n-th node is searched")->check(CLI::Range(1, 1000));
 }
 
@@ -49,6 +61,8 @@ OfflineSlamOptions toOfflineOptions(const SlamCliOptions& cli) {
   o.front_end.update_distance_m = cli.update_distance_m;
   o.front_end.update_angle_rad = cli.update_angle_rad;
   o.front_end.matcher.robust_scale = cli.robust_scale;
+  o.front_end.coarse_iterations = cli.coarse_iterations;
+  o.front_end.fine_iterations = cli.fine_iterations;
   o.front_end.search_enabled = !cli.no_search;
   o.use_odometry = !cli.no_odometry;
   o.loop_closure = cli.loop_closure;
@@ -79,6 +93,8 @@ nlohmann::json timingSummary(const OfflineSlamResult& result, const slam::ScanMa
         {"search_s_total", result.pose_graph.total_search_s},
         {"loop_searches", result.pose_graph.loop_searches},
         {"loop_closures", result.pose_graph.loop_closures},
+        {"ambiguous_closures", result.pose_graph.ambiguous_closures},
+        {"rejected_closures", result.pose_graph.rejected_closures},
         {"submaps", result.pose_graph.submaps}}},
       {"scans", result.trajectory.size()},
       {"front_end_ms", {{"mean", mean}, {"p50", at(0.5)}, {"p95", at(0.95)}, {"max", at(1.0)}}},

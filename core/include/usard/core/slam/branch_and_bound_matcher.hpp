@@ -19,11 +19,18 @@ struct BranchAndBoundOptions {
   int depth{7};
   /// Candidates below this mean probability are not reported.
   double min_score{0.55};
+  /// With a radius > 0, match() also finds the best pose at least this far
+  /// from the winner (its runner-up), searched down to ambiguity_floor times
+  /// the winner's score; lower runners-up report 0.
+  double ambiguity_radius_m{0.0};
+  double ambiguity_floor{0.8};
 };
 
 struct BranchAndBoundResult {
   Pose2D pose;
   double score{0.0};
+  /// The runner-up's score (see BranchAndBoundOptions::ambiguity_radius_m).
+  double runner_up_score{0.0};
 };
 
 /// Cartographer's fast correlative matcher: an exhaustive search over a
@@ -38,6 +45,10 @@ class BranchAndBoundMatcher {
   /// min_score, or nothing.
   [[nodiscard]] std::optional<BranchAndBoundResult> match(std::span<const Eigen::Vector2d> points_robot,
                                                           const Pose2D& guess) const;
+
+  /// The search's score of one pose: the mean over the points of the
+  /// nearest cell's probability (best of its 3x3 neighbourhood, unknown 0).
+  [[nodiscard]] double scoreAt(std::span<const Eigen::Vector2d> points_robot, const Pose2D& pose) const noexcept;
 
   [[nodiscard]] std::size_t memoryBytes() const noexcept;
 

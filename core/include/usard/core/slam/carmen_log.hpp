@@ -42,7 +42,8 @@ struct CarmenLog {
 /// dropped and flagged, keeping everything before it.
 [[nodiscard]] Expected<CarmenLog> parseCarmenLog(std::string_view text, std::string_view source);
 
-/// Beam angles of a CARMEN front laser: 180 degrees, first beam at -90.
+/// Beam angles of a CARMEN front laser (CARMEN's own convention): steps of
+/// 180/(n-1) degrees for an odd count n, 180/n for an even one, centred.
 struct CarmenBeamGeometry {
   double angle_min_rad;
   double angle_increment_rad;

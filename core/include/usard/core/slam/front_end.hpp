@@ -3,12 +3,14 @@
 #include <Eigen/Core>
 
 #include <array>
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <span>
 #include <vector>
 
 #include "usard/core/pose.hpp"
+#include "usard/core/slam/branch_and_bound_matcher.hpp"
 #include "usard/core/slam/log_odds_grid.hpp"
 #include "usard/core/slam/scan_matcher.hpp"
 
@@ -30,6 +32,10 @@ void rangesToPoints(std::span<const float> ranges, double angle_min_rad, double 
 class MultiResolutionMap {
  public:
   MultiResolutionMap(const LogOddsGridOptions& finest, int levels);
+  /// A pyramid over a loaded map: coarser cells take the most occupied of
+  /// the finer cells they cover (as a scan would have marked them), else the
+  /// freest known one.
+  static MultiResolutionMap fromFinest(const LogOddsGrid& finest, int levels);
   [[nodiscard]] int levels() const noexcept { return static_cast<int>(grids_.size()); }
   [[nodiscard]] const LogOddsGrid& level(int k) const noexcept { return grids_[static_cast<std::size_t>(k)]; }
   [[nodiscard]] bool empty() const noexcept { return grids_.front().empty(); }
@@ -79,7 +85,30 @@ struct FrontEndOptions {
   /// the scan is matched against the older (fuller) one; finished submaps
   /// are handed to loop closure.
   int submap_scans{0};
+  /// Localisation on a fixed map (see useFixedMap): a scan fits when this
+  /// fraction of its endpoints lands on the map's walls (within a cell);
+  /// lost after lost_after_scans misfits in a row, tracking again after
+  /// found_after_scans consistent relocalisations.
+  double lost_score{0.6};
+  int lost_after_scans{5};
+  int found_after_scans{2};
+  /// The search window when relocalising from a given pose or when lost.
+  double relocalization_linear_window_m{2.0};
+  double relocalization_angular_window_rad{3.1416};
+  /// A relocalisation is refused when a pose this far from the winner scores
+  /// this fraction of it (the map looks the same in two places).
+  double relocalization_ambiguity_radius_m{0.5};
+  double relocalization_max_ambiguity{0.9};
 };
+
+/// What the front end knows about where it is.
+enum class LocalizationState : std::uint8_t {
+  kMapping,       ///< building the map as it goes
+  kTracking,      ///< on a fixed map, matching well
+  kRelocalizing,  ///< on a fixed map, searching from a given pose
+  kLost,          ///< on a fixed map, no good match for several scans
+};
+[[nodiscard]] const char* toString(LocalizationState state) noexcept;
 
 struct FrontEndResult {
   PoseWithCovariance2D pose;
@@ -107,8 +136,16 @@ class ScanMatchingFrontEnd {
   /// odometry or the EKF expects; without it, the last pose is the guess.
   FrontEndResult addScan(std::span<const Eigen::Vector2d> points_robot, const std::optional<Pose2D>& prediction);
 
-  /// Restarts from a pose, keeping the map (relocalisation).
+  /// Restarts from a pose, keeping the map.
   void setPose(const Pose2D& pose) noexcept { pose_ = pose; }
+
+  /// Localisation only: matches against `map` from now on and never changes
+  /// it. The next scan relocalises around `start` (a wide search).
+  void useFixedMap(const LogOddsGrid& map, const Pose2D& start);
+  /// Searches around `start` on the next scans until the pose is found.
+  void relocalize(const Pose2D& start);
+  [[nodiscard]] bool localizationOnly() const noexcept { return fixed_map_; }
+  [[nodiscard]] LocalizationState localizationState() const noexcept { return state_; }
   [[nodiscard]] const Pose2D& pose() const noexcept { return pose_; }
   [[nodiscard]] int levels() const noexcept { return active_.front()->map.levels(); }
   /// The map scans are matched against now (the whole map without submaps).
@@ -128,6 +165,10 @@ class ScanMatchingFrontEnd {
  private:
   MatchResult matchMultiResolution(std::span<const Eigen::Vector2d> points, const Pose2D& guess) const;
   MatchResult searchAround(std::span<const Eigen::Vector2d> points, const Pose2D& guess) const;
+  /// The wide search on the fixed map; invalid when nothing unambiguous.
+  MatchResult relocalizeAround(std::span<const Eigen::Vector2d> points, const Pose2D& guess) const;
+  void trackLocalization(bool good) noexcept;
+  FrontEndResult addScanOnFixedMap(std::span<const Eigen::Vector2d> points_robot, const Pose2D& guess);
 
   FrontEndOptions options_;
   std::shared_ptr<Submap> newSubmap(const Pose2D& origin);
@@ -140,6 +181,12 @@ class ScanMatchingFrontEnd {
   double mean_score_{0.0};
   std::size_t matched_scans_{0};
   std::size_t searches_{0};
+  bool fixed_map_{false};
+  LocalizationState state_{LocalizationState::kMapping};
+  int poor_in_row_{0};
+  int good_in_row_{0};
+  /// Built once for a fixed map: its pyramid costs more than a match.
+  std::unique_ptr<BranchAndBoundMatcher> relocalizer_;
   std::vector<Eigen::Vector2d> world_points_;
   std::vector<Eigen::Vector2d> scaled_points_;
 };

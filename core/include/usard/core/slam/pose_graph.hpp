@@ -27,9 +27,18 @@ struct PoseGraphOptions {
   double max_constraint_distance_m{10.0};
   /// Every n-th node is matched against the finished submaps.
   int loop_node_stride{3};
-  BranchAndBoundOptions search{};
+  BranchAndBoundOptions search{.ambiguity_radius_m = 0.5};
   /// Score a refined loop-closure match needs (mean map probability).
   double min_loop_score{0.6};
+  /// A closure is ambiguous, and dropped, when the search finds another pose
+  /// farther than search.ambiguity_radius_m that scores at least this
+  /// fraction of the winner (corridors, rows of identical offices).
+  double max_ambiguity_ratio{0.9};
+  /// After each optimisation, loop closures whose residual exceeds this many
+  /// sigmas (the root of chi^2) are set aside and the graph is solved again;
+  /// set-aside closures come back when a later solution agrees with them.
+  double loop_reject_sigmas{4.0};
+  int max_rejection_rounds{4};
   int refine_iterations{10};
   int max_solver_iterations{50};
 };
@@ -40,6 +49,9 @@ struct PoseGraphStatistics {
   std::size_t intra_constraints{0};
   std::size_t loop_searches{0};
   std::size_t loop_closures{0};
+  std::size_t ambiguous_closures{0};
+  /// Loop closures currently set aside as inconsistent with the graph.
+  std::size_t rejected_closures{0};
   std::size_t optimizations{0};
   double last_optimization_s{0.0};
   double total_search_s{0.0};
@@ -66,6 +78,11 @@ class PoseGraph {
   /// A submap the front end finished: from now on nodes are matched in it.
   void addFinishedSubmap(std::shared_ptr<const Submap> submap);
 
+  /// A loop closure found elsewhere (an operator's or another search's):
+  /// node `node` at `node_in_submap` in the frame of submap `submap_id`'s
+  /// origin. It goes through the same consistency check as the graph's own.
+  void addLoopClosure(int submap_id, int node, const Pose2D& node_in_submap);
+
   /// Optimises all poses (a few Ceres iterations).
   void optimize();
 
@@ -84,6 +101,7 @@ class PoseGraph {
     int node;
     Pose2D relative;
     bool loop;
+    bool active;  ///< false: a loop closure set aside as inconsistent
   };
   [[nodiscard]] std::vector<ConstraintView> constraints() const;
 
@@ -107,9 +125,12 @@ class PoseGraph {
     int node;
     Pose2D relative;  ///< the node in the submap's origin frame
     bool loop;
+    bool active{true};
   };
 
   void searchLoopClosures(int node);
+  void solve();
+  [[nodiscard]] double residualSigmas(const Constraint& c) const;
   SubmapState& submapState(int id, const Pose2D& origin_local);
 
   PoseGraphOptions options_;
