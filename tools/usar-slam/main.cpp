@@ -36,6 +36,13 @@ int main(int argc, char** argv) {
   app.add_option(
       "--constraints", constraints_path,
       "with --loop-closure: write the pose graph's constraints (submap's first scan, scan, loop, x, y, yaw, active)");
+  std::string map_yaml;
+  std::vector<double> start{0.0, 0.0, 0.0};
+  app.add_option("--map", map_yaml,
+                 "localisation only on a saved map (map_server map.yaml): no mapping, no loop closure");
+  app.add_option("--start", start, "with --map: the first scan's pose in the map, x y yaw [m m rad]")
+      ->expected(3)
+      ->delimiter(',');
   usard::tools::addSlamOptions(app, cli);
   CLI11_PARSE(app, argc, argv);
 
@@ -53,6 +60,14 @@ int main(int argc, char** argv) {
   }
   const usard::tools::OfflineSlamOptions options = usard::tools::toOfflineOptions(cli);
   usard::slam::ScanMatchingFrontEnd front_end(options.front_end);
+  if (!map_yaml.empty()) {
+    auto map = usard::tools::readSavedMap(map_yaml);
+    if (!map) {
+      std::cerr << "usar-slam: " << map.error().message << '\n';
+      return map.error().code == usard::Error::Code::kUnavailable ? kExitNoInput : kExitDataError;
+    }
+    front_end.useFixedMap(*map, {start[0], start[1], start[2]});
+  }
   usard::tools::ProgressBar bar(static_cast<std::size_t>(std::count_if(log->scans.begin(), log->scans.end(),
                                                                        [](const auto& s) { return !s.rear; })),
                                 "scans");
@@ -79,6 +94,13 @@ int main(int argc, char** argv) {
                            result.trajectory.size(), timing["front_end_ms"]["mean"].get<double>(),
                            timing["front_end_ms"]["p95"].get<double>(), result.searches,
                            timing["map"]["area_m2"].get<double>());
+  if (front_end.localizationOnly()) {
+    const auto& l = timing["localization"];
+    std::cout << fmt::format("localisation: {} scans tracking, {} relocalising, {} lost ({} times); now {}\n",
+                             l["scans_tracking"].get<std::size_t>(), l["scans_relocalizing"].get<std::size_t>(),
+                             l["scans_lost"].get<std::size_t>(), l["times_lost"].get<std::size_t>(),
+                             l["final_state"].get<std::string>());
+  }
   std::cout << "wrote " << out << "/trajectory.txt, map.pgm, map.yaml, map.png, map.tif, timing.json\n";
   return 0;
 }

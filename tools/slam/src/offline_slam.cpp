@@ -103,7 +103,10 @@ OfflineSlamResult runOfflineSlam(const slam::CarmenLog& log, const OfflineSlamOp
   std::size_t scored = 0;
   std::size_t done = 0;
   slam::PoseGraph graph(options.pose_graph);
+  const bool loop_closure = options.loop_closure && !front_end.localizationOnly();
   std::vector<std::pair<int, Pose2D>> into;
+  slam::LocalizationState previous_state = front_end.localizationState();
+  std::size_t lost_transitions = 0;
   for (const auto& scan : log.scans) {
     if (scan.rear) continue;
     const auto geometry = slam::carmenBeamGeometry(scan.ranges_m.size());
@@ -119,7 +122,8 @@ OfflineSlamResult runOfflineSlam(const slam::CarmenLog& log, const OfflineSlamOp
     const auto start = std::chrono::steady_clock::now();
     const slam::FrontEndResult r = front_end.addScan(points, prediction);
     result.front_end_seconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-    if (options.loop_closure) {
+    const slam::LocalizationState state = front_end.localizationState();
+    if (loop_closure) {
       for (auto& submap : front_end.takeFinishedSubmaps()) graph.addFinishedSubmap(std::move(submap));
       into.assign(r.inserted_into.begin(), r.inserted_into.begin() + static_cast<std::ptrdiff_t>(r.inserted_count));
       if (r.matched_against.first >= 0 &&
@@ -134,6 +138,11 @@ OfflineSlamResult runOfflineSlam(const slam::CarmenLog& log, const OfflineSlamOp
       }
     }
     result.trajectory.push_back({scan.time_s, r.pose.pose});
+    if (state == slam::LocalizationState::kLost && previous_state != slam::LocalizationState::kLost) {
+      ++lost_transitions;
+    }
+    previous_state = state;
+    ++result.scans_by_state[static_cast<std::size_t>(state)];
     if (r.map_updated) ++result.map_updates;
     if (r.matched) {
       score_sum += r.score;
@@ -143,7 +152,8 @@ OfflineSlamResult runOfflineSlam(const slam::CarmenLog& log, const OfflineSlamOp
   }
   result.searches = front_end.searches();
   result.mean_score = scored > 0 ? score_sum / static_cast<double>(scored) : 0.0;
-  if (options.loop_closure && graph.nodeCount() > 0) {
+  result.times_lost = lost_transitions;
+  if (loop_closure && graph.nodeCount() > 0) {
     graph.optimize();
     result.optimization_seconds.push_back(graph.statistics().last_optimization_s);
     result.pose_graph = graph.statistics();

@@ -54,6 +54,10 @@ void addSlamOptions(CLI::App& app, SlamCliOptions& o) {
   app.add_option("--loop-stride", g.loop_node_stride, "every n-th node is searched")->check(CLI::Range(1, 1000));
 }
 
+Expected<slam::LogOddsGrid> readSavedMap(const std::string& yaml_path) {
+  return daemon::readMapServerPair(yaml_path);
+}
+
 OfflineSlamOptions toOfflineOptions(const SlamCliOptions& cli) {
   OfflineSlamOptions o;
   o.front_end.grid.resolution_m = cli.resolution_m;
@@ -97,6 +101,13 @@ nlohmann::json timingSummary(const OfflineSlamResult& result, const slam::ScanMa
         {"rejected_closures", result.pose_graph.rejected_closures},
         {"submaps", result.pose_graph.submaps}}},
       {"scans", result.trajectory.size()},
+      {"localization",
+       {{"fixed_map", front_end.localizationOnly()},
+        {"final_state", slam::toString(front_end.localizationState())},
+        {"times_lost", result.times_lost},
+        {"scans_tracking", result.scans_by_state[static_cast<std::size_t>(slam::LocalizationState::kTracking)]},
+        {"scans_relocalizing", result.scans_by_state[static_cast<std::size_t>(slam::LocalizationState::kRelocalizing)]},
+        {"scans_lost", result.scans_by_state[static_cast<std::size_t>(slam::LocalizationState::kLost)]}}},
       {"front_end_ms", {{"mean", mean}, {"p50", at(0.5)}, {"p95", at(0.95)}, {"max", at(1.0)}}},
       {"searches", result.searches},
       {"map_updates", result.map_updates},

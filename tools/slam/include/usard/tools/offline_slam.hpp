@@ -1,5 +1,6 @@
 #pragma once
 
+#include <array>
 #include <functional>
 #include <optional>
 #include <string>
@@ -49,10 +50,15 @@ struct OfflineSlamResult {
   std::vector<slam::PoseGraph::ConstraintView> constraints;
   /// The map from every scan at its final pose (finest resolution).
   std::optional<slam::LogOddsGrid> map;
+  /// Scans that ended in each localisation state (indexed by the enum),
+  /// and how often tracking was lost, on a fixed map.
+  std::array<std::size_t, 4> scans_by_state{};
+  std::size_t times_lost{0};
 };
 
 /// Runs the SLAM pipeline over a log's front-laser scans. `progress` is
-/// called with the number of scans done.
+/// called with the number of scans done. A front end on a fixed map
+/// (useFixedMap) localises only: no loop closure, the map is its map.
 [[nodiscard]] OfflineSlamResult runOfflineSlam(const slam::CarmenLog& log, const OfflineSlamOptions& options,
                                                slam::ScanMatchingFrontEnd& front_end,
                                                const std::function<void(std::size_t)>& progress = {});

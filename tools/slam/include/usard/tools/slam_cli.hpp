@@ -34,6 +34,10 @@ void addSlamOptions(CLI::App& app, SlamCliOptions& options);
 [[nodiscard]] nlohmann::json timingSummary(const OfflineSlamResult& result,
                                            const slam::ScanMatchingFrontEnd& front_end);
 
+/// A map saved by usar-slam or the daemon (map_server's map.yaml and its
+/// image), for localisation only.
+[[nodiscard]] Expected<slam::LogOddsGrid> readSavedMap(const std::string& yaml_path);
+
 /// map.pgm + map.yaml (map_server), map.png and map.tif (GeoTIFF with the
 /// path) of a grid into `dir`.
 [[nodiscard]] Status writeMaps(const slam::LogOddsGrid& grid, const std::vector<TimedPose>& trajectory,
