@@ -26,6 +26,14 @@ slam:
   levels: 3
   laser_position: [0.0, 0.0]
   laser_yaw_deg: 0
+  # mapping: build the map; localization: track on a saved map (map_file,
+  # a map_server map.yaml, relative to this file) from start_position and
+  # start_yaw_deg, and report "lost" when the scans stop fitting it.
+  mode: mapping
+  # Submaps and loop closure in their own thread (mapping only).
+  loop_closure: true
+  submap_scans: 10
+  optimize_every_n_nodes: 30
 
 devices:
   laser:

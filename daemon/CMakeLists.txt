@@ -7,6 +7,7 @@ usard_add_library(daemon
     src/detection_stage.cpp
     src/device_runner.cpp
     src/fusion.cpp
+    src/loop_closure_worker.cpp
     src/map_export.cpp
     src/notifier.cpp
     src/persistence.cpp

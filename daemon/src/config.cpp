@@ -1,4 +1,5 @@
 #include "usard/daemon/config.hpp"
+#include "usard/daemon/map_export.hpp"
 
 #include <cmath>
 #include <filesystem>
@@ -192,6 +193,28 @@ void readDocument(const YAML::Node& root, DaemonConfig& c, Context& ctx) {
     (void)s.point("laser_position", c.slam.laser_x_m, c.slam.laser_y_m, {-2.0, 2.0, "m"});
     s.number("laser_yaw_deg", c.slam.laser_yaw_deg, {-180.0, 180.0, "deg"});
     s.number("min_match_score", c.slam.min_match_score, {0.0, 1.0, ""});
+    std::string slam_mode = "mapping";
+    s.string("mode", slam_mode, {"mapping", "localization"});
+    c.slam.localization_only = slam_mode == "localization";
+    s.string("map_file", c.slam.map_file);
+    (void)s.point("start_position", c.slam.start_x_m, c.slam.start_y_m, {-1e5, 1e5, "m"});
+    s.number("start_yaw_deg", c.slam.start_yaw_deg, {-180.0, 180.0, "deg"});
+    s.number("localization_min_fit", c.slam.localization_min_fit, {0.05, 1.0, ""});
+    s.boolean("loop_closure", c.slam.loop_closure);
+    s.integer("submap_scans", c.slam.submap_scans, {2, 10000, "scans"});
+    s.integer("optimize_every_n_nodes", c.slam.optimize_every_n_nodes, {1, 100000, "nodes"});
+    if (c.slam.localization_only && c.slam.map_file.empty()) {
+      ctx.report(s.mark(), s.path() + ".map_file", "mode 'localization' needs the map_file to localise on");
+    } else if (!c.slam.map_file.empty()) {
+      std::filesystem::path path(c.slam.map_file);
+      if (path.is_relative()) path = std::filesystem::path(ctx.file).parent_path() / path;
+      auto map = readMapServerPair(path.string());
+      if (map) {
+        c.slam.map = std::make_shared<const slam::LogOddsGrid>(std::move(*map));
+      } else {
+        ctx.report(s.mark(), s.path() + ".map_file", map.error().message);
+      }
+    }
     s.finish();
   }
   {

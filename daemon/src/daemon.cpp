@@ -6,6 +6,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
+#include <numbers>
+#include <optional>
 #include <sstream>
 
 #include <fmt/format.h>
@@ -148,11 +150,13 @@ struct Daemon::Parts {
   TrajectoryLog trajectory;
   std::vector<std::unique_ptr<DeviceRunner>> runners;
   std::unique_ptr<DetectionStage> detection;
+  std::unique_ptr<LoopClosureWorker> loop_closure;
   std::unique_ptr<Fusion> fusion;
   std::unique_ptr<StatusServer> server;
   std::vector<std::jthread> device_threads;
   std::jthread detection_thread;
   std::jthread fusion_thread;
+  std::jthread loop_closure_thread;
   std::vector<DeviceEntry> devices;
 
   std::chrono::steady_clock::time_point started_wall{std::chrono::steady_clock::now()};
@@ -234,9 +238,17 @@ Expected<std::unique_ptr<Daemon>> Daemon::create(const DaemonConfig& config) {
 
   p.detection = std::make_unique<DetectionStage>(p.visual_exchange, p.thermal_exchange, p.detection_pub,
                                                  config.detection, config.thermal_camera, p.detection_bell);
+  if (config.slam.enabled && config.slam.loop_closure && !config.slam.localization_only) {
+    LoopClosureWorker::Options lc;
+    lc.optimize_every_n_nodes = config.slam.optimize_every_n_nodes;
+    // Every inserted scan is a node (one per update_distance_m of travel),
+    // so search each of them.
+    lc.graph.loop_node_stride = 1;
+    p.loop_closure = std::make_unique<LoopClosureWorker>(lc);
+  }
   p.fusion = std::make_unique<Fusion>(config, *p.clock,
                                       FusionInputs{p.wheel_stream, p.imu_stream, p.laser_stream, p.detection_stream},
-                                      p.fusion_bell, p.snapshots, p.trajectory);
+                                      p.fusion_bell, p.snapshots, p.trajectory, p.loop_closure.get());
   return std::unique_ptr<Daemon>(new Daemon(std::move(parts)));
 }
 
@@ -253,6 +265,9 @@ Status Daemon::start() {
   p.server = std::move(*server);
   p.server->start();
 
+  if (p.loop_closure) {
+    p.loop_closure_thread = std::jthread([&p](const std::stop_token& st) { p.loop_closure->run(st); });
+  }
   p.fusion_thread = std::jthread([&p](const std::stop_token& st) { p.fusion->run(st); });
   p.detection_thread = std::jthread([&p](const std::stop_token& st) { p.detection->run(st); });
   for (auto& runner : p.runners) {
@@ -275,6 +290,13 @@ void Daemon::stop() {
   }
   if (p.detection_thread.joinable()) p.detection_thread.join();
   if (p.fusion_thread.joinable()) p.fusion_thread.join();
+  // Loop closure last: it drains what fusion handed over, optimises once
+  // more, and then holds the final graph for the map.
+  if (p.loop_closure_thread.joinable()) {
+    p.loop_closure_thread.request_stop();
+    p.loop_closure->wake();
+    p.loop_closure_thread.join();
+  }
   p.device_threads.clear();
   if (p.server) {
     p.server->stop();
@@ -318,11 +340,37 @@ void Daemon::sampleCpuLoad() {
 }
 
 namespace {
+template <typename PartsT>
+nlohmann::json loopClosureJson(const PartsT& p, const FusionSnapshot& s) {
+  if (!p.loop_closure) return {{"enabled", false}};
+  const LoopClosureReport r = p.loop_closure->report();
+  const RingStats nodes = p.loop_closure->nodeQueueStats();
+  const RingStats submaps = p.loop_closure->submapQueueStats();
+  return {
+      {"enabled", true},
+      {"nodes", r.graph.nodes},
+      {"submaps", r.graph.submaps},
+      {"loop_closures", r.graph.loop_closures},
+      {"ambiguous_closures", r.graph.ambiguous_closures},
+      {"rejected_closures", r.graph.rejected_closures},
+      {"optimizations", r.graph.optimizations},
+      {"last_optimization_ms", r.graph.last_optimization_s * 1e3},
+      {"correction", {{"x_m", s.loop_correction.x}, {"y_m", s.loop_correction.y}, {"yaw_rad", s.loop_correction.yaw}}},
+      {"corrections_applied", s.loop_corrections},
+      {"queue",
+       {{"nodes_pushed", nodes.pushed},
+        {"nodes_dropped", nodes.overflows},
+        {"node_capacity", nodes.capacity},
+        {"submaps_pushed", submaps.pushed},
+        {"submaps_dropped", submaps.overflows}}}};
+}
+
 const char* localizationName(FusionSnapshot::Localization l) {
   switch (l) {
     case FusionSnapshot::Localization::kOff: return "off";
     case FusionSnapshot::Localization::kInitializing: return "initializing";
     case FusionSnapshot::Localization::kTracking: return "tracking";
+    case FusionSnapshot::Localization::kRelocalizing: return "relocalizing";
     case FusionSnapshot::Localization::kLost: return "lost";
   }
   return "off";
@@ -449,7 +497,9 @@ nlohmann::json Daemon::statusJson() const {
         {"front_end_ms_last", s.front_end_ms_last},
         {"forward_speed_m_s", s.forward_speed_m_s},
         {"yaw_rate_rad_s", s.yaw_rate_rad_s},
-        {"gyro_bias_z_rad_s", s.gyro_bias_z_rad_s}}},
+        {"gyro_bias_z_rad_s", s.gyro_bias_z_rad_s},
+        {"localization_only", s.localization_only},
+        {"loop_closure", loopClosureJson(p, s)}}},
       {"trajectory",
        {{"points", p.trajectory.size()}, {"capacity", p.trajectory.capacity()}, {"dropped", p.trajectory.dropped()}}},
       {"victims", s.victim_count},
@@ -522,7 +572,17 @@ Expected<std::vector<std::string>> Daemon::saveOutputs() {
   // The map belongs to the fusion thread: it is written once that thread
   // has stopped (at the end of the mission or on shutdown).
   if (ok && !p.fusion_thread.joinable() && p.fusion) {
-    if (const slam::LogOddsGrid* map = p.fusion->mapWhenStopped(); map != nullptr && !map->empty()) {
+    // With loop closure the front end only holds its latest submaps: the
+    // map is every node's scan at its optimised pose.
+    std::optional<slam::LogOddsGrid> optimized;
+    if (p.loop_closure && !p.loop_closure_thread.joinable() && p.loop_closure->nodeCount() > 0) {
+      slam::LogOddsGridOptions grid;
+      grid.resolution_m = p.config.slam.resolution_m;
+      optimized = p.loop_closure->rebuildMap(grid, {p.config.slam.laser_x_m, p.config.slam.laser_y_m,
+                                                    p.config.slam.laser_yaw_deg * std::numbers::pi / 180.0});
+    }
+    const slam::LogOddsGrid* map = optimized ? &*optimized : p.fusion->mapWhenStopped();
+    if (map != nullptr && !map->empty()) {
       std::vector<Pose2D> path;
       for (std::size_t i = 0; i < n; ++i) path.push_back(p.trajectory[i].pose);
       const std::string stem = (std::filesystem::path(p.output_dir) / "map").string();

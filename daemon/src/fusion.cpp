@@ -17,7 +17,7 @@ constexpr int kBatch = 64;
 }  // namespace
 
 Fusion::Fusion(const DaemonConfig& config, hal::Clock& clock, FusionInputs inputs, hal::Doorbell& doorbell,
-               SnapshotMailbox<FusionSnapshot>& snapshots, TrajectoryLog& trajectory)
+               SnapshotMailbox<FusionSnapshot>& snapshots, TrajectoryLog& trajectory, LoopClosureWorker* loop_closure)
     : clock_(clock),
       inputs_(inputs),
       doorbell_(doorbell),
@@ -28,7 +28,8 @@ Fusion::Fusion(const DaemonConfig& config, hal::Clock& clock, FusionInputs input
       snapshot_period_(durationFromSeconds(1.0 / config.fusion.snapshot_rate_hz)),
       trajectory_period_(durationFromSeconds(1.0 / config.outputs.trajectory_rate_hz)),
       odometry_(config.diffDrive()),
-      slam_config_(config.slam) {
+      slam_config_(config.slam),
+      loop_closure_(loop_closure) {
   if (config.slam.enabled) {
     slam::FrontEndOptions o;
     o.grid.resolution_m = config.slam.resolution_m;
@@ -37,7 +38,16 @@ Fusion::Fusion(const DaemonConfig& config, hal::Clock& clock, FusionInputs input
     o.update_angle_rad = config.slam.update_angle_deg * std::numbers::pi / 180.0;
     o.laser_in_robot = {config.slam.laser_x_m, config.slam.laser_y_m,
                         config.slam.laser_yaw_deg * std::numbers::pi / 180.0};
+    if (loop_closure_ != nullptr) o.submap_scans = config.slam.submap_scans;
+    o.lost_score = config.slam.localization_min_fit;
     front_end_ = std::make_unique<slam::ScanMatchingFrontEnd>(o);
+    if (config.slam.localization_only && config.slam.map) {
+      start_pose_ = {config.slam.start_x_m, config.slam.start_y_m,
+                     config.slam.start_yaw_deg * std::numbers::pi / 180.0};
+      front_end_->useFixedMap(*config.slam.map, start_pose_);
+      state_.localization_only = true;
+      loop_closure_ = nullptr;
+    }
     ekf_ = std::make_unique<state::RobotStateEkf>();
     scan_points_.reserve(hal::LaserScan::kMaxBeams);
     state_.localization = FusionSnapshot::Localization::kInitializing;
@@ -46,7 +56,7 @@ Fusion::Fusion(const DaemonConfig& config, hal::Clock& clock, FusionInputs input
 
 void Fusion::initialiseFilter(TimePoint t) noexcept {
   if (filter_started_ || !ekf_) return;
-  ekf_->reset(toSeconds(t), 0.0, 0.0, 0.0);
+  ekf_->reset(toSeconds(t), start_pose_.x, start_pose_.y, start_pose_.yaw);
   filter_started_ = true;
 }
 
@@ -115,12 +125,19 @@ void Fusion::noteTime(TimePoint t) noexcept {
   state_.fused_until = t;
   clock_.advanceTo(t);  // a free-running simulation's notion of now
   if (ekf_ && filter_started_) {
-    // The EKF's estimate is the robot's pose; its covariance over (x, y, yaw).
+    // The EKF's estimate is the robot's pose in the front end's frame; loop
+    // closure's correction takes it to the optimised map frame, rotating the
+    // covariance over (x, y, yaw) with it.
     const auto& x = ekf_->state();
-    state_.pose.pose = {x[state::kX], x[state::kY], normalizeAngle(x[state::kYaw])};
+    state_.pose.pose = slam::compose(correction_, {x[state::kX], x[state::kY], normalizeAngle(x[state::kYaw])});
     const int idx[3] = {state::kX, state::kY, state::kYaw};
+    Eigen::Matrix3d local;
     for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) state_.pose.covariance(i, j) = ekf_->covariance()(idx[i], idx[j]);
+      for (int j = 0; j < 3; ++j) local(i, j) = ekf_->covariance()(idx[i], idx[j]);
+    Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
+    rotation.topLeftCorner<2, 2>() << std::cos(correction_.yaw), -std::sin(correction_.yaw), std::sin(correction_.yaw),
+        std::cos(correction_.yaw);
+    state_.pose.covariance = rotation * local * rotation.transpose();
     state_.forward_speed_m_s = x[state::kVx];
     state_.yaw_rate_rad_s = x[state::kWz];
     state_.gyro_bias_z_rad_s = x[state::kBz];
@@ -207,7 +224,9 @@ void Fusion::fuse(const hal::LaserScan& s) noexcept {
     const Pose2D prediction{x[state::kX], x[state::kY], normalizeAngle(x[state::kYaw])};
     const slam::FrontEndResult r = front_end_->addScan(scan_points_, prediction);
     state_.match_score = r.score;
-    if (r.matched && r.score >= slam_config_.min_match_score) {
+    if (front_end_->localizationOnly()) {
+      applyLocalization(r, toSeconds(s.header.sample_time));
+    } else if (r.matched && r.score >= slam_config_.min_match_score) {
       // The match's covariance, with a floor: neighbouring scans share map
       // cells, so the residuals are not independent and sigma^2 H^-1 is
       // optimistic.
@@ -221,6 +240,7 @@ void Fusion::fuse(const hal::LaserScan& s) noexcept {
       state_.localization = FusionSnapshot::Localization::kLost;
     }
     if (r.map_updated) ++state_.map_updates;
+    if (loop_closure_ != nullptr) handOverToLoopClosure(r, toSeconds(s.header.sample_time));
     state_.match_searches = front_end_->searches();
     const slam::LogOddsGrid& map = front_end_->map(0);
     state_.map_width_m = map.bounds().width() * map.resolution();
@@ -230,6 +250,60 @@ void Fusion::fuse(const hal::LaserScan& s) noexcept {
   }
   ++state_.laser_scans;
   noteTime(s.header.sample_time);
+}
+
+void Fusion::applyLocalization(const slam::FrontEndResult& r, double time_s) noexcept {
+  using L = FusionSnapshot::Localization;
+  const L before = state_.localization;
+  switch (front_end_->localizationState()) {
+    case slam::LocalizationState::kTracking: state_.localization = L::kTracking; break;
+    case slam::LocalizationState::kLost: state_.localization = L::kLost; break;
+    default: state_.localization = L::kRelocalizing; break;
+  }
+  if (!r.matched) return;
+  if (before != L::kTracking) {
+    // A relocalisation: the filter's pose was a guess, and the match would
+    // fail its chi-square gate. Restart it at the match, so that the next
+    // prediction (which confirms this match) starts there.
+    ekf_->reset(time_s, r.pose.pose.x, r.pose.pose.y, r.pose.pose.yaw);
+    return;
+  }
+  Eigen::Matrix3d c = r.pose.covariance;
+  c(0, 0) = std::max(c(0, 0), 0.02 * 0.02);
+  c(1, 1) = std::max(c(1, 1), 0.02 * 0.02);
+  c(2, 2) = std::max(c(2, 2), 0.01 * 0.01);
+  ekf_->addSlamPose(time_s, r.pose.pose.x, r.pose.pose.y, r.pose.pose.yaw, c);
+}
+
+void Fusion::handOverToLoopClosure(const slam::FrontEndResult& r, double time_s) noexcept {
+  // Finished submaps first, then the node (the worker reads them in that
+  // order too). A full queue drops the newest item and counts it.
+  while (auto submap = front_end_->popFinishedSubmap()) (void)loop_closure_->pushSubmap(std::move(submap));
+  if (r.inserted_count > 0) {
+    LoopClosureNode& node = loop_closure_->scratchNode();
+    node.time_s = time_s;
+    node.local_pose = r.pose.pose;
+    node.into_count = 0;
+    for (std::size_t i = 0; i < r.inserted_count && i < node.into.size(); ++i)
+      node.into[node.into_count++] = r.inserted_into[i];
+    if (r.matched_against.first >= 0 && node.into_count < node.into.size() &&
+        std::none_of(node.into.begin(), node.into.begin() + node.into_count,
+                     [&](const auto& s) { return s.first == r.matched_against.first; })) {
+      node.into[node.into_count++] = r.matched_against;
+    }
+    const std::size_t n = std::min(scan_points_.size(), node.x.size());
+    for (std::size_t i = 0; i < n; ++i) {
+      node.x[i] = static_cast<float>(scan_points_[i].x());
+      node.y[i] = static_cast<float>(scan_points_[i].y());
+    }
+    node.point_count = static_cast<std::uint32_t>(n);
+    if (!loop_closure_->pushNode(node)) ++state_.loop_nodes_dropped;
+  }
+  if (const auto c = loop_closure_->takeCorrection()) {
+    correction_ = c->correction;
+    state_.loop_correction = correction_;
+    ++state_.loop_corrections;
+  }
 }
 
 void Fusion::fuse(const hal::DetectionBatch& s) noexcept {

@@ -146,6 +146,31 @@ TEST(DaemonFunctional, MissionEndStopsTheDaemonByItself) {
   EXPECT_EQ(status.at("overflows_total"), 0);
 }
 
+/// RMSE of the daemon's trajectory.csv against the simulator's truth.json
+/// in `outputs`, after a rigid fit.
+double ateAgainstTruth(const std::string& outputs) {
+  const auto truth = nlohmann::json::parse(slurp(outputs + "/truth.json"));
+  std::map<long, Pose2D> truth_at;
+  for (const auto& row : truth.at("trajectory").at("rows")) {
+    truth_at[std::lround(row[0].get<double>() * 100)] = {row[1].get<double>(), row[2].get<double>(),
+                                                         row[3].get<double>()};
+  }
+  std::vector<Pose2D> estimate, reference;
+  std::istringstream csv(slurp(outputs + "/trajectory.csv"));
+  std::string line;
+  std::getline(csv, line);  // header
+  while (std::getline(csv, line)) {
+    double t = 0, x = 0, y = 0, yaw = 0;
+    if (std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf", &t, &x, &y, &yaw) != 4) continue;
+    const auto it = truth_at.find(std::lround(t * 100));
+    if (it == truth_at.end()) continue;
+    estimate.push_back({x, y, yaw});
+    reference.push_back(it->second);
+  }
+  EXPECT_GT(estimate.size(), 150U);
+  return slam::absoluteTrajectoryError(estimate, reference).rmse_m;
+}
+
 TEST(DaemonFunctional, RunsAScenarioFileToTheEnd) {
   DaemonProcess::Options options = DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "20"});
   options.config = std::string(USARD_SOURCE_DIR) + "/config/sim-room.yaml";
@@ -164,27 +189,39 @@ TEST(DaemonFunctional, RunsAScenarioFileToTheEnd) {
   for (const char* f : {"map.pgm", "map.yaml", "map.png", "map.tif"}) {
     EXPECT_TRUE(std::filesystem::exists(d.outputs() + "/" + f)) << f;
   }
-  const auto truth = nlohmann::json::parse(slurp(d.outputs() + "/truth.json"));
-  std::map<long, Pose2D> truth_at;
-  for (const auto& row : truth.at("trajectory").at("rows")) {
-    truth_at[std::lround(row[0].get<double>() * 100)] = {row[1].get<double>(), row[2].get<double>(),
-                                                         row[3].get<double>()};
-  }
-  std::vector<Pose2D> estimate, reference;
-  std::istringstream csv(slurp(d.outputs() + "/trajectory.csv"));
-  std::string line;
-  std::getline(csv, line);  // header
-  while (std::getline(csv, line)) {
-    double t = 0, x = 0, y = 0, yaw = 0;
-    if (std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf", &t, &x, &y, &yaw) != 4) continue;
-    const auto it = truth_at.find(std::lround(t * 100));
-    if (it == truth_at.end()) continue;
-    estimate.push_back({x, y, yaw});
-    reference.push_back(it->second);
-  }
-  ASSERT_GT(estimate.size(), 150U);
-  const auto ate = slam::absoluteTrajectoryError(estimate, reference);
-  EXPECT_LT(ate.rmse_m, 0.05) << "ATE against truth.json";
+  EXPECT_LT(ateAgainstTruth(d.outputs()), 0.05) << "ATE against truth.json";
+}
+
+TEST(DaemonFunctional, LocalisesOnTheMapItSavedBeforeFromARoughStartPose) {
+  // Mission 1 maps the room; mission 2 localises on that map, started
+  // 30 cm and 8 degrees off, and must never change it.
+  DaemonProcess::Options mapping = DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "20"});
+  mapping.config = std::string(USARD_SOURCE_DIR) + "/config/sim-room.yaml";
+  DaemonProcess first(mapping);
+  ASSERT_EQ(first.waitExit(60s), std::optional<int>(0)) << first.stderrText();
+  const std::string map_yaml = first.outputs() + "/map.yaml";
+  ASSERT_TRUE(std::filesystem::exists(map_yaml));
+
+  TempDir dir;
+  std::string config = slurp(std::string(USARD_SOURCE_DIR) + "/config/sim-room.yaml");
+  const auto pos = config.find("scenario: scenarios/room.yaml");
+  ASSERT_NE(pos, std::string::npos);
+  config.replace(pos, 29, "scenario: " + std::string(USARD_SOURCE_DIR) + "/config/scenarios/room.yaml");
+  const auto slam = config.find("slam:\n");
+  ASSERT_NE(slam, std::string::npos);
+  config.insert(slam + 6, "  mode: localization\n  map_file: " + map_yaml +
+                              "\n  start_position: [0.3, -0.2]\n  start_yaw_deg: 8\n");
+  std::ofstream(dir.path() + "/localize.yaml") << config;
+  DaemonProcess::Options localizing = DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "20"});
+  localizing.config = dir.path() + "/localize.yaml";
+  DaemonProcess second(localizing);
+  ASSERT_EQ(second.waitExit(60s), std::optional<int>(0)) << second.stderrText();
+  const auto status = nlohmann::json::parse(slurp(second.outputs() + "/status.json"));
+  EXPECT_TRUE(status.at("slam").at("localization_only").get<bool>());
+  EXPECT_EQ(status.at("slam").at("localization"), "tracking");
+  EXPECT_EQ(status.at("map").at("updates"), 0) << "localisation never writes the map";
+  EXPECT_FALSE(status.at("slam").at("loop_closure").at("enabled").get<bool>());
+  EXPECT_LT(ateAgainstTruth(second.outputs()), 0.05) << "ATE against truth.json";
 }
 
 TEST(DaemonFunctional, ALaserThatGoesOffShowsStalledAndTheRestCarriesOn) {

@@ -5,7 +5,10 @@
 #include <regex>
 #include <sstream>
 
+#include <unistd.h>
+
 #include "usard/daemon/config.hpp"
+#include "usard/daemon/map_export.hpp"
 
 namespace usard::daemon {
 namespace {
@@ -220,6 +223,38 @@ TEST(Config, MissingFile) {
   auto r = loadConfigFile("/nonexistent/usard.yaml");
   ASSERT_FALSE(r.has_value());
   EXPECT_NE(r.error().at(0).format().find("cannot open"), std::string::npos);
+}
+
+TEST(Config, LocalizationNeedsAMapThatLoads) {
+  auto issues = issuesOf(editLine(simYaml(), "mode: mapping", "mode: localization"));
+  ASSERT_EQ(issues.size(), 1U);
+  EXPECT_EQ(issues[0].key, "slam.map_file");
+  EXPECT_NE(issues[0].message.find("needs the map_file"), std::string::npos);
+  issues = issuesOf(editLine(simYaml(), "mode: mapping", "mode: localization\n  map_file: /nonexistent/map.yaml"));
+  ASSERT_EQ(issues.size(), 1U);
+  EXPECT_EQ(issues[0].key, "slam.map_file");
+  EXPECT_NE(issues[0].message.find("/nonexistent/map.yaml"), std::string::npos);
+}
+
+TEST(Config, LocalizationLoadsTheSavedMapAndStartPose) {
+  const auto dir = std::filesystem::temp_directory_path() / ("usard-config-map-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  slam::LogOddsGrid grid(slam::LogOddsGridOptions{});
+  for (int x = -20; x <= 20; ++x) grid.setLogOdds({x, 10}, 4.0F);
+  for (int x = -20; x <= 20; ++x) grid.setLogOdds({x, 0}, -4.0F);
+  ASSERT_TRUE(writeMapServerPair(grid, (dir / "map").string()));
+  const std::string text = editLine(simYaml(), "mode: mapping",
+                                    "mode: localization\n  map_file: " + (dir / "map.yaml").string() +
+                                        "\n  start_position: [1.5, -2.0]\n  start_yaw_deg: 90");
+  auto c = loadConfigText(text, std::string(USARD_SOURCE_DIR) + "/config/test.yaml");
+  ASSERT_TRUE(c.has_value()) << (c ? "" : c.error()[0].message);
+  EXPECT_TRUE(c->slam.localization_only);
+  ASSERT_NE(c->slam.map, nullptr);
+  EXPECT_EQ(c->slam.map->knownCells(), 82U);
+  EXPECT_DOUBLE_EQ(c->slam.start_x_m, 1.5);
+  EXPECT_DOUBLE_EQ(c->slam.start_y_m, -2.0);
+  EXPECT_DOUBLE_EQ(c->slam.start_yaw_deg, 90.0);
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -180,7 +180,8 @@ FrontEndResult ScanMatchingFrontEnd::addScanOnFixedMap(std::span<const Eigen::Ve
       match = relocalizeAround(points_robot, guess);
       out.searched = true;
       ++searches_;
-      // A second relocalisation must agree with the first one's motion.
+      // A second relocalisation must agree with the first one moved by the
+      // predicted motion (the caller restarts its prediction at pose()).
       if (match.valid && good_in_row_ > 0 &&
           (std::hypot(match.pose.x - guess.x, match.pose.y - guess.y) > 0.3 ||
            std::fabs(normalizeAngle(match.pose.yaw - guess.yaw)) > 0.2)) {
@@ -218,6 +219,13 @@ std::vector<std::shared_ptr<const Submap>> ScanMatchingFrontEnd::takeFinishedSub
   std::vector<std::shared_ptr<const Submap>> out;
   out.swap(finished_);
   return out;
+}
+
+std::shared_ptr<const Submap> ScanMatchingFrontEnd::popFinishedSubmap() {
+  if (finished_.empty()) return nullptr;
+  std::shared_ptr<const Submap> oldest = std::move(finished_.front());
+  finished_.erase(finished_.begin());
+  return oldest;
 }
 
 std::size_t ScanMatchingFrontEnd::insertScan(std::span<const Eigen::Vector2d> points_robot, const Pose2D& pose,

@@ -2,6 +2,7 @@
 
 #include <ceres/ceres.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -67,6 +68,18 @@ Pose2D PoseGraph::localToGlobal(const Pose2D& local) const noexcept {
   if (it == submaps_.end()) return local;
   // global = G_s * (O_s^-1 * local)
   return compose(toPose(it->second.global), between(it->second.origin_local, local));
+}
+
+Pose2D PoseGraph::correctionAt(double time_s) const noexcept {
+  if (nodes_.empty()) return {};
+  const auto after =
+      std::lower_bound(nodes_.begin(), nodes_.end(), time_s, [](const Node& n, double t) { return n.time_s < t; });
+  auto nearest = after == nodes_.end() ? std::prev(after) : after;
+  if (after != nodes_.begin() && after != nodes_.end() && time_s - std::prev(after)->time_s < after->time_s - time_s) {
+    nearest = std::prev(after);
+  }
+  // correction = global * local^-1
+  return compose(toPose(nearest->global), between(nearest->local, Pose2D{}));
 }
 
 Pose2D PoseGraph::globalPose(int node) const noexcept {
@@ -143,6 +156,20 @@ void PoseGraph::addLoopClosure(int submap_id, int node, const Pose2D& node_in_su
   if (submaps_.count(submap_id) == 0 || node < 0 || node >= static_cast<int>(nodes_.size())) return;
   constraints_.push_back({submap_id, node, node_in_submap, true});
   ++stats_.loop_closures;
+}
+
+LogOddsGrid PoseGraph::buildMap(const LogOddsGridOptions& grid, const Pose2D& laser_in_robot) const {
+  LogOddsGrid map(grid);
+  std::vector<Eigen::Vector2d> world;
+  for (const Node& n : nodes_) {
+    const Pose2D pose = toPose(n.global);
+    const double c = std::cos(pose.yaw), s = std::sin(pose.yaw);
+    world.clear();
+    for (const auto& p : n.points) world.emplace_back(c * p.x() - s * p.y() + pose.x, s * p.x() + c * p.y() + pose.y);
+    const Pose2D laser = compose(pose, laser_in_robot);
+    map.applyScan({laser.x, laser.y}, world);
+  }
+  return map;
 }
 
 std::vector<PoseGraph::ConstraintView> PoseGraph::constraints() const {

@@ -158,20 +158,9 @@ OfflineSlamResult runOfflineSlam(const slam::CarmenLog& log, const OfflineSlamOp
     result.optimization_seconds.push_back(graph.statistics().last_optimization_s);
     result.pose_graph = graph.statistics();
     result.constraints = graph.constraints();
-    slam::LogOddsGrid map(options.front_end.grid);
-    std::vector<Eigen::Vector2d> world;
-    for (std::size_t i = 0; i < graph.nodeCount(); ++i) {
-      const Pose2D pose = graph.globalPose(static_cast<int>(i));
-      result.trajectory[i].pose = pose;
-      world.clear();
-      const double c = std::cos(pose.yaw), s = std::sin(pose.yaw);
-      for (const auto& p : graph.nodePoints(static_cast<int>(i))) {
-        world.emplace_back(c * p.x() - s * p.y() + pose.x, s * p.x() + c * p.y() + pose.y);
-      }
-      const Pose2D laser = slam::compose(pose, options.front_end.laser_in_robot);
-      map.applyScan({laser.x, laser.y}, world);
-    }
-    result.map = std::move(map);
+    for (std::size_t i = 0; i < graph.nodeCount(); ++i)
+      result.trajectory[i].pose = graph.globalPose(static_cast<int>(i));
+    result.map = graph.buildMap(options.front_end.grid, options.front_end.laser_in_robot);
   } else {
     result.map = front_end.map(0);
   }

@@ -8,6 +8,7 @@
 #include <tl/expected.hpp>
 
 #include "usard/core/diff_drive_odometry.hpp"
+#include "usard/core/slam/log_odds_grid.hpp"
 #include "usard/core/thermal_blobs.hpp"
 #include "usard/core/yaml_schema.hpp"
 #include "usard/hal/sensors.hpp"
@@ -74,6 +75,21 @@ struct SlamConfig {
   /// Below this match score (mean map probability at the endpoints) the
   /// match is not trusted: localisation is reported lost.
   double min_match_score{0.45};
+  /// "mapping" builds the map; "localization" tracks on a saved map and
+  /// never changes it, starting from start_pose.
+  bool localization_only{false};
+  std::string map_file;                          ///< localization: a map_server map.yaml (relative to the config file)
+  std::shared_ptr<const slam::LogOddsGrid> map;  ///< loaded from map_file
+  double start_x_m{0.0};
+  double start_y_m{0.0};
+  double start_yaw_deg{0.0};
+  /// Localisation: a scan fits the map when this fraction of its endpoints
+  /// lands on the map's walls; five misfits in a row are "lost".
+  double localization_min_fit{0.6};
+  /// Submaps and loop closure in their own thread (mapping only).
+  bool loop_closure{true};
+  int submap_scans{10};
+  int optimize_every_n_nodes{30};
 };
 
 struct DaemonConfig {

@@ -11,6 +11,7 @@
 #include "usard/core/slam/front_end.hpp"
 #include "usard/core/state/robot_state_ekf.hpp"
 #include "usard/daemon/config.hpp"
+#include "usard/daemon/loop_closure_worker.hpp"
 #include "usard/daemon/snapshot.hpp"
 #include "usard/daemon/trajectory_log.hpp"
 #include "usard/hal/clock.hpp"
@@ -35,8 +36,11 @@ inline constexpr const char* kFusionInputNames[] = {"wheel_encoders", "imu", "la
 /// and publishes immutable snapshots for everyone else.
 class Fusion {
  public:
+  /// `loop_closure` (may be null) is the loop-closure thread's worker that
+  /// scan nodes and finished submaps go to, and corrections come from.
   Fusion(const DaemonConfig& config, hal::Clock& clock, FusionInputs inputs, hal::Doorbell& doorbell,
-         SnapshotMailbox<FusionSnapshot>& snapshots, TrajectoryLog& trajectory);
+         SnapshotMailbox<FusionSnapshot>& snapshots, TrajectoryLog& trajectory,
+         LoopClosureWorker* loop_closure = nullptr);
 
   /// Thread body: runs until stopped. Real-time: no allocation, no I/O.
   void run(const std::stop_token& stop) noexcept;
@@ -74,11 +78,16 @@ class Fusion {
   TimePoint next_trajectory_{};
 
   void initialiseFilter(TimePoint t) noexcept;
+  void handOverToLoopClosure(const slam::FrontEndResult& r, double time_s) noexcept;
+  void applyLocalization(const slam::FrontEndResult& r, double time_s) noexcept;
 
   DiffDriveOdometry odometry_;
   SlamConfig slam_config_;
   std::unique_ptr<slam::ScanMatchingFrontEnd> front_end_;
   std::unique_ptr<state::RobotStateEkf> ekf_;
+  LoopClosureWorker* loop_closure_{nullptr};
+  Pose2D correction_{};  ///< global = correction_ * front-end (EKF) frame
+  Pose2D start_pose_{};
   std::vector<Eigen::Vector2d> scan_points_;
   bool filter_started_{false};
   std::optional<Pose2D> last_wheel_pose_;

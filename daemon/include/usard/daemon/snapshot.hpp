@@ -55,8 +55,14 @@ struct FusionSnapshot {
   std::array<HazmatSummary, kMaxHazmats> hazmats{};
 
   /// SLAM: the last scan match and the map.
-  enum class Localization : std::uint8_t { kOff, kInitializing, kTracking, kLost };
+  enum class Localization : std::uint8_t { kOff, kInitializing, kTracking, kRelocalizing, kLost };
   Localization localization{Localization::kOff};
+  bool localization_only{false};  ///< on a saved map, which never changes
+  /// Loop closure: the correction from the front end's frame to the
+  /// optimised map frame that the published pose includes.
+  Pose2D loop_correction{};
+  std::uint64_t loop_corrections{0};
+  std::uint64_t loop_nodes_dropped{0};
   double match_score{0.0};
   std::uint64_t map_updates{0};
   std::uint64_t match_searches{0};

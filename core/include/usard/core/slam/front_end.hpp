@@ -140,7 +140,9 @@ class ScanMatchingFrontEnd {
   void setPose(const Pose2D& pose) noexcept { pose_ = pose; }
 
   /// Localisation only: matches against `map` from now on and never changes
-  /// it. The next scan relocalises around `start` (a wide search).
+  /// it. The next scan relocalises around `start` (a wide search). While
+  /// relocalising, a caller with its own filter restarts it at pose() after
+  /// every matched scan, so that the next prediction starts from there.
   void useFixedMap(const LogOddsGrid& map, const Pose2D& start);
   /// Searches around `start` on the next scans until the pose is found.
   void relocalize(const Pose2D& start);
@@ -153,6 +155,9 @@ class ScanMatchingFrontEnd {
   [[nodiscard]] std::size_t memoryBytes() const noexcept;
   /// Submaps finished since the last call, oldest first.
   [[nodiscard]] std::vector<std::shared_ptr<const Submap>> takeFinishedSubmaps();
+  /// The oldest finished submap not taken yet, or null; keeps the queue's
+  /// storage (the fusion thread's way).
+  [[nodiscard]] std::shared_ptr<const Submap> popFinishedSubmap();
   [[nodiscard]] const FrontEndOptions& options() const noexcept { return options_; }
   /// Scans that needed the correlative search.
   [[nodiscard]] std::size_t searches() const noexcept { return searches_; }

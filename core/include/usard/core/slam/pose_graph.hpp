@@ -90,9 +90,15 @@ class PoseGraph {
   [[nodiscard]] Pose2D globalPose(int node) const noexcept;
   [[nodiscard]] double nodeTime(int node) const noexcept;
   [[nodiscard]] std::span<const Eigen::Vector2d> nodePoints(int node) const noexcept;
+  /// The correction (global = correction * local) of the node nearest in
+  /// time to `time_s`: what re-anchors an observation made then. Identity
+  /// with no nodes.
+  [[nodiscard]] Pose2D correctionAt(double time_s) const noexcept;
   /// The current local-to-global correction applied to a front-end pose.
   [[nodiscard]] Pose2D localToGlobal(const Pose2D& local) const noexcept;
   [[nodiscard]] const PoseGraphStatistics& statistics() const noexcept { return stats_; }
+  /// A map from every node's scan at its optimised pose.
+  [[nodiscard]] LogOddsGrid buildMap(const LogOddsGridOptions& grid, const Pose2D& laser_in_robot) const;
 
   /// A constraint as the graph holds it: the node's pose relative to the
   /// node that started the submap.

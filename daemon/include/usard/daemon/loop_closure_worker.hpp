@@ -1,0 +1,113 @@
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <stop_token>
+#include <utility>
+
+#include "usard/core/pose.hpp"
+#include "usard/core/slam/front_end.hpp"
+#include "usard/core/slam/pose_graph.hpp"
+#include "usard/core/spsc_ring.hpp"
+#include "usard/daemon/snapshot.hpp"
+#include "usard/hal/doorbell.hpp"
+#include "usard/hal/messages.hpp"
+
+namespace usard::daemon {
+
+/// One scan for the pose graph, fixed-size so that the fusion thread hands
+/// it over without allocating.
+struct LoopClosureNode {
+  double time_s{0.0};
+  Pose2D local_pose;
+  std::array<std::pair<int, Pose2D>, 2> into{};
+  std::uint32_t into_count{0};
+  std::uint32_t point_count{0};
+  std::array<float, hal::LaserScan::kMaxBeams> x{};
+  std::array<float, hal::LaserScan::kMaxBeams> y{};
+};
+
+/// What the loop-closure thread hands back to the fusion thread: the
+/// transform from the front end's drifting frame to the optimised map frame
+/// (global = correction * local).
+struct LoopClosureCorrection {
+  Pose2D correction;
+  std::uint64_t optimization{0};
+};
+
+/// For the status report.
+struct LoopClosureReport {
+  slam::PoseGraphStatistics graph{};
+  Pose2D correction;
+  std::uint64_t nodes_received{0};
+  bool busy{false};
+};
+
+/// Cartographer's global SLAM in its own thread: the fusion thread pushes
+/// finished submaps and scan nodes; this thread searches loop closures,
+/// optimises every few nodes, and publishes the correction. It may allocate
+/// and take its time; the fusion thread never waits for it.
+///
+/// Overflow policy: both queues reject the newest item when full and count
+/// it (reported as queue overflows). A dropped node only loses its
+/// constraints; a dropped submap is never searched for closures.
+class LoopClosureWorker {
+ public:
+  struct Options {
+    slam::PoseGraphOptions graph{};
+    int optimize_every_n_nodes{30};
+    std::size_t node_queue_capacity{32};
+    std::size_t submap_queue_capacity{8};
+  };
+  explicit LoopClosureWorker(const Options& options);
+
+  // Fusion thread (producer), real-time: never blocks or allocates.
+  bool pushNode(const LoopClosureNode& node) noexcept;
+  bool pushSubmap(std::shared_ptr<const slam::Submap> submap) noexcept;
+  /// The newest correction since the last call, if any.
+  [[nodiscard]] std::optional<LoopClosureCorrection> takeCorrection() noexcept;
+  /// Where the fusion thread builds the next node in place.
+  [[nodiscard]] LoopClosureNode& scratchNode() noexcept { return scratch_; }
+
+  /// Thread body: runs until stopped, then drains what is queued and
+  /// optimises once more.
+  void run(const std::stop_token& stop) noexcept;
+
+  /// Any thread.
+  [[nodiscard]] LoopClosureReport report() const;
+  [[nodiscard]] RingStats nodeQueueStats() const noexcept { return nodes_.stats(); }
+  [[nodiscard]] RingStats submapQueueStats() const noexcept { return submaps_.stats(); }
+
+  /// Only once the thread has stopped: the map rebuilt from every node at
+  /// its optimised pose, and the optimised poses with their times.
+  [[nodiscard]] slam::LogOddsGrid rebuildMap(const slam::LogOddsGridOptions& grid, const Pose2D& laser_in_robot) const;
+  [[nodiscard]] std::size_t nodeCount() const noexcept { return graph_.nodeCount(); }
+  [[nodiscard]] Pose2D optimizedPose(int node) const noexcept { return graph_.globalPose(node); }
+  /// The correction for an observation made at `time_s` (world-model
+  /// objects are re-anchored with it): that of the node nearest in time.
+  [[nodiscard]] Pose2D correctionAt(double time_s) const noexcept;
+
+  void wake() noexcept { bell_.ring(); }
+
+ private:
+  bool drainOnce();
+  void optimizeAndPublish();
+
+  Options options_;
+  SpscFifo<LoopClosureNode> nodes_;
+  SpscFifo<std::shared_ptr<const slam::Submap>> submaps_;
+  SpscLatestRing<LoopClosureCorrection> corrections_;
+  hal::Doorbell bell_;
+  LoopClosureNode scratch_{};
+  slam::PoseGraph graph_;
+  std::uint64_t nodes_received_{0};
+  std::uint64_t optimizations_{0};
+  int nodes_since_optimization_{0};
+  std::vector<Eigen::Vector2d> points_;
+  SnapshotMailbox<LoopClosureReport> report_;
+};
+
+}  // namespace usard::daemon

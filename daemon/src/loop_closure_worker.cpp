@@ -1,0 +1,105 @@
+#include "usard/daemon/loop_closure_worker.hpp"
+
+#include <chrono>
+#include <cmath>
+
+namespace usard::daemon {
+namespace {
+constexpr auto kIdleWait = std::chrono::milliseconds(50);
+}  // namespace
+
+LoopClosureWorker::LoopClosureWorker(const Options& options)
+    : options_(options),
+      nodes_(options.node_queue_capacity),
+      submaps_(options.submap_queue_capacity),
+      corrections_(2),
+      graph_(options.graph) {
+  points_.reserve(hal::LaserScan::kMaxBeams);
+}
+
+bool LoopClosureWorker::pushNode(const LoopClosureNode& node) noexcept {
+  const bool pushed = nodes_.tryPush(node);
+  bell_.ring();
+  return pushed;
+}
+
+bool LoopClosureWorker::pushSubmap(std::shared_ptr<const slam::Submap> submap) noexcept {
+  const bool pushed = submaps_.tryPush(std::move(submap));
+  bell_.ring();
+  return pushed;
+}
+
+std::optional<LoopClosureCorrection> LoopClosureWorker::takeCorrection() noexcept {
+  std::optional<LoopClosureCorrection> newest;
+  LoopClosureCorrection c;
+  while (corrections_.tryPop(c)) newest = c;
+  return newest;
+}
+
+bool LoopClosureWorker::drainOnce() {
+  bool any = false;
+  // Submaps first: a node may be searched in a submap finished just before it.
+  while (std::shared_ptr<const slam::Submap>* s = submaps_.front()) {
+    graph_.addFinishedSubmap(std::move(*s));
+    submaps_.pop();
+    any = true;
+  }
+  if (LoopClosureNode* n = nodes_.front()) {
+    points_.clear();
+    for (std::uint32_t i = 0; i < n->point_count; ++i) points_.emplace_back(n->x[i], n->y[i]);
+    (void)graph_.addNode(n->time_s, n->local_pose, points_, {n->into.data(), n->into_count});
+    nodes_.pop();
+    ++nodes_received_;
+    ++nodes_since_optimization_;
+    any = true;
+  }
+  return any;
+}
+
+void LoopClosureWorker::optimizeAndPublish() {
+  graph_.optimize();
+  nodes_since_optimization_ = 0;
+  ++optimizations_;
+  const LoopClosureCorrection c{graph_.localToGlobal(Pose2D{}), optimizations_};
+  (void)corrections_.push(c);
+  LoopClosureReport r;
+  r.graph = graph_.statistics();
+  r.correction = c.correction;
+  r.nodes_received = nodes_received_;
+  (void)report_.tryPublish(r);
+}
+
+void LoopClosureWorker::run(const std::stop_token& stop) noexcept {
+  // Not a real-time thread: the pose graph allocates and Ceres may take
+  // tens of milliseconds. Nothing here throws on input.
+  while (!stop.stop_requested()) {
+    const std::uint32_t ticket = bell_.ticket();
+    if (drainOnce()) {
+      if (options_.optimize_every_n_nodes > 0 && nodes_since_optimization_ >= options_.optimize_every_n_nodes) {
+        optimizeAndPublish();
+      }
+      continue;
+    }
+    bell_.waitFor(ticket, kIdleWait);
+  }
+  while (drainOnce()) {
+  }
+  if (graph_.nodeCount() > 0) optimizeAndPublish();
+}
+
+LoopClosureReport LoopClosureWorker::report() const {
+  LoopClosureReport r;
+  report_.read(r);
+  return r;
+}
+
+Pose2D LoopClosureWorker::correctionAt(double time_s) const noexcept {
+  return graph_.correctionAt(time_s);
+}
+
+slam::LogOddsGrid LoopClosureWorker::rebuildMap(const slam::LogOddsGridOptions& grid,
+                                                const Pose2D& laser_in_robot) const {
+  return graph_.buildMap(grid, laser_in_robot);
+}
+
+}  // namespace usard::daemon
