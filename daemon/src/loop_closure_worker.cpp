@@ -1,5 +1,9 @@
 #include "usard/daemon/loop_closure_worker.hpp"
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <chrono>
 #include <cmath>
 
@@ -71,7 +75,10 @@ void LoopClosureWorker::optimizeAndPublish() {
 
 void LoopClosureWorker::run(const std::stop_token& stop) noexcept {
   // Not a real-time thread: the pose graph allocates and Ceres may take
-  // tens of milliseconds. Nothing here throws on input.
+  // tens of milliseconds. Nothing here throws on input. It yields the CPU
+  // to the sensor and fusion threads (nice +10 for this thread only; Linux
+  // threads have their own nice value).
+  (void)setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), 10);
   while (!stop.stop_requested()) {
     const std::uint32_t ticket = bell_.ticket();
     if (drainOnce()) {

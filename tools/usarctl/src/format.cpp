@@ -59,9 +59,21 @@ std::string formatStatus(const nlohmann::json& s, bool color) {
   const auto slam = s.value("slam", nlohmann::json::object());
   if (slam.value("enabled", false)) {
     const std::string loc = str(slam, "localization");
-    out << fmt::format("{:>12} {}{}{}, last match score {:.2f}, {} searches\n",
+    out << fmt::format("{:>12} {}{}{}{}, last match score {:.2f}, {} searches\n",
                        "SLAM:", loc == "tracking" ? green : (loc == "lost" ? red : yellow), loc, reset,
-                       num(slam, "match_score"), count(slam, "searches"));
+                       slam.value("localization_only", false) ? " on a saved map" : "", num(slam, "match_score"),
+                       count(slam, "searches"));
+    const auto loop = slam.value("loop_closure", nlohmann::json::object());
+    if (loop.value("enabled", false)) {
+      const auto c = loop.value("correction", nlohmann::json::object());
+      const auto q = loop.value("queue", nlohmann::json::object());
+      out << fmt::format(
+          "{:>12} {} closures ({} set aside, {} ambiguous) over {} submaps, correction ({:.3f} m, {:.3f} m, {:.4f} "
+          "rad), last optimisation {:.1f} ms, {} nodes dropped\n",
+          "Loops:", count(loop, "loop_closures"), count(loop, "rejected_closures"), count(loop, "ambiguous_closures"),
+          count(loop, "submaps"), num(c, "x_m"), num(c, "y_m"), num(c, "yaw_rad"), num(loop, "last_optimization_ms"),
+          count(q, "nodes_dropped"));
+    }
   }
   out << fmt::format("{:>12} {} victims, {} hazmats\n", "World:", count(s, "victims"), count(s, "hazmats"));
   out << fmt::format("{:>12} {:.0f}%\n", "CPU:", 100.0 * num(s, "cpu_load"));
