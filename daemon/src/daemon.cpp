@@ -425,6 +425,15 @@ nlohmann::json Daemon::statusJson() const {
   FusionSnapshot s;
   p.snapshots.read(s);
   const TimePoint now = p.clock->now();
+  // With loop closure the front end holds only its latest submaps; the
+  // map is the finished submaps at their optimised poses.
+  double map_width = s.map_width_m;
+  double map_height = s.map_height_m;
+  if (p.loop_closure) {
+    const auto e = p.loop_closure->report().extent;
+    map_width = e.max_x > e.min_x ? std::max(map_width, e.max_x - e.min_x) : map_width;
+    map_height = e.max_y > e.min_y ? std::max(map_height, e.max_y - e.min_y) : map_height;
+  }
   nlohmann::json devices = nlohmann::json::object();
   std::uint64_t total_overflows = 0;
   for (const auto& d : p.devices) {
@@ -485,8 +494,9 @@ nlohmann::json Daemon::statusJson() const {
       {"map",
        {{"built", s.map_updates > 0},
         {"resolution_m", p.config.slam.enabled ? nlohmann::json(p.config.slam.resolution_m) : nlohmann::json(nullptr)},
-        {"width_m", s.map_width_m},
-        {"height_m", s.map_height_m},
+        {"width_m", map_width},
+        {"height_m", map_height},
+        {"extent", p.loop_closure ? "finished submaps at their optimised poses" : "the front end's map"},
         {"updates", s.map_updates}}},
       {"slam",
        {{"enabled", p.config.slam.enabled},

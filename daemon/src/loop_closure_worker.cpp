@@ -68,6 +68,7 @@ void LoopClosureWorker::optimizeAndPublish() {
   (void)corrections_.push(c);
   LoopClosureReport r;
   r.graph = graph_.statistics();
+  r.extent = graph_.extent();
   r.correction = c.correction;
   r.nodes_received = nodes_received_;
   (void)report_.tryPublish(r);

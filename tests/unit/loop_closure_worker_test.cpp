@@ -91,6 +91,10 @@ TEST(LoopClosureWorker, HandsBackTheCorrectionThatRemovesADrift) {
   thread.join();
   const LoopClosureReport report = worker.report();
   EXPECT_GT(report.graph.loop_closures, 10U);
+  // The room is 13.5 m x 8 m: the finished submaps cover it.
+  EXPECT_GT(report.extent.max_x - report.extent.min_x, 13.0);
+  EXPECT_GT(report.extent.max_y - report.extent.min_y, 7.5);
+  EXPECT_LT(report.extent.max_x - report.extent.min_x, 20.0);
   // The correction maps the drifted frame back: global = correction * local.
   const Pose2D c = report.correction;
   const Pose2D undone = slam::compose(c, slam::compose(drift, truth.back()));

@@ -115,6 +115,19 @@ int PoseGraph::addNode(double time_s, const Pose2D& local_pose, std::span<const 
 void PoseGraph::addFinishedSubmap(std::shared_ptr<const Submap> submap) {
   SubmapState& state = submapState(submap->id, submap->origin);
   state.matcher = std::make_unique<BranchAndBoundMatcher>(submap->map.level(0), options_.search);
+  // The observed part of the grid (its storage has a growth margin).
+  const LogOddsGrid& g = submap->map.level(0);
+  const CellBox b = g.bounds();
+  bool any = false;
+  for (int y = b.min.y; y <= b.max.y && !g.empty(); ++y) {
+    for (int x = b.min.x; x <= b.max.x; ++x) {
+      if (!g.isKnown({x, y})) continue;
+      if (!any) state.known = {{x, y}, {x, y}};
+      any = true;
+      state.known.min = {std::min(state.known.min.x, x), std::min(state.known.min.y, y)};
+      state.known.max = {std::max(state.known.max.x, x), std::max(state.known.max.y, y)};
+    }
+  }
   state.finished = std::move(submap);
 }
 
@@ -156,6 +169,34 @@ void PoseGraph::addLoopClosure(int submap_id, int node, const Pose2D& node_in_su
   if (submaps_.count(submap_id) == 0 || node < 0 || node >= static_cast<int>(nodes_.size())) return;
   constraints_.push_back({submap_id, node, node_in_submap, true});
   ++stats_.loop_closures;
+}
+
+PoseGraph::Extent PoseGraph::extent() const noexcept {
+  Extent e;
+  bool any = false;
+  for (const auto& [id, state] : submaps_) {
+    if (!state.finished || state.known.width() <= 0) continue;
+    const LogOddsGrid& g = state.finished->map.level(0);
+    const CellBox b = state.known;
+    // global = G_s * O_s^-1 * local
+    const Pose2D to_global = compose(toPose(state.global), between(state.origin_local, Pose2D{}));
+    const double r = g.resolution();
+    for (const auto& [cx, cy] : {std::pair{b.min.x, b.min.y}, std::pair{b.max.x, b.min.y}, std::pair{b.min.x, b.max.y},
+                                 std::pair{b.max.x, b.max.y}}) {
+      const Pose2D corner = compose(to_global, {cx * r, cy * r, 0.0});
+      if (!any) {
+        e.min_x = e.max_x = corner.x;
+        e.min_y = e.max_y = corner.y;
+        any = true;
+      }
+      e.min_x = std::min(e.min_x, corner.x);
+      e.max_x = std::max(e.max_x, corner.x);
+      e.min_y = std::min(e.min_y, corner.y);
+      e.max_y = std::max(e.max_y, corner.y);
+    }
+    e.known_m2 += static_cast<double>(g.knownCells()) * r * r;
+  }
+  return e;
 }
 
 LogOddsGrid PoseGraph::buildMap(const LogOddsGridOptions& grid, const Pose2D& laser_in_robot) const {

@@ -41,6 +41,7 @@ struct LoopClosureCorrection {
 /// For the status report.
 struct LoopClosureReport {
   slam::PoseGraphStatistics graph{};
+  slam::PoseGraph::Extent extent{};
   Pose2D correction;
   std::uint64_t nodes_received{0};
   bool busy{false};

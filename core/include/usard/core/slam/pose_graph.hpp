@@ -97,6 +97,14 @@ class PoseGraph {
   /// The current local-to-global correction applied to a front-end pose.
   [[nodiscard]] Pose2D localToGlobal(const Pose2D& local) const noexcept;
   [[nodiscard]] const PoseGraphStatistics& statistics() const noexcept { return stats_; }
+  /// The optimised map's extent: the finished submaps' grids placed at
+  /// their optimised poses (axis-aligned bounds, metres). Empty (min > max)
+  /// before the first submap is finished.
+  struct Extent {
+    double min_x{0.0}, min_y{0.0}, max_x{-1.0}, max_y{-1.0};
+    double known_m2{0.0};  ///< known cells summed over submaps (they overlap)
+  };
+  [[nodiscard]] Extent extent() const noexcept;
   /// A map from every node's scan at its optimised pose.
   [[nodiscard]] LogOddsGrid buildMap(const LogOddsGridOptions& grid, const Pose2D& laser_in_robot) const;
 
@@ -125,6 +133,7 @@ class PoseGraph {
     std::array<double, 3> global;
     std::shared_ptr<const Submap> finished;
     std::unique_ptr<BranchAndBoundMatcher> matcher;
+    CellBox known{{0, 0}, {-1, -1}};  ///< the finished grid's observed cells
   };
   struct Constraint {
     int submap;
