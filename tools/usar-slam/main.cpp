@@ -36,6 +36,10 @@ int main(int argc, char** argv) {
   app.add_option(
       "--constraints", constraints_path,
       "with --loop-closure: write the pose graph's constraints (submap's first scan, scan, loop, x, y, yaw, active)");
+  std::string scans_path;
+  app.add_option(
+      "--scans", scans_path,
+      "write one line per scan: index, front-end x y yaw, score, iterations, matched, searched, map updated");
   std::string map_yaml;
   std::vector<double> start{0.0, 0.0, 0.0};
   app.add_option("--map", map_yaml,
@@ -86,6 +90,16 @@ int main(int argc, char** argv) {
     for (const auto& k : result.constraints) {
       c << fmt::format("{} {} {} {:.4f} {:.4f} {:.5f} {}\n", k.submap_first_node, k.node, k.loop ? 1 : 0, k.relative.x,
                        k.relative.y, k.relative.yaw, k.active ? 1 : 0);
+    }
+  }
+  if (!scans_path.empty()) {
+    std::ofstream f(scans_path);
+    f << "# scan x_m y_m yaw_rad score iterations matched searched map_updated (front end, before loop closure)\n";
+    for (std::size_t i = 0; i < result.scans.size(); ++i) {
+      const auto& r = result.scans[i];
+      const auto& p = result.front_end_trajectory[i].pose;
+      f << fmt::format("{} {:.4f} {:.4f} {:.5f} {:.4f} {} {} {} {}\n", i, p.x, p.y, p.yaw, r.score, r.iterations,
+                       r.matched ? 1 : 0, r.searched ? 1 : 0, r.map_updated ? 1 : 0);
     }
   }
   const nlohmann::json timing = usard::tools::timingSummary(result, front_end);

@@ -138,6 +138,8 @@ OfflineSlamResult runOfflineSlam(const slam::CarmenLog& log, const OfflineSlamOp
       }
     }
     result.trajectory.push_back({scan.time_s, r.pose.pose});
+    result.front_end_trajectory.push_back({scan.time_s, r.pose.pose});
+    result.scans.push_back({r.score, r.iterations, r.matched, r.searched, r.map_updated});
     if (state == slam::LocalizationState::kLost && previous_state != slam::LocalizationState::kLost) {
       ++lost_transitions;
     }

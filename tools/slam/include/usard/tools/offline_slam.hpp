@@ -38,8 +38,19 @@ struct OfflineSlamOptions {
   int optimize_every_n_nodes{30};
 };
 
+/// What the front end did with one scan (usar-slam --scans).
+struct ScanRecord {
+  double score{0.0};
+  int iterations{0};
+  bool matched{false};
+  bool searched{false};
+  bool map_updated{false};
+};
+
 struct OfflineSlamResult {
-  std::vector<TimedPose> trajectory;  ///< one pose per front-laser scan
+  std::vector<TimedPose> trajectory;            ///< one pose per front-laser scan
+  std::vector<TimedPose> front_end_trajectory;  ///< before loop closure
+  std::vector<ScanRecord> scans;
   std::vector<double> front_end_seconds;
   std::size_t searches{0};
   std::size_t map_updates{0};
