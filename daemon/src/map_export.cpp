@@ -63,6 +63,9 @@ Status writeMapServerPair(const LogOddsGrid& grid, const std::string& stem) {
 }
 
 Expected<LogOddsGrid> readMapServerPair(const std::string& yaml_path) {
+  if (std::error_code ec; !std::filesystem::is_regular_file(yaml_path, ec)) {
+    return fail(Error::unavailable(fmt::format("{}: no such map file", yaml_path)));
+  }
   YAML::Node doc;
   try {
     doc = YAML::LoadFile(yaml_path);

@@ -18,6 +18,28 @@ head -c 2 "$out/run/map.pgm" | grep -q P5 || { echo "map.pgm is not a PGM"; exit
 grep -q 'ATE       RMSE 0.0000 m' "$out/self" || { cat "$out/self"; exit 1; }
 grep -q 'RPE K=1 .* 2 pairs  translation 0.0000' "$out/self" || { cat "$out/self"; exit 1; }
 
+# Localisation only on the map just saved: the map is not changed and the
+# timing summary says where the scans were.
+"$slam" --carmen "$data/carmen/raw-snippet.clf" --out "$out/loc" --map "$out/run/map.yaml" >"$out/loclog" 2>&1 ||
+  { cat "$out/loclog"; exit 1; }
+grep -q 'localisation: .* scans tracking' "$out/loclog" || { cat "$out/loclog"; exit 1; }
+grep -q '"fixed_map": true' "$out/loc/timing.json" || { cat "$out/loc/timing.json"; exit 1; }
+# The same occupied (0) and free (254) pixels; the unknown margin may differ.
+count() { LC_ALL=C tr -cd "$1" <"$2" | wc -c; }
+for v in '\000' '\376'; do
+  [[ $(count "$v" "$out/run/map.pgm") == $(count "$v" "$out/loc/map.pgm") ]] ||
+    { echo "localisation changed the map"; exit 1; }
+done
+[[ $(count '\000' "$out/run/map.pgm") -gt 100 ]] || { echo "the map has no walls"; exit 1; }
+# A map that is not there: exit 66; a corrupt one: exit 65.
+rc=0
+"$slam" --carmen "$data/carmen/raw-snippet.clf" --out "$out/loc2" --map "$out/nomap.yaml" 2>/dev/null || rc=$?
+[[ $rc == 66 ]] || { echo "missing map: exit $rc"; exit 1; }
+printf 'image: map.pgm\nresolution: banana\n' >"$out/run/bad.yaml"
+rc=0
+"$slam" --carmen "$data/carmen/raw-snippet.clf" --out "$out/loc3" --map "$out/run/bad.yaml" 2>"$out/maperr" || rc=$?
+[[ $rc == 65 ]] || { echo "corrupt map: exit $rc"; cat "$out/maperr"; exit 1; }
+
 # A malformed line: exit 65 and the line number; a missing file: exit 66.
 printf 'ODOM 1 2 3 0 0 0 1 h 1\nFLASER 3 1 2\nODOM 1 2 3 0 0 0 2 h 2\n' >"$out/bad.log"
 rc=0

@@ -246,7 +246,12 @@ void PoseGraph::solve() {
     const double syaw = c.loop ? options_.loop_sigma_yaw_rad : options_.intra_sigma_yaw_rad;
     auto* cost =
         new ceres::AutoDiffCostFunction<RelativePoseCost, 3, 3, 3>(new RelativePoseCost(c.relative, sxy, syaw));
-    ceres::LossFunction* loss = c.loop ? new ceres::HuberLoss(options_.loop_huber_sigmas) : nullptr;
+    ceres::LossFunction* loss = nullptr;
+    if (c.loop) {
+      loss = new ceres::HuberLoss(options_.loop_huber_sigmas);
+    } else if (options_.intra_huber_sigmas > 0.0) {
+      loss = new ceres::HuberLoss(options_.intra_huber_sigmas);
+    }
     problem.AddResidualBlock(cost, loss, submaps_.at(c.submap).global.data(),
                              nodes_[static_cast<std::size_t>(c.node)].global.data());
   }

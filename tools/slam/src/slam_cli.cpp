@@ -36,6 +36,8 @@ void addSlamOptions(CLI::App& app, SlamCliOptions& o) {
       ->check(CLI::Range(0.0, 1.0));
   app.add_option("--loop-huber", g.loop_huber_sigmas, "Huber scale of loop closures [sigma]")
       ->check(CLI::Range(0.01, 1e6));
+  app.add_option("--intra-huber", g.intra_huber_sigmas, "Huber scale of node-in-submap constraints [sigma] (0: none)")
+      ->check(CLI::Range(0.0, 1e6));
   app.add_option("--loop-sigma-xy", g.loop_sigma_xy_m, "loop-closure sigma [m]")->check(CLI::Range(1e-4, 10.0));
   app.add_option("--loop-sigma-yaw", g.loop_sigma_yaw_rad, "loop-closure sigma [rad]")->check(CLI::Range(1e-5, 1.0));
   app.add_option("--intra-sigma-xy", g.intra_sigma_xy_m, "node-in-submap sigma [m]")->check(CLI::Range(1e-4, 10.0));

@@ -16,13 +16,18 @@ namespace usard::slam {
 
 struct PoseGraphOptions {
   /// Node-in-submap constraints from the front end.
-  double intra_sigma_xy_m{0.02};
-  double intra_sigma_yaw_rad{0.004};
+  /// As loose as the loop closures: the front end's drift within a submap
+  /// (p50 6 cm, 0.5 degrees on the Intel log) is what loop closure corrects.
+  double intra_sigma_xy_m{0.05};
+  double intra_sigma_yaw_rad{0.01};
   /// Loop-closure constraints, with a Huber loss (in sigmas) so that a wrong
   /// closure that slips through bends the graph less.
   double loop_sigma_xy_m{0.05};
   double loop_sigma_yaw_rad{0.01};
   double loop_huber_sigmas{2.0};
+  /// A Huber loss on the node-in-submap constraints too (0: none): where the
+  /// front end mismatched a scan, consistent loop closures can outvote it.
+  double intra_huber_sigmas{0.0};
   /// Finished submaps whose origin is within this of a node are searched.
   double max_constraint_distance_m{10.0};
   /// Every n-th node is matched against the finished submaps.

@@ -23,7 +23,7 @@ struct SlamCliOptions {
   bool no_odometry{false};
   bool no_search{false};
   bool loop_closure{false};
-  int submap_scans{30};
+  int submap_scans{10};
   slam::PoseGraphOptions pose_graph{};
 };
 
