@@ -88,8 +88,10 @@ int main(int argc, char** argv) {
     std::ofstream c(constraints_path);
     c << "# first_scan_of_submap scan is_loop_closure x_m y_m yaw_rad active\n";
     for (const auto& k : result.constraints) {
-      c << fmt::format("{} {} {} {:.4f} {:.4f} {:.5f} {}\n", k.submap_first_node, k.node, k.loop ? 1 : 0, k.relative.x,
-                       k.relative.y, k.relative.yaw, k.active ? 1 : 0);
+      c << fmt::format("{} {} {} {:.4f} {:.4f} {:.5f} {}\n",
+                       result.node_scans[static_cast<std::size_t>(k.submap_first_node)],
+                       result.node_scans[static_cast<std::size_t>(k.node)], k.loop ? 1 : 0, k.relative.x, k.relative.y,
+                       k.relative.yaw, k.active ? 1 : 0);
     }
   }
   if (!scans_path.empty()) {

@@ -135,12 +135,29 @@ void PoseGraph::searchLoopClosures(int index) {
   const Node& node = nodes_[static_cast<std::size_t>(index)];
   const Pose2D global = toPose(node.global);
   const auto start = std::chrono::steady_clock::now();
+  // Candidates: finished submaps within reach that are not the node's own
+  // nor its recent neighbours (those share nodes with it already), nearest
+  // first, at most max_submaps_per_node of them.
+  const int newest_own = node.submaps.empty() ? -1 : *std::max_element(node.submaps.begin(), node.submaps.end());
+  candidates_.clear();
   for (auto& [id, state] : submaps_) {
-    if (!state.finished) continue;
+    if (!state.finished || id >= newest_own - options_.skip_recent_submaps) continue;
     if (std::find(node.submaps.begin(), node.submaps.end(), id) != node.submaps.end()) continue;
+    const Pose2D relative = between(toPose(state.global), global);
+    const double distance = std::hypot(relative.x, relative.y);
+    if (distance > options_.max_constraint_distance_m) continue;
+    candidates_.push_back({distance, id});
+  }
+  std::sort(candidates_.begin(), candidates_.end());
+  if (options_.max_submaps_per_node > 0 &&
+      candidates_.size() > static_cast<std::size_t>(options_.max_submaps_per_node)) {
+    candidates_.resize(static_cast<std::size_t>(options_.max_submaps_per_node));
+  }
+  for (const auto& candidate : candidates_) {
+    const int id = candidate.second;
+    SubmapState& state = submaps_.at(id);
     // The node's pose in the submap's grid (the front end's local frame).
     const Pose2D relative = between(toPose(state.global), global);
-    if (std::hypot(relative.x, relative.y) > options_.max_constraint_distance_m) continue;
     const Pose2D guess = compose(state.origin_local, relative);
     ++stats_.loop_searches;
     const auto found = state.matcher->match(node.points, guess);

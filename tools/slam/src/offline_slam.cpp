@@ -123,7 +123,10 @@ OfflineSlamResult runOfflineSlam(const slam::CarmenLog& log, const OfflineSlamOp
     const slam::FrontEndResult r = front_end.addScan(points, prediction);
     result.front_end_seconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
     const slam::LocalizationState state = front_end.localizationState();
-    if (loop_closure) {
+    // As in the daemon: the scans that went into the map are the graph's
+    // nodes; the others follow the correction of the node nearest in time.
+    if (loop_closure && (r.inserted_count > 0 || graph.nodeCount() == 0)) {
+      result.node_scans.push_back(result.trajectory.size());
       for (auto& submap : front_end.takeFinishedSubmaps()) graph.addFinishedSubmap(std::move(submap));
       into.assign(r.inserted_into.begin(), r.inserted_into.begin() + static_cast<std::ptrdiff_t>(r.inserted_count));
       if (r.matched_against.first >= 0 &&
@@ -160,8 +163,7 @@ OfflineSlamResult runOfflineSlam(const slam::CarmenLog& log, const OfflineSlamOp
     result.optimization_seconds.push_back(graph.statistics().last_optimization_s);
     result.pose_graph = graph.statistics();
     result.constraints = graph.constraints();
-    for (std::size_t i = 0; i < graph.nodeCount(); ++i)
-      result.trajectory[i].pose = graph.globalPose(static_cast<int>(i));
+    for (auto& p : result.trajectory) p.pose = slam::compose(graph.correctionAt(p.time_s), p.pose);
     result.map = graph.buildMap(options.front_end.grid, options.front_end.laser_in_robot);
   } else {
     result.map = front_end.map(0);

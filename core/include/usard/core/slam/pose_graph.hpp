@@ -30,6 +30,11 @@ struct PoseGraphOptions {
   double intra_huber_sigmas{0.0};
   /// Finished submaps whose origin is within this of a node are searched.
   double max_constraint_distance_m{10.0};
+  /// Submaps this close in sequence to the node's own are not searched (they
+  /// overlap it and share its constraints); of the rest, the nearest
+  /// max_submaps_per_node are (0: all).
+  int skip_recent_submaps{1};
+  int max_submaps_per_node{6};
   /// Every n-th node is matched against the finished submaps.
   int loop_node_stride{3};
   BranchAndBoundOptions search{.ambiguity_radius_m = 0.5};
@@ -157,6 +162,7 @@ class PoseGraph {
   std::vector<Node> nodes_;
   std::map<int, SubmapState> submaps_;
   std::vector<Constraint> constraints_;
+  std::vector<std::pair<double, int>> candidates_;
   int latest_submap_{-1};
   PoseGraphStatistics stats_;
 };

@@ -57,8 +57,10 @@ struct OfflineSlamResult {
   double mean_score{0.0};
   std::vector<double> optimization_seconds;
   slam::PoseGraphStatistics pose_graph{};
-  /// The pose graph's constraints, for inspection (usar-slam --constraints).
+  /// The pose graph's constraints, for inspection (usar-slam --constraints),
+  /// and the scan index of each graph node.
   std::vector<slam::PoseGraph::ConstraintView> constraints;
+  std::vector<std::size_t> node_scans;
   /// The map from every scan at its final pose (finest resolution).
   std::optional<slam::LogOddsGrid> map;
   /// Scans that ended in each localisation state (indexed by the enum),

@@ -24,7 +24,8 @@ struct SlamCliOptions {
   bool no_search{false};
   bool loop_closure{false};
   int submap_scans{10};
-  slam::PoseGraphOptions pose_graph{};
+  /// Every node (a scan that went into the map) is searched, as in the daemon.
+  slam::PoseGraphOptions pose_graph{.loop_node_stride = 1};
 };
 
 void addSlamOptions(CLI::App& app, SlamCliOptions& options);
