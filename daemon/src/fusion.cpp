@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <thread>
 
 #include "usard/core/time_ordered_merge.hpp"
 
@@ -297,7 +298,16 @@ void Fusion::handOverToLoopClosure(const slam::FrontEndResult& r, double time_s)
       node.y[i] = static_cast<float>(scan_points_[i].y());
     }
     node.point_count = static_cast<std::uint32_t>(n);
-    if (!loop_closure_->pushNode(node)) ++state_.loop_nodes_dropped;
+    if (real_time_) {
+      if (!loop_closure_->pushNode(node)) ++state_.loop_nodes_dropped;
+    } else {
+      // A simulation runs in lockstep with loop closure, so that the same
+      // scenario and seed give the same corrections at the same scans.
+      while (!loop_closure_->pushNode(node)) std::this_thread::sleep_for(std::chrono::microseconds(200));
+      ++nodes_pushed_;
+      while (loop_closure_->nodesProcessed() < nodes_pushed_)
+        std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
   }
   if (const auto c = loop_closure_->takeCorrection()) {
     correction_ = c->correction;

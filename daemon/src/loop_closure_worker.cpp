@@ -86,6 +86,9 @@ void LoopClosureWorker::run(const std::stop_token& stop) noexcept {
       if (options_.optimize_every_n_nodes > 0 && nodes_since_optimization_ >= options_.optimize_every_n_nodes) {
         optimizeAndPublish();
       }
+      // release: the graph's update and its correction are visible to
+      // whoever sees the count.
+      processed_.store(nodes_received_, std::memory_order_release);
       continue;
     }
     bell_.waitFor(ticket, kIdleWait);

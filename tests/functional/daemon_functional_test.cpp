@@ -192,6 +192,26 @@ TEST(DaemonFunctional, RunsAScenarioFileToTheEnd) {
   EXPECT_LT(ateAgainstTruth(d.outputs()), 0.05) << "ATE against truth.json";
 }
 
+TEST(DaemonFunctional, TheSameScenarioAndSeedGiveTheSameTrajectoryAndMap) {
+  // SLAM, loop closure (its thread in lockstep with fusion in a
+  // simulation) and the EKF included.
+  std::string trajectories[2], maps[2];
+  for (int run = 0; run < 2; ++run) {
+    DaemonProcess::Options options =
+        DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "20", "--seed", "7"});
+    options.config = std::string(USARD_SOURCE_DIR) + "/config/sim-room.yaml";
+    DaemonProcess d(options);
+    ASSERT_EQ(d.waitExit(60s), std::optional<int>(0)) << d.stderrText();
+    const auto status = nlohmann::json::parse(slurp(d.outputs() + "/status.json"));
+    EXPECT_GT(status.at("slam").at("loop_closure").at("optimizations").get<int>(), 0);
+    trajectories[run] = slurp(d.outputs() + "/trajectory.csv");
+    maps[run] = slurp(d.outputs() + "/map.pgm");
+  }
+  EXPECT_GT(trajectories[0].size(), 1000U);
+  EXPECT_TRUE(trajectories[0] == trajectories[1]) << "trajectory.csv differs between two runs";
+  EXPECT_TRUE(maps[0] == maps[1]) << "map.pgm differs between two runs";
+}
+
 TEST(DaemonFunctional, LocalisesOnTheMapItSavedBeforeFromARoughStartPose) {
   // Mission 1 maps the room; mission 2 localises on that map, started
   // 30 cm and 8 degrees off, and must never change it.

@@ -87,6 +87,7 @@ class Fusion {
   std::unique_ptr<state::RobotStateEkf> ekf_;
   LoopClosureWorker* loop_closure_{nullptr};
   Pose2D correction_{};  ///< global = correction_ * front-end (EKF) frame
+  std::uint64_t nodes_pushed_{0};
   Pose2D start_pose_{};
   std::vector<Eigen::Vector2d> scan_points_;
   bool filter_started_{false};

@@ -68,6 +68,11 @@ class LoopClosureWorker {
   // Fusion thread (producer), real-time: never blocks or allocates.
   bool pushNode(const LoopClosureNode& node) noexcept;
   bool pushSubmap(std::shared_ptr<const slam::Submap> submap) noexcept;
+  /// Nodes the thread has fully processed (added, searched, and optimised
+  /// when due). A simulation waits for it to keep runs deterministic.
+  [[nodiscard]] std::uint64_t nodesProcessed() const noexcept {
+    return processed_.load(std::memory_order_acquire);  // pairs with the release in drainOnce
+  }
   /// The newest correction since the last call, if any.
   [[nodiscard]] std::optional<LoopClosureCorrection> takeCorrection() noexcept;
   /// Where the fusion thread builds the next node in place.
@@ -105,6 +110,7 @@ class LoopClosureWorker {
   LoopClosureNode scratch_{};
   slam::PoseGraph graph_;
   std::uint64_t nodes_received_{0};
+  std::atomic<std::uint64_t> processed_{0};
   std::uint64_t optimizations_{0};
   int nodes_since_optimization_{0};
   std::vector<Eigen::Vector2d> points_;
