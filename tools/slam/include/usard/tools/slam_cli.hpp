@@ -23,7 +23,7 @@ struct SlamCliOptions {
   bool no_odometry{false};
   bool no_search{false};
   bool loop_closure{false};
-  int submap_scans{10};
+  int submap_scans{3};
   /// Every node (a scan that went into the map) is searched, as in the daemon.
   slam::PoseGraphOptions pose_graph{.loop_node_stride = 1};
 };
