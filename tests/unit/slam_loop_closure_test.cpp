@@ -41,13 +41,11 @@ DriftingRun loopWithDrift() {
   return run;
 }
 
-TEST(LoopClosure, RemovesTheDriftOfALoop) {
+/// Feeds the run to the graph as the front end would: submaps of
+/// kSubmapNodes scans built at the drifted poses, each scan a node.
+void feedRun(const DriftingRun& run, PoseGraph& graph) {
   const auto world = roomWorld();
-  const DriftingRun run = loopWithDrift();
-  PoseGraphOptions options;
-  options.loop_node_stride = 2;
-  PoseGraph graph(options);
-  FrontEndOptions fe_options;  // for the submaps' grid options
+  const FrontEndOptions fe_options;  // for the submaps' grid options
   std::shared_ptr<Submap> current;
   for (std::size_t i = 0; i < run.truth.size(); ++i) {
     if (i % kSubmapNodes == 0) {
@@ -70,6 +68,14 @@ TEST(LoopClosure, RemovesTheDriftOfALoop) {
     const std::pair<int, Pose2D> into{current->id, current->origin};
     (void)graph.addNode(static_cast<double>(i), p, points, {&into, 1});
   }
+}
+
+TEST(LoopClosure, RemovesTheDriftOfALoop) {
+  const DriftingRun run = loopWithDrift();
+  PoseGraphOptions options;
+  options.loop_node_stride = 2;
+  PoseGraph graph(options);
+  feedRun(run, graph);
   graph.optimize();
   const auto& stats = graph.statistics();
   EXPECT_GT(stats.loop_closures, 5U);
@@ -100,34 +106,11 @@ TEST(LoopClosure, RemovesTheDriftOfALoop) {
 }
 
 TEST(LoopClosure, WrongClosuresAreSetAsideAndTheMapStaysRight) {
-  const auto world = roomWorld();
   const DriftingRun run = loopWithDrift();
   PoseGraphOptions options;
   options.loop_node_stride = 2;
   PoseGraph graph(options);
-  FrontEndOptions fe_options;
-  std::shared_ptr<Submap> current;
-  for (std::size_t i = 0; i < run.truth.size(); ++i) {
-    if (i % kSubmapNodes == 0) {
-      if (current) {
-        current->finished = true;
-        graph.addFinishedSubmap(current);
-      }
-      current = std::make_shared<Submap>(
-          Submap{static_cast<int>(i / kSubmapNodes), run.drifted[i], MultiResolutionMap(fe_options.grid, 3), 0, false});
-    }
-    const auto points = scanFrom(world, run.truth[i]);
-    const Pose2D& p = run.drifted[i];
-    std::vector<Eigen::Vector2d> w;
-    for (const auto& q : points) {
-      w.emplace_back(std::cos(p.yaw) * q.x() - std::sin(p.yaw) * q.y() + p.x,
-                     std::sin(p.yaw) * q.x() + std::cos(p.yaw) * q.y() + p.y);
-    }
-    current->map.applyScan({p.x, p.y}, w);
-    ++current->scans;
-    const std::pair<int, Pose2D> into{current->id, current->origin};
-    (void)graph.addNode(static_cast<double>(i), p, points, {&into, 1});
-  }
+  feedRun(run, graph);
   // Three closures that a corridor-like ambiguity could produce: right
   // rotation, translation 1.5 m off.
   const std::vector<std::pair<int, int>> wrong{{0, 45}, {1, 63}, {2, 71}};

@@ -106,7 +106,6 @@ OfflineSlamResult runOfflineSlam(const slam::CarmenLog& log, const OfflineSlamOp
   const bool loop_closure = options.loop_closure && !front_end.localizationOnly();
   std::vector<std::pair<int, Pose2D>> into;
   slam::LocalizationState previous_state = front_end.localizationState();
-  std::size_t lost_transitions = 0;
   for (const auto& scan : log.scans) {
     if (scan.rear) continue;
     const auto geometry = slam::carmenBeamGeometry(scan.ranges_m.size());
@@ -144,7 +143,7 @@ OfflineSlamResult runOfflineSlam(const slam::CarmenLog& log, const OfflineSlamOp
     result.front_end_trajectory.push_back({scan.time_s, r.pose.pose});
     result.scans.push_back({r.score, r.iterations, r.matched, r.searched, r.map_updated});
     if (state == slam::LocalizationState::kLost && previous_state != slam::LocalizationState::kLost) {
-      ++lost_transitions;
+      ++result.times_lost;
     }
     previous_state = state;
     ++result.scans_by_state[static_cast<std::size_t>(state)];
@@ -157,7 +156,6 @@ OfflineSlamResult runOfflineSlam(const slam::CarmenLog& log, const OfflineSlamOp
   }
   result.searches = front_end.searches();
   result.mean_score = scored > 0 ? score_sum / static_cast<double>(scored) : 0.0;
-  result.times_lost = lost_transitions;
   if (loop_closure && graph.nodeCount() > 0) {
     graph.optimize();
     result.optimization_seconds.push_back(graph.statistics().last_optimization_s);
