@@ -114,5 +114,26 @@ TEST(LogOddsGrid, GrowsInEveryDirectionWithoutLosingCells) {
   EXPECT_NEAR(grid.logOdds({0, 0}), 1.5F + kFree, 1e-5);
 }
 
+TEST(LogOddsGrid, GrowsByAQuarterOfItsSizeSoALongDriveCopiesItRarely) {
+  LogOddsGrid grid(tenCentimetres());
+  // A robot driving 500 m east, every 10 cm one 10 m beam ahead and one
+  // 5 m to its left.
+  int growths = 0;
+  CellBox last{{0, 0}, {-1, -1}};
+  for (int step = 0; step < 5000; ++step) {
+    const double x = 0.1 * step;
+    const std::vector<Eigen::Vector2d> ends{{x + 10.0, 0.0}, {x + 0.05, 5.05}};
+    grid.applyScan({x, 0.0}, ends);
+    const CellBox now = grid.bounds();
+    if (now.min.x != last.min.x || now.max.x != last.max.x || now.max.y != last.max.y) ++growths;
+    last = now;
+  }
+  // Fixed 64-cell steps would need about 80 growths for the 5,100 cells.
+  EXPECT_LE(growths, 20);
+  EXPECT_TRUE(grid.bounds().contains({5099, 0}));
+  EXPECT_NEAR(grid.logOdds({4999, 50}), kOccupied, 1e-5);
+  EXPECT_NEAR(grid.logOdds({300, 50}), kOccupied, 1e-5) << "an early endpoint is still there";
+}
+
 }  // namespace
 }  // namespace usard::slam

@@ -9,6 +9,8 @@
 
 #include <cmath>
 #include <numbers>
+#include <optional>
+#include <random>
 
 #include "slam_test_world.hpp"
 #include "usard/core/slam/branch_and_bound_matcher.hpp"
@@ -183,6 +185,51 @@ TEST(BranchAndBound, FindsTheBruteForceOptimum) {
   o.depth = 7;
   o.min_score = std::min(1.0, found->score + 0.01);
   EXPECT_FALSE(BranchAndBoundMatcher(g, o).match(pts, guess).has_value());
+}
+
+TEST(BranchAndBound, APyramidOverTheSearchRegionFindsWhatTheWholeGridFinds) {
+  const auto world = roomWorld();
+  LogOddsGrid g = mapOf(world, {{0, 0, 0}, {2, 1, 1.0}, {-2, -1, -1.0}});
+  BranchAndBoundOptions o;
+  o.linear_window_m = 0.6;
+  o.angular_window_rad = 0.45;
+  o.depth = 6;
+  o.min_score = 0.0;
+  o.ambiguity_radius_m = 0.3;
+  const BranchAndBoundMatcher whole(g, o);
+  // One matcher rebuilt in place for every search, as the front end keeps it.
+  std::optional<BranchAndBoundMatcher> local;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> offset(-0.5, 0.5), turn(-0.4, 0.4);
+  int compared = 0;
+  for (int trial = 0; trial < 12; ++trial) {
+    const Pose2D truth{offset(rng) * 3, offset(rng) * 2, turn(rng) * 4};
+    const auto pts = scanFrom(world, truth);
+    const Pose2D guess{truth.x + offset(rng), truth.y + offset(rng), truth.yaw + turn(rng)};
+    const CellBox region = BranchAndBoundMatcher::searchRegion(g.resolution(), o, pts, guess);
+    EXPECT_LT(region.width(), g.bounds().width() + 200);
+    if (local) {
+      local->rebuild(g, region);
+    } else {
+      local.emplace(g, o, region);
+    }
+    const auto a = whole.match(pts, guess);
+    const auto b = local->match(pts, guess);
+    ASSERT_EQ(a.has_value(), b.has_value());
+    if (!a) continue;
+    ++compared;
+    EXPECT_EQ(a->pose.x, b->pose.x);
+    EXPECT_EQ(a->pose.y, b->pose.y);
+    EXPECT_EQ(a->pose.yaw, b->pose.yaw);
+    EXPECT_EQ(a->score, b->score);
+    EXPECT_EQ(a->runner_up_score, b->runner_up_score);
+  }
+  EXPECT_GE(compared, 10);
+  // A region off the grid: every pose scores nothing, and nothing breaks.
+  local->rebuild(g, {{100000, 100000}, {100010, 100010}});
+  const auto nowhere = local->match(scanFrom(world, {0, 0, 0}), {0, 0, 0});
+  ASSERT_TRUE(nowhere.has_value());
+  EXPECT_EQ(nowhere->score, 0.0);
 }
 
 }  // namespace

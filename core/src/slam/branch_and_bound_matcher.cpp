@@ -10,60 +10,88 @@ namespace usard::slam {
 // starts in that block. Built by doubling: max of two half-size blocks in x,
 // then in y. Cells past the grid count as unknown-free (0).
 BranchAndBoundMatcher::BranchAndBoundMatcher(const LogOddsGrid& grid, const BranchAndBoundOptions& options)
-    : options_(options), resolution_(grid.resolution()), origin_(grid.bounds().min) {
-  const CellBox b = grid.bounds();
-  Level base{b.width(), b.height(), {}};
-  base.values.resize(static_cast<std::size_t>(base.width) * static_cast<std::size_t>(base.height));
+    : BranchAndBoundMatcher(grid, options, grid.bounds()) {}
+
+BranchAndBoundMatcher::BranchAndBoundMatcher(const LogOddsGrid& grid, const BranchAndBoundOptions& options,
+                                             const CellBox& region)
+    : options_(options) {
+  rebuild(grid, region);
+}
+
+void BranchAndBoundMatcher::rebuild(const LogOddsGrid& grid, const CellBox& region) {
+  resolution_ = grid.resolution();
+  const CellBox g = grid.bounds();
+  const CellBox b{{std::max(region.min.x, g.min.x), std::max(region.min.y, g.min.y)},
+                  {std::min(region.max.x, g.max.x), std::min(region.max.y, g.max.y)}};
+  origin_ = b.min;
+  const int width = grid.empty() ? 0 : std::max(0, b.width());
+  const int height = grid.empty() ? 0 : std::max(0, b.height());
+  const auto cells = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
+  levels_.resize(static_cast<std::size_t>(std::max(1, options_.depth)));
+  for (Level& level : levels_) {
+    level.width = width;
+    level.height = height;
+    level.values.resize(cells);  // every cell is written below
+  }
+  // Unknown cells (L == 0 exactly) score 0: only observed walls count. The
+  // copy has a one-cell border read from the grid itself, so that cells just
+  // outside the region still count in the neighbourhood below.
   const std::span<const float> p = grid.probabilities();
   const std::span<const float> l = grid.logOddsValues();
-  std::vector<std::uint8_t> sharp(base.values.size());
-  for (std::size_t i = 0; i < sharp.size(); ++i) {
-    // Unknown cells (L == 0 exactly) score 0: only observed walls count.
-    sharp[i] = l[i] == 0.0F ? 0 : static_cast<std::uint8_t>(std::lround(255.0F * p[i]));
+  const int sw = width + 2;
+  sharp_.assign(static_cast<std::size_t>(sw) * static_cast<std::size_t>(height + 2), 0);
+  if (cells > 0) {
+    const int x0 = std::max(b.min.x - 1, g.min.x), x1 = std::min(b.max.x + 1, g.max.x);
+    for (int y = std::max(b.min.y - 1, g.min.y); y <= std::min(b.max.y + 1, g.max.y); ++y) {
+      const std::size_t src = grid.offsetOf({x0, y});
+      std::uint8_t* dst = &sharp_[static_cast<std::size_t>(y - b.min.y + 1) * static_cast<std::size_t>(sw) +
+                                  static_cast<std::size_t>(x0 - b.min.x + 1)];
+      for (int i = 0; i <= x1 - x0; ++i) {
+        const std::size_t k = src + static_cast<std::size_t>(i);
+        // Probabilities lie in [0, 1]: adding 0.5 and truncating rounds.
+        dst[i] = l[k] == 0.0F ? 0 : static_cast<std::uint8_t>(255.0F * p[k] + 0.5F);
+      }
+    }
   }
   // Walls are one cell thick, so a pose half a cell off the discretisation
   // would lose half its points to the free cells beside them, and a wrong
   // pose that happens to sit on the lattice would win. Each cell therefore
   // scores the best of its 3x3 neighbourhood, discounted with distance;
   // Gauss-Newton refines the result afterwards.
-  const auto at = [&](int x, int y) -> int {
-    if (x < 0 || y < 0 || x >= base.width || y >= base.height) return 0;
-    return sharp[static_cast<std::size_t>(y) * static_cast<std::size_t>(base.width) + static_cast<std::size_t>(x)];
-  };
-  for (int y = 0; y < base.height; ++y) {
-    for (int x = 0; x < base.width; ++x) {
-      int best = at(x, y) * 8;
-      best = std::max({best, at(x - 1, y) * 7, at(x + 1, y) * 7, at(x, y - 1) * 7, at(x, y + 1) * 7});
-      best = std::max({best, at(x - 1, y - 1) * 6, at(x + 1, y - 1) * 6, at(x - 1, y + 1) * 6, at(x + 1, y + 1) * 6});
-      base.values[static_cast<std::size_t>(y) * static_cast<std::size_t>(base.width) + static_cast<std::size_t>(x)] =
-          static_cast<std::uint8_t>(best / 8);
+  for (int y = 0; y < height; ++y) {
+    const std::uint8_t* up = &sharp_[static_cast<std::size_t>(y) * static_cast<std::size_t>(sw) + 1];
+    const std::uint8_t* mid = up + sw;
+    const std::uint8_t* down = mid + sw;
+    std::uint8_t* out = &levels_.front().values[static_cast<std::size_t>(y) * static_cast<std::size_t>(width)];
+    for (int x = 0; x < width; ++x) {
+      const int edge = std::max({mid[x - 1], mid[x + 1], up[x], down[x]});
+      const int corner = std::max({up[x - 1], up[x + 1], down[x - 1], down[x + 1]});
+      out[x] = static_cast<std::uint8_t>(std::max({mid[x] * 8, edge * 7, corner * 6}) / 8);
     }
   }
-  levels_.push_back(std::move(base));
-  std::vector<std::uint8_t> row_max;
-  for (int k = 1; k < std::max(1, options.depth); ++k) {
-    const Level& prev = levels_.back();
+  // Level k from level k-1 by doubling: the max of two half-size blocks in
+  // x, then in y. Cells past the region count as unknown (0).
+  row_max_.resize(cells);
+  const auto w = static_cast<std::size_t>(width);
+  for (std::size_t k = 1; k < levels_.size(); ++k) {
+    const std::vector<std::uint8_t>& prev = levels_[k - 1].values;
+    std::vector<std::uint8_t>& next = levels_[k].values;
     const int half = 1 << (k - 1);
-    Level next{prev.width, prev.height, {}};
-    next.values.assign(prev.values.size(), 0);
-    row_max.assign(prev.values.size(), 0);
-    for (int y = 0; y < prev.height; ++y) {
-      for (int x = 0; x < prev.width; ++x) {
-        const auto i = static_cast<std::size_t>(y) * static_cast<std::size_t>(prev.width) + static_cast<std::size_t>(x);
-        const std::uint8_t right = x + half < prev.width ? prev.values[i + static_cast<std::size_t>(half)] : 0;
-        row_max[i] = std::max(prev.values[i], right);
+    for (int y = 0; y < height; ++y) {
+      const std::size_t row = static_cast<std::size_t>(y) * w;
+      for (int x = 0; x < width; ++x) {
+        const std::uint8_t right = x + half < width ? prev[row + static_cast<std::size_t>(x + half)] : 0;
+        row_max_[row + static_cast<std::size_t>(x)] = std::max(prev[row + static_cast<std::size_t>(x)], right);
       }
     }
-    for (int y = 0; y < prev.height; ++y) {
-      for (int x = 0; x < prev.width; ++x) {
-        const auto i = static_cast<std::size_t>(y) * static_cast<std::size_t>(prev.width) + static_cast<std::size_t>(x);
-        const std::uint8_t up = y + half < prev.height
-                                    ? row_max[i + static_cast<std::size_t>(half) * static_cast<std::size_t>(prev.width)]
-                                    : 0;
-        next.values[i] = std::max(row_max[i], up);
+    for (int y = 0; y < height; ++y) {
+      const std::size_t row = static_cast<std::size_t>(y) * w;
+      const std::size_t up = static_cast<std::size_t>(y + half) * w;
+      for (int x = 0; x < width; ++x) {
+        const std::uint8_t above = y + half < height ? row_max_[up + static_cast<std::size_t>(x)] : 0;
+        next[row + static_cast<std::size_t>(x)] = std::max(row_max_[row + static_cast<std::size_t>(x)], above);
       }
     }
-    levels_.push_back(std::move(next));
   }
 }
 
@@ -93,16 +121,52 @@ int BranchAndBoundMatcher::valueAt(const Level& level, int x, int y) const noexc
       .values[static_cast<std::size_t>(y) * static_cast<std::size_t>(level.width) + static_cast<std::size_t>(x)];
 }
 
+BranchAndBoundMatcher::Discretization BranchAndBoundMatcher::discretize(
+    double resolution_m, const BranchAndBoundOptions& options, std::span<const Eigen::Vector2d> points_robot) noexcept {
+  double max_range = 0.0;
+  for (const auto& p : points_robot) max_range = std::max(max_range, p.norm());
+  const double r = std::max(max_range, resolution_m);
+  const double angular_step = std::acos(std::clamp(1.0 - resolution_m * resolution_m / (2.0 * r * r), -1.0, 1.0));
+  return {angular_step, static_cast<int>(std::ceil(options.angular_window_rad / std::max(angular_step, 1e-4))),
+          static_cast<int>(std::ceil(options.linear_window_m / resolution_m))};
+}
+
+CellBox BranchAndBoundMatcher::searchRegion(double resolution_m, const BranchAndBoundOptions& options,
+                                            std::span<const Eigen::Vector2d> points_robot, const Pose2D& guess) {
+  const Discretization d = discretize(resolution_m, options, points_robot);
+  // The rotated points, as match() places them, then every translation the
+  // search and its bounds reach (the top level's blocks overhang the window).
+  // Every 8th rotation: a point moves at most one cell per step, so at most
+  // 4 cells between the samples' bounds and the skipped rotations'.
+  constexpr int kSampleEvery = 8;
+  double min_u = 0.0, min_v = 0.0, max_u = 0.0, max_v = 0.0;
+  for (int r = -d.angular_steps;; r = std::min(r + kSampleEvery, d.angular_steps)) {
+    const double yaw = guess.yaw + r * d.angular_step;
+    const double c = std::cos(yaw), s = std::sin(yaw);
+    for (const auto& p : points_robot) {
+      const double u = c * p.x() - s * p.y(), v = s * p.x() + c * p.y();
+      min_u = std::min(min_u, u);
+      max_u = std::max(max_u, u);
+      min_v = std::min(min_v, v);
+      max_v = std::max(max_v, v);
+    }
+    if (r == d.angular_steps) break;
+  }
+  const int top_step = 1 << (std::max(1, options.depth) - 1);
+  const int margin = kSampleEvery / 2 + 2;
+  const int before = d.linear_cells + margin, after = d.linear_cells + top_step + margin;
+  const auto cell = [&](double metres) { return static_cast<int>(std::floor(metres / resolution_m)); };
+  return {{cell(guess.x + min_u) - before, cell(guess.y + min_v) - before},
+          {cell(guess.x + max_u) + after, cell(guess.y + max_v) + after}};
+}
+
 std::optional<BranchAndBoundResult> BranchAndBoundMatcher::match(std::span<const Eigen::Vector2d> points_robot,
                                                                  const Pose2D& guess) const {
   if (points_robot.empty()) return std::nullopt;
-  // Angular step: the farthest point moves by at most one cell.
-  double max_range = 0.0;
-  for (const auto& p : points_robot) max_range = std::max(max_range, p.norm());
-  const double angular_step =
-      std::acos(std::clamp(1.0 - resolution_ * resolution_ / (2.0 * max_range * max_range), -1.0, 1.0));
-  const int angular_steps = static_cast<int>(std::ceil(options_.angular_window_rad / std::max(angular_step, 1e-4)));
-  const int linear_cells = static_cast<int>(std::ceil(options_.linear_window_m / resolution_));
+  const Discretization d = discretize(resolution_, options_, points_robot);
+  const double angular_step = d.angular_step;
+  const int angular_steps = d.angular_steps;
+  const int linear_cells = d.linear_cells;
   const int top = static_cast<int>(levels_.size()) - 1;
   const int top_step = 1 << top;
 

@@ -273,17 +273,29 @@ MatchResult ScanMatchingFrontEnd::matchMultiResolution(std::span<const Eigen::Ve
   return result;
 }
 
-MatchResult ScanMatchingFrontEnd::searchAround(std::span<const Eigen::Vector2d> points, const Pose2D& guess) const {
+MatchResult ScanMatchingFrontEnd::searchAround(std::span<const Eigen::Vector2d> points, const Pose2D& guess) {
   // An exhaustive search of the window on the finest level, pruned by
-  // branch and bound, then Gauss-Newton from its best pose.
-  BranchAndBoundOptions search;
-  search.linear_window_m = options_.search_linear_window_m;
-  search.angular_window_rad = options_.search_angular_window_rad;
-  search.min_score = 0.0;
-  const BranchAndBoundMatcher matcher(active_.front()->map.level(0), search);
+  // branch and bound, then Gauss-Newton from its best pose. The pyramid is
+  // only as deep as the window needs, and only over the cells the window
+  // reaches: over a whole building's map it cost 40 ms.
+  const LogOddsGrid& finest = active_.front()->map.level(0);
+  if (!search_matcher_) {
+    BranchAndBoundOptions search;
+    search.linear_window_m = options_.search_linear_window_m;
+    search.angular_window_rad = options_.search_angular_window_rad;
+    search.min_score = 0.0;
+    const int window_cells = static_cast<int>(std::ceil(2.0 * search.linear_window_m / options_.grid.resolution_m)) + 1;
+    search.depth = 1;
+    while ((1 << (search.depth - 1)) < window_cells) ++search.depth;
+    search_matcher_ = std::make_unique<BranchAndBoundMatcher>(
+        finest, search, BranchAndBoundMatcher::searchRegion(finest.resolution(), search, points, guess));
+  } else {
+    search_matcher_->rebuild(
+        finest, BranchAndBoundMatcher::searchRegion(finest.resolution(), search_matcher_->options(), points, guess));
+  }
   MatchResult winner;
   winner.pose = guess;
-  const auto found = matcher.match(points, guess);
+  const auto found = search_matcher_->match(points, guess);
   if (found) winner = matchMultiResolution(points, found->pose);
   return winner;
 }

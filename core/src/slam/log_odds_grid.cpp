@@ -60,14 +60,24 @@ std::size_t LogOddsGrid::memoryBytes() const noexcept {
 
 void LogOddsGrid::growToContain(const CellBox& box) {
   if (!empty() && bounds().contains(box.min) && bounds().contains(box.max)) return;
-  CellBox want = empty() ? box
-                         : CellBox{{std::min(box.min.x, origin_.x), std::min(box.min.y, origin_.y)},
-                                   {std::max(box.max.x, bounds().max.x), std::max(box.max.y, bounds().max.y)}};
   // Round out to whole blocks plus a margin, so the robot drives a while
-  // before the next growth.
+  // before the next growth. A side that must grow grows by a quarter of the
+  // map at least: the copy then costs O(1) per cell over the mission.
   const int block = std::max(1, options_.growth_margin_cells);
-  want.min = {(floorDiv(want.min.x, block) - 1) * block, (floorDiv(want.min.y, block) - 1) * block};
-  want.max = {(floorDiv(want.max.x, block) + 2) * block - 1, (floorDiv(want.max.y, block) + 2) * block - 1};
+  CellBox want = box;
+  if (empty()) {
+    want.min = {want.min.x - block, want.min.y - block};
+    want.max = {want.max.x + block, want.max.y + block};
+  } else {
+    const CellBox have = bounds();
+    const int grow_x = std::max(block, width_ / 4), grow_y = std::max(block, height_ / 4);
+    want.min = {box.min.x < have.min.x ? box.min.x - grow_x : have.min.x,
+                box.min.y < have.min.y ? box.min.y - grow_y : have.min.y};
+    want.max = {box.max.x > have.max.x ? box.max.x + grow_x : have.max.x,
+                box.max.y > have.max.y ? box.max.y + grow_y : have.max.y};
+  }
+  want.min = {floorDiv(want.min.x, block) * block, floorDiv(want.min.y, block) * block};
+  want.max = {(floorDiv(want.max.x, block) + 1) * block - 1, (floorDiv(want.max.y, block) + 1) * block - 1};
   if (!empty()) {
     // Never shrink what is stored.
     want.min = {std::min(want.min.x, origin_.x), std::min(want.min.y, origin_.y)};

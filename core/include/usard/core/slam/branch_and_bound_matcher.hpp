@@ -40,6 +40,19 @@ struct BranchAndBoundResult {
 class BranchAndBoundMatcher {
  public:
   BranchAndBoundMatcher(const LogOddsGrid& grid, const BranchAndBoundOptions& options);
+  /// Over the cells of `region` only (clipped to the grid): cheaper to build
+  /// for one search, and exact for any search whose cells lie in it.
+  BranchAndBoundMatcher(const LogOddsGrid& grid, const BranchAndBoundOptions& options, const CellBox& region);
+
+  /// Rebuilds over another grid or region, reusing the storage (a matcher
+  /// kept for repeated searches allocates only when the region grows).
+  void rebuild(const LogOddsGrid& grid, const CellBox& region);
+  [[nodiscard]] const BranchAndBoundOptions& options() const noexcept { return options_; }
+
+  /// The cells a search of the window around `guess` can read: a matcher
+  /// built over this region finds the same pose as one over the whole grid.
+  [[nodiscard]] static CellBox searchRegion(double resolution_m, const BranchAndBoundOptions& options,
+                                            std::span<const Eigen::Vector2d> points_robot, const Pose2D& guess);
 
   /// The best pose within the window around `guess` whose score reaches
   /// min_score, or nothing.
@@ -59,11 +72,22 @@ class BranchAndBoundMatcher {
     std::vector<std::uint8_t> values;  ///< probability * 255, max over a 2^k x 2^k block
   };
   [[nodiscard]] int valueAt(const Level& level, int x, int y) const noexcept;
+  /// The rotation step (the farthest point moves by at most one cell) and
+  /// the number of steps on each side of the guess.
+  struct Discretization {
+    double angular_step;
+    int angular_steps;
+    int linear_cells;
+  };
+  [[nodiscard]] static Discretization discretize(double resolution_m, const BranchAndBoundOptions& options,
+                                                 std::span<const Eigen::Vector2d> points_robot) noexcept;
 
   BranchAndBoundOptions options_;
-  double resolution_;
-  CellIndex origin_;  ///< the grid's minimum cell, at offset 0
+  double resolution_{0.05};
+  CellIndex origin_{};  ///< the region's minimum cell, at offset 0
   std::vector<Level> levels_;
+  std::vector<std::uint8_t> sharp_;    ///< scratch: the region's cells with a border
+  std::vector<std::uint8_t> row_max_;  ///< scratch: one doubling step in x
 };
 
 }  // namespace usard::slam

@@ -169,7 +169,7 @@ class ScanMatchingFrontEnd {
 
  private:
   MatchResult matchMultiResolution(std::span<const Eigen::Vector2d> points, const Pose2D& guess) const;
-  MatchResult searchAround(std::span<const Eigen::Vector2d> points, const Pose2D& guess) const;
+  MatchResult searchAround(std::span<const Eigen::Vector2d> points, const Pose2D& guess);
   /// The wide search on the fixed map; invalid when nothing unambiguous.
   MatchResult relocalizeAround(std::span<const Eigen::Vector2d> points, const Pose2D& guess) const;
   void trackLocalization(bool good) noexcept;
@@ -192,6 +192,8 @@ class ScanMatchingFrontEnd {
   int good_in_row_{0};
   /// Built once for a fixed map: its pyramid costs more than a match.
   std::unique_ptr<BranchAndBoundMatcher> relocalizer_;
+  /// The recovery search's pyramid, rebuilt in place for every search.
+  std::unique_ptr<BranchAndBoundMatcher> search_matcher_;
   std::vector<Eigen::Vector2d> world_points_;
   std::vector<Eigen::Vector2d> scaled_points_;
 };
