@@ -29,6 +29,14 @@ detection:
 fusion:
   snapshot_rate_hz: 20
   wheel_noise_per_m: 0.02
+  # The robot-state EKF's noise model: one wheel-odometry velocity sample,
+  # and the compass's heading error near iron and steel (a Gauss-Markov
+  # process). NEES on the simulator's streams checks these (unit_daemon
+  # FusionNees).
+  wheel_speed_sigma_m_s: 0.05
+  wheel_yaw_rate_sigma_rad_s: 0.05
+  compass_bias_deg: 0.5
+  compass_bias_time_s: 5
 
 # The SLAM front end and the robot-state EKF. The laser sits 0.2 m ahead of
 # the robot's centre in the office-loop scenario.

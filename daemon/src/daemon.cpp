@@ -558,11 +558,14 @@ Expected<std::vector<std::string>> Daemon::saveOutputs() {
     return {};
   };
   std::ostringstream csv;
-  csv << "time_s,x_m,y_m,yaw_rad\n";
+  // The pose and its covariance over (x, y, yaw), upper triangle by rows.
+  csv << "time_s,x_m,y_m,yaw_rad,var_x,cov_xy,cov_x_yaw,var_y,cov_y_yaw,var_yaw\n";
   const std::size_t n = p.trajectory.size();
   for (std::size_t i = 0; i < n; ++i) {
     const auto& pt = p.trajectory[i];
-    csv << fmt::format("{:.6f},{:.6f},{:.6f},{:.6f}\n", toSeconds(pt.time), pt.pose.x, pt.pose.y, pt.pose.yaw);
+    const Eigen::Matrix3d& c = pt.covariance;
+    csv << fmt::format("{:.6f},{:.6f},{:.6f},{:.6f},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g}\n", toSeconds(pt.time),
+                       pt.pose.x, pt.pose.y, pt.pose.yaw, c(0, 0), c(0, 1), c(0, 2), c(1, 1), c(1, 2), c(2, 2));
   }
   const nlohmann::json status = statusJson();
   Status ok = put("trajectory.csv", csv.str());

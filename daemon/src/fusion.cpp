@@ -31,6 +31,8 @@ Fusion::Fusion(const DaemonConfig& config, hal::Clock& clock, FusionInputs input
       odometry_(config.diffDrive()),
       slam_config_(config.slam),
       loop_closure_(loop_closure) {
+  wheel_speed_sigma_ = config.fusion.wheel_speed_sigma_m_s;
+  wheel_yaw_rate_sigma_ = config.fusion.wheel_yaw_rate_sigma_rad_s;
   if (config.slam.enabled) {
     slam::FrontEndOptions o;
     o.grid.resolution_m = config.slam.resolution_m;
@@ -49,7 +51,17 @@ Fusion::Fusion(const DaemonConfig& config, hal::Clock& clock, FusionInputs input
       state_.localization_only = true;
       loop_closure_ = nullptr;
     }
-    ekf_ = std::make_unique<state::RobotStateEkf>();
+    state::EkfOptions ekf;
+    // Mapping: the map frame is the robot's first pose, known exactly.
+    // Localisation: the start pose is a guess, relocalised before it is used.
+    ekf.initial_position_sigma = 1e-3;
+    ekf.initial_yaw_sigma = 1e-3;
+    // The gyro's white noise is the device's own (its datasheet, or the
+    // simulator's setting).
+    ekf.gyro_noise = std::max(config.imu.gyro_noise_rad_s, 1e-4);
+    ekf.compass_bias_sigma = config.fusion.compass_bias_deg * std::numbers::pi / 180.0;
+    ekf.compass_bias_time_s = config.fusion.compass_bias_time_s;
+    ekf_ = std::make_unique<state::RobotStateEkf>(ekf);
     scan_points_.reserve(hal::LaserScan::kMaxBeams);
     state_.localization = FusionSnapshot::Localization::kInitializing;
   }
@@ -145,7 +157,7 @@ void Fusion::noteTime(TimePoint t) noexcept {
     state_.slam_poses_gated = ekf_->counters(state::MeasurementKind::kSlamPose).gated;
   }
   if (t >= next_trajectory_) {
-    (void)trajectory_.append({t, state_.pose.pose});
+    (void)trajectory_.append({t, state_.pose.pose, state_.pose.covariance});
     next_trajectory_ = t + trajectory_period_;
   }
 }
@@ -161,7 +173,7 @@ void Fusion::fuse(const hal::WheelEncoderSample& s) noexcept {
     const double dt = last_wheel_pose_ ? toSeconds(s.header.sample_time - last_wheel_time_) : 0.0;
     if (last_wheel_pose_ && dt > 1e-4 && dt < 1.0) {
       const Pose2D d = slam::between(*last_wheel_pose_, odom.pose);
-      ekf_->addWheels(toSeconds(s.header.sample_time), d.x / dt, d.yaw / dt, 0.05, 0.05);
+      ekf_->addWheels(toSeconds(s.header.sample_time), d.x / dt, d.yaw / dt, wheel_speed_sigma_, wheel_yaw_rate_sigma_);
     }
     last_wheel_pose_ = odom.pose;
     last_wheel_time_ = s.header.sample_time;
@@ -190,15 +202,24 @@ void Fusion::fuse(const hal::ImuSample& s) noexcept {
     ekf_->addImu(t, gyro, state_.roll_rad, state_.pitch_rad, 0.02);
     if (s.has_magnetic_field) {
       const double field = std::hypot(s.magnetic_field_ut[0], s.magnetic_field_ut[1], s.magnetic_field_ut[2]);
-      // The map frame starts at the robot's first pose: the compass gives
-      // yaw relative to its first reading, and the field's usual magnitude
-      // is learnt from the first second of readings.
-      if (field_samples_ < 100) {
-        field_reference_ut_ += (field - field_reference_ut_) / ++field_samples_;
+      // The map frame starts at the robot's first pose. The compass's offset
+      // to it, and the field's usual magnitude, are learnt over the first
+      // kCompassLearningSamples readings: the offset against the filter's
+      // own yaw (the gyro's, a second after the start), as a circular mean.
+      // Taken from one reading, its noise (about 0.025 rad here) stays in
+      // every later update as a bias the filter does not know about.
+      const auto& x = ekf_->state();
+      if (field_samples_ < kCompassLearningSamples) {
+        ++field_samples_;
+        field_reference_ut_ += (field - field_reference_ut_) / field_samples_;
+        const double offset = x[state::kYaw] - yaw_from_east;
+        offset_sum_ += Eigen::Vector2d(std::cos(offset), std::sin(offset));
+        if (field_samples_ == kCompassLearningSamples) compass_offset_ = std::atan2(offset_sum_.y(), offset_sum_.x());
       }
-      if (!compass_offset_) compass_offset_ = -yaw_from_east;
-      const double ratio = field_reference_ut_ > 0.0 ? field / field_reference_ut_ : 1.0;
-      ekf_->addCompass(t, normalizeAngle(yaw_from_east + *compass_offset_), 0.1, ratio);
+      if (compass_offset_) {
+        const double ratio = field_reference_ut_ > 0.0 ? field / field_reference_ut_ : 1.0;
+        ekf_->addCompass(t, normalizeAngle(yaw_from_east + *compass_offset_), kCompassSigmaRad, ratio);
+      }
     }
   }
   ++state_.imu_samples;

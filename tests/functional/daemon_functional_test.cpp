@@ -112,7 +112,24 @@ TEST(DaemonFunctional, SigtermSavesOutputsAndExitsZeroWithinTwoSeconds) {
   EXPECT_EQ(*rc, 0) << d.stderrText();
   EXPECT_LT(std::chrono::steady_clock::now() - start, 2s);
   const std::string csv = slurp(d.outputs() + "/trajectory.csv");
-  EXPECT_EQ(csv.rfind("time_s,x_m,y_m,yaw_rad\n", 0), 0U);
+  EXPECT_EQ(csv.rfind("time_s,x_m,y_m,yaw_rad,var_x,cov_xy,cov_x_yaw,var_y,cov_y_yaw,var_yaw\n", 0), 0U);
+  {
+    // Every row carries the EKF's covariance: positive variances.
+    std::istringstream rows_in(csv.substr(csv.find('\n') + 1));
+    std::string row;
+    int checked = 0;
+    while (std::getline(rows_in, row) && checked < 20) {
+      double f[10];
+      ASSERT_EQ(std::sscanf(row.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf", &f[0], &f[1], &f[2], &f[3], &f[4],
+                            &f[5], &f[6], &f[7], &f[8], &f[9]),
+                10)
+          << row;
+      EXPECT_GT(f[4], 0.0) << row;
+      EXPECT_GT(f[7], 0.0) << row;
+      EXPECT_GT(f[9], 0.0) << row;
+      ++checked;
+    }
+  }
   // 10 poses per simulated second (outputs.trajectory_rate_hz), up to the
   // last pose saved; a sanitizer build simulates less in the same wall time.
   const auto rows = std::count(csv.begin(), csv.end(), '\n') - 1;

@@ -21,8 +21,9 @@ bool isAngle(int index) noexcept {
 /// The motion model over dt with the gyro reading held: the angular rate is
 /// gyro - bias, Euler angles follow it, the position follows the body
 /// velocity rotated into the map frame; velocity and bias stay.
-StateVector move(const StateVector& x, const Eigen::Vector3d& gyro, double dt) noexcept {
+StateVector move(const StateVector& x, const Eigen::Vector3d& gyro, double dt, double compass_decay) noexcept {
   StateVector n = x;
+  n[kCompassBias] = x[kCompassBias] * compass_decay;
   const Eigen::Vector3d w = gyro - x.segment<3>(kBx);
   n.segment<3>(kWx) = w;
   const double sr = std::sin(x[kRoll]), cr = std::cos(x[kRoll]);
@@ -59,10 +60,14 @@ void RobotStateEkf::reset(double time_s, double x, double y, double yaw) noexcep
   p_.setZero();
   const auto sq = [](double v) { return v * v; };
   for (int i : {kX, kY, kZ}) p_(i, i) = sq(options_.initial_position_sigma);
-  for (int i : {kRoll, kPitch, kYaw}) p_(i, i) = sq(options_.initial_angle_sigma);
+  for (int i : {kRoll, kPitch}) p_(i, i) = sq(options_.initial_angle_sigma);
+  p_(kYaw, kYaw) = sq(options_.initial_yaw_sigma);
   for (int i : {kVx, kVy, kVz}) p_(i, i) = sq(options_.initial_velocity_sigma);
   for (int i : {kWx, kWy, kWz}) p_(i, i) = sq(options_.gyro_noise);
   for (int i : {kBx, kBy, kBz}) p_(i, i) = sq(options_.initial_bias_sigma);
+  // The compass's offset to the map frame is learnt at the start, where its
+  // error is whatever the place's is: the process's own spread.
+  p_(kCompassBias, kCompassBias) = sq(options_.compass_bias_sigma);
   gyro_.setZero();
   time_ = time_s;
   started_ = true;
@@ -82,13 +87,16 @@ void RobotStateEkf::predictTo(double time_s) noexcept {
   const double dt = remaining / steps;
   constexpr double kH = 1e-6;
   for (int s = 0; s < steps; ++s) {
-    const StateVector next = move(x_, gyro_, dt);
+    // The compass error decays towards zero over its correlation time.
+    const double decay =
+        options_.compass_bias_sigma > 0.0 ? std::exp(-dt / std::max(options_.compass_bias_time_s, 1e-3)) : 1.0;
+    const StateVector next = move(x_, gyro_, dt, decay);
     StateCovariance f;
     for (int j = 0; j < kStateSize; ++j) {
       StateVector plus = x_, minus = x_;
       plus[j] += kH;
       minus[j] -= kH;
-      StateVector d = move(plus, gyro_, dt) - move(minus, gyro_, dt);
+      StateVector d = move(plus, gyro_, dt, decay) - move(minus, gyro_, dt, decay);
       for (int i : {kRoll, kPitch, kYaw}) d[i] = wrap(d[i]);
       f.col(j) = d / (2.0 * kH);
     }
@@ -97,13 +105,15 @@ void RobotStateEkf::predictTo(double time_s) noexcept {
       Eigen::Vector3d plus = gyro_, minus = gyro_;
       plus[j] += kH;
       minus[j] -= kH;
-      StateVector d = move(x_, plus, dt) - move(x_, minus, dt);
+      StateVector d = move(x_, plus, dt, decay) - move(x_, minus, dt, decay);
       for (int i : {kRoll, kPitch, kYaw}) d[i] = wrap(d[i]);
       g.col(j) = d / (2.0 * kH);
     }
     StateCovariance q = options_.gyro_noise * options_.gyro_noise * g * g.transpose();
     for (int i : {kVx, kVy, kVz}) q(i, i) += options_.velocity_walk * options_.velocity_walk * dt;
     for (int i : {kBx, kBy, kBz}) q(i, i) += options_.gyro_bias_walk * options_.gyro_bias_walk * dt;
+    const double sb = options_.compass_bias_sigma;
+    q(kCompassBias, kCompassBias) += sb * sb * (1.0 - decay * decay);
     p_ = f * p_ * f.transpose() + q;
     p_ = 0.5 * (p_ + p_.transpose());
     x_ = next;
@@ -112,7 +122,7 @@ void RobotStateEkf::predictTo(double time_s) noexcept {
 }
 
 bool RobotStateEkf::update(MeasurementKind kind, const double* z, const int* indices, int rows,
-                           const Eigen::Matrix3d& r) noexcept {
+                           const Eigen::Matrix3d& r, const int* also) noexcept {
   UpdateCounters scratch;
   auto& counter = counting_ ? counters_[static_cast<std::size_t>(kind)] : scratch;
   // Innovation, its covariance and the gain for `rows` selected states.
@@ -124,6 +134,10 @@ bool RobotStateEkf::update(MeasurementKind kind, const double* z, const int* ind
     for (int i = 0; i < kRows; ++i) {
       h(i, indices[i]) = 1.0;
       y[i] = z[i] - x_[indices[i]];
+      if (also != nullptr && also[i] >= 0) {
+        h(i, also[i]) = 1.0;
+        y[i] -= x_[also[i]];
+      }
       if (isAngle(indices[i])) y[i] = wrap(y[i]);
     }
     s = h * p_ * h.transpose() + r.topLeftCorner<kRows, kRows>();
@@ -185,9 +199,11 @@ void RobotStateEkf::apply(Measurement& m, bool count) noexcept {
         if (counting_) ++counters_[static_cast<std::size_t>(m.kind)].disturbed;
         break;
       }
+      // The reading is the yaw plus the compass's slowly varying error.
       const double z[1] = {v[0]};
       const int idx[1] = {kYaw};
-      (void)update(m.kind, z, idx, 1, m.covariance);
+      const int also[1] = {kCompassBias};
+      (void)update(m.kind, z, idx, 1, m.covariance, also);
       break;
     }
     case MeasurementKind::kSlamPose: {

@@ -57,12 +57,16 @@ Expected<std::vector<TimedPose>> readTrajectoryFile(const std::string& path) {
   std::vector<TimedPose> poses;
   std::string line;
   std::size_t number = 0;
+  bool csv_header = false;
   while (std::getline(in, line)) {
     ++number;
     const auto hash = line.find('#');
     if (hash != std::string::npos) line.resize(hash);
     // The daemon's trajectory.csv: a header, then comma-separated fields.
-    if (number == 1 && line.rfind("time_s,", 0) == 0) continue;
+    if (number == 1 && line.rfind("time_s,", 0) == 0) {
+      csv_header = true;
+      continue;
+    }
     std::replace(line.begin(), line.end(), ',', ' ');
     std::istringstream fields(line);
     std::vector<double> values;
@@ -70,7 +74,8 @@ Expected<std::vector<TimedPose>> readTrajectoryFile(const std::string& path) {
     while (fields >> v) values.push_back(v);
     if (!fields.eof()) return fail(Error::protocol(fmt::format("{}:{}: a field is not a number", path, number)));
     if (values.empty()) continue;
-    if (values.size() == 4) {
+    if (values.size() == 4 || (csv_header && values.size() == 10)) {
+      // The daemon's rows may carry the pose covariance after the pose.
       poses.push_back({values[0], {values[1], values[2], values[3]}});
     } else if (values.size() == 5) {
       poses.push_back({values[1], {values[2], values[3], values[4]}});

@@ -59,6 +59,13 @@ struct FusionConfig {
   /// Real mode: how long fusion waits for a late sensor before it processes
   /// newer samples from the others.
   double max_sensor_latency_s{0.1};
+  /// The compass's heading error near iron and steel, as the EKF models it:
+  /// standard deviation and correlation time (see EkfOptions).
+  /// The noise of one wheel-odometry velocity sample, as the EKF takes it.
+  double wheel_speed_sigma_m_s{0.05};
+  double wheel_yaw_rate_sigma_rad_s{0.05};
+  double compass_bias_deg{0.5};
+  double compass_bias_time_s{5.0};
 };
 
 /// The SLAM front end and the robot-state EKF in the fusion thread.

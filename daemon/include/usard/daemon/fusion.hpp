@@ -93,7 +93,12 @@ class Fusion {
   bool filter_started_{false};
   std::optional<Pose2D> last_wheel_pose_;
   TimePoint last_wheel_time_{};
-  std::optional<double> compass_offset_;  ///< map yaw minus compass yaw, from the first reading
+  double wheel_speed_sigma_{0.05};
+  double wheel_yaw_rate_sigma_{0.05};
+  static constexpr std::uint32_t kCompassLearningSamples = 100;
+  static constexpr double kCompassSigmaRad = 0.1;
+  std::optional<double> compass_offset_;  ///< map yaw minus compass yaw, learnt at the start
+  Eigen::Vector2d offset_sum_{Eigen::Vector2d::Zero()};
   double field_reference_ut_{0.0};
   std::uint32_t field_samples_{0};
   FusionSnapshot state_{};  ///< the fusion thread's working copy

@@ -1,5 +1,7 @@
 #pragma once
 
+#include <Eigen/Core>
+
 #include <atomic>
 #include <cstddef>
 #include <memory>
@@ -12,6 +14,8 @@ namespace usard::daemon {
 struct TrajectoryPoint {
   TimePoint time{};
   Pose2D pose;
+  /// Of (x, y, yaw), from the robot-state EKF; zero without one.
+  Eigen::Matrix3d covariance{Eigen::Matrix3d::Zero()};
 };
 
 /// Append-only log of robot poses, written by the fusion thread and read by

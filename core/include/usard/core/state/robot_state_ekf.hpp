@@ -8,10 +8,28 @@
 
 namespace usard::state {
 
-/// Indices into the 15-element state: position in the map frame, roll,
+/// Indices into the 16-element state: position in the map frame, roll,
 /// pitch, yaw, body-frame linear velocity, body-frame angular rate, gyro
-/// bias.
-enum StateIndex : int { kX = 0, kY, kZ, kRoll, kPitch, kYaw, kVx, kVy, kVz, kWx, kWy, kWz, kBx, kBy, kBz, kStateSize };
+/// bias, and the compass's heading error (metal nearby bends the field).
+enum StateIndex : int {
+  kX = 0,
+  kY,
+  kZ,
+  kRoll,
+  kPitch,
+  kYaw,
+  kVx,
+  kVy,
+  kVz,
+  kWx,
+  kWy,
+  kWz,
+  kBx,
+  kBy,
+  kBz,
+  kCompassBias,
+  kStateSize
+};
 using StateVector = Eigen::Matrix<double, kStateSize, 1>;
 using StateCovariance = Eigen::Matrix<double, kStateSize, kStateSize>;
 
@@ -29,8 +47,16 @@ struct EkfOptions {
   /// Compass readings are not used while the field's magnitude is off the
   /// expected one by more than this fraction (metal nearby).
   double max_field_deviation{0.15};
+  /// The compass's heading error as a first-order Gauss-Markov process: its
+  /// standard deviation [rad] and correlation time [s]. Iron and steel
+  /// nearby bend the field by a few degrees, and the error stays while the
+  /// robot is near them; a filter that took each reading's error as
+  /// independent would grow overconfident of its yaw. 0: white errors only.
+  double compass_bias_sigma{0.0};
+  double compass_bias_time_s{5.0};
   double initial_position_sigma{0.01};
-  double initial_angle_sigma{0.01};
+  double initial_angle_sigma{0.01};  ///< roll and pitch
+  double initial_yaw_sigma{0.01};
   double initial_velocity_sigma{0.1};
   double initial_bias_sigma{0.01};
 };
@@ -94,7 +120,10 @@ class RobotStateEkf {
   void add(const Measurement& m) noexcept;
   void apply(Measurement& m, bool count) noexcept;
   void predictTo(double time_s) noexcept;
-  bool update(MeasurementKind kind, const double* z, const int* indices, int rows, const Eigen::Matrix3d& r) noexcept;
+  /// z[i] measures x[indices[i]] (plus x[also[i]] where also is given and
+  /// also[i] >= 0).
+  bool update(MeasurementKind kind, const double* z, const int* indices, int rows, const Eigen::Matrix3d& r,
+              const int* also = nullptr) noexcept;
 
   EkfOptions options_;
   StateVector x_{StateVector::Zero()};
