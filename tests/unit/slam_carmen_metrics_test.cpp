@@ -139,5 +139,31 @@ TEST(TrajectoryMetrics, KnownErrors) {
   EXPECT_NEAR(rpe.translation_m.mean, 0.1 / 199, 1e-6);
 }
 
+TEST(TrajectoryMetrics, TheWorstStretchIsWhereTheErrorIs) {
+  std::vector<Pose2D> ref, est;
+  for (int i = 0; i < 100; ++i) {
+    ref.push_back({0.1 * i, 0.0, 0.0});
+    // 1 cm everywhere, 30 cm over poses 40-49.
+    est.push_back({0.1 * i, i >= 40 && i < 50 ? 0.3 : (i % 2 == 0 ? 0.01 : -0.01), 0.0});
+  }
+  const ErrorStretch w = worstStretch(est, ref, {}, 10);
+  EXPECT_EQ(w.begin, 40U);
+  EXPECT_EQ(w.end, 50U);
+  EXPECT_NEAR(w.share, 0.9 / (0.9 + 90 * 1e-4), 1e-9);
+  EXPECT_NEAR(w.rmse_elsewhere_m, 0.01, 1e-9);
+  // An even error: the stretch holds its share of the poses.
+  for (auto& p : est) p.y = 0.05;
+  EXPECT_NEAR(worstStretch(est, ref, {}, 10).share, 0.1, 1e-9);
+  // The fit's alignment is applied: a rotated copy has no error.
+  std::vector<Pose2D> turned;
+  const Pose2D a{1.0, -2.0, 0.5};
+  for (const auto& p : ref)
+    turned.push_back(compose(
+        Pose2D{-a.x * std::cos(a.yaw) - a.y * std::sin(a.yaw), a.x * std::sin(a.yaw) - a.y * std::cos(a.yaw), -a.yaw},
+        p));
+  EXPECT_NEAR(worstStretch(turned, ref, a, 10).rmse_elsewhere_m, 0.0, 1e-9);
+  EXPECT_EQ(worstStretch({}, {}, {}, 10).share, 0.0);
+}
+
 }  // namespace
 }  // namespace usard::slam

@@ -45,6 +45,8 @@ constexpr double kGoalRpe1 = 0.03;
 struct Evaluation {
   std::array<usard::slam::RelativePoseError, 3> rpe;
   usard::slam::AbsoluteTrajectoryError ate;
+  /// The tenth of the run with the most squared error.
+  usard::slam::ErrorStretch worst;
 };
 
 /// Pairs estimate and reference poses by time (the nearest within 5 ms).
@@ -72,6 +74,7 @@ Evaluation evaluate(const std::vector<usard::Pose2D>& est, const std::vector<usa
   const std::array<int, 3> ks{1, 10, 50};
   for (std::size_t i = 0; i < ks.size(); ++i) e.rpe[i] = usard::slam::relativePoseError(est, ref, ks[i]);
   e.ate = usard::slam::absoluteTrajectoryError(est, ref);
+  e.worst = usard::slam::worstStretch(est, ref, e.ate.alignment, std::max<std::size_t>(1, est.size() / 10));
   return e;
 }
 
@@ -82,6 +85,8 @@ void printEvaluation(const Evaluation& e) {
                              r.rotation_deg.stddev);
   }
   std::cout << fmt::format("ATE       RMSE {:.4f} m  max {:.4f} m\n", e.ate.rmse_m, e.ate.max_m);
+  std::cout << fmt::format("worst tenth: poses {}-{} hold {:.0f}% of the squared error; RMSE elsewhere {:.4f} m\n",
+                           e.worst.begin, e.worst.end - 1, 100.0 * e.worst.share, e.worst.rmse_elsewhere_m);
 }
 
 int evaluateFiles(const std::string& estimate_path, const std::string& reference_path) {
@@ -190,6 +195,13 @@ int runSuite(const std::string& dir, const std::string& out, const usard::tools:
         r.eval.rpe[0].rotation_deg.mean, r.eval.rpe[0].rotation_deg.stddev, r.eval.rpe[1].translation_m.mean,
         r.eval.rpe[1].translation_m.stddev, r.eval.rpe[1].rotation_deg.mean, r.eval.rpe[2].translation_m.mean,
         r.eval.rpe[2].translation_m.stddev, r.eval.rpe[2].rotation_deg.mean, r.ms_per_scan, r.searches);
+  }
+  std::cout << "\nper run: where the ATE comes from: the tenth of the run (consecutive scans) with the most squared "
+               "error after the fit; 10% means an even spread\n";
+  for (const auto& r : rows) {
+    std::cout << fmt::format("{:<14} seed {}  scans {:>4}-{:<4} hold {:>3.0f}%  ATE elsewhere {:.3f} m\n", r.log,
+                             r.seed, r.eval.worst.begin, r.eval.worst.end - 1, 100.0 * r.eval.worst.share,
+                             r.eval.worst.rmse_elsewhere_m);
   }
   std::cout << (all_ok ? "\nall runs meet the goal\n" : "\nruns marked ! miss the goal\n");
   return all_ok ? 0 : 1;

@@ -98,4 +98,33 @@ AbsoluteTrajectoryError absoluteTrajectoryError(std::span<const Pose2D> estimate
   return out;
 }
 
+ErrorStretch worstStretch(std::span<const Pose2D> estimate, std::span<const Pose2D> reference, const Pose2D& alignment,
+                          std::size_t window) noexcept {
+  ErrorStretch out;
+  const std::size_t n = std::min(estimate.size(), reference.size());
+  if (n == 0) return out;
+  window = std::clamp<std::size_t>(window, 1, n);
+  const double c = std::cos(alignment.yaw), s = std::sin(alignment.yaw);
+  const auto squared = [&](std::size_t i) {
+    const double x = c * estimate[i].x - s * estimate[i].y + alignment.x;
+    const double y = s * estimate[i].x + c * estimate[i].y + alignment.y;
+    return (x - reference[i].x) * (x - reference[i].x) + (y - reference[i].y) * (y - reference[i].y);
+  };
+  double total = 0.0, in_window = 0.0, best = -1.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double e = squared(i);
+    total += e;
+    in_window += e;
+    if (i >= window) in_window -= squared(i - window);
+    if (i + 1 >= window && in_window > best) {
+      best = in_window;
+      out.begin = i + 1 - window;
+      out.end = i + 1;
+    }
+  }
+  out.share = total > 0.0 ? best / total : 0.0;
+  out.rmse_elsewhere_m = n > window ? std::sqrt(std::max(0.0, total - best) / static_cast<double>(n - window)) : 0.0;
+  return out;
+}
+
 }  // namespace usard::slam

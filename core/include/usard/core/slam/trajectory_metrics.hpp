@@ -37,4 +37,19 @@ struct AbsoluteTrajectoryError {
 [[nodiscard]] AbsoluteTrajectoryError absoluteTrajectoryError(std::span<const Pose2D> estimate,
                                                               std::span<const Pose2D> reference) noexcept;
 
+/// Where an ATE comes from: the run of `window` consecutive poses holding
+/// the largest share of the squared position error after the ATE's fit. One
+/// bad stretch (a mismatch, a wrong loop closure) shows as a large share;
+/// an error spread over the whole run (a slowly bent map) as a share near
+/// window / poses.
+struct ErrorStretch {
+  std::size_t begin{0};          ///< first pose of the stretch
+  std::size_t end{0};            ///< one past its last pose
+  double share{0.0};             ///< of the run's summed squared error
+  double rmse_elsewhere_m{0.0};  ///< RMSE of the poses outside it (same fit)
+};
+
+[[nodiscard]] ErrorStretch worstStretch(std::span<const Pose2D> estimate, std::span<const Pose2D> reference,
+                                        const Pose2D& alignment, std::size_t window) noexcept;
+
 }  // namespace usard::slam
