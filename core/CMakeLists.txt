@@ -33,3 +33,15 @@ usard_add_library(slam
   PRIVATE_DEPS fmt::fmt Ceres::ceres)
 target_sources(usard_slam PRIVATE src/state/robot_state_ekf.cpp)
 target_compile_options(usard_slam PRIVATE $<$<CONFIG:Release,RelWithDebInfo>:-O3 -fno-math-errno>)
+
+# HOG+SVM detection with cv::HOGDescriptor's numerics (the image pyramid
+# and cartToPolar come from OpenCV itself). Its inner loops are the hot path
+# of the detection stage, hence -O3; no FMA contraction, so that sums round
+# as OpenCV's do.
+usard_add_library(detection
+  SOURCES
+    src/detection/hog_detector.cpp
+    src/detection/hog_model.cpp
+  PUBLIC_DEPS usard::core opencv_core opencv_imgproc
+  PRIVATE_DEPS opencv_objdetect fmt::fmt)
+target_compile_options(usard_detection PRIVATE $<$<CONFIG:Release,RelWithDebInfo>:-O3 -fno-math-errno> -ffp-contract=off)

@@ -60,6 +60,10 @@ usard_add_test(unit_drivers LABELS unit
   SOURCES unit/canopen_codec_test.cpp
   LIBS usard::canopen_codec)
 
+usard_add_test(unit_detection LABELS unit
+  SOURCES unit/hog_test.cpp
+  LIBS usard::detection opencv_objdetect opencv_videoio)
+
 usard_add_test(unit_daemon LABELS unit
   SOURCES
     unit/config_test.cpp

@@ -1,0 +1,162 @@
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "usard/core/detection/task_runner.hpp"
+#include "usard/core/error.hpp"
+
+namespace usard::detection {
+
+/// Dalal-Triggs HOG geometry and normalisation, as cv::HOGDescriptor has
+/// them (same names, same defaults as its default constructor).
+struct HogParameters {
+  cv::Size window{64, 128};
+  cv::Size block{16, 16};
+  cv::Size block_stride{8, 8};
+  cv::Size cell{8, 8};
+  int bins{9};
+  /// Gaussian weight over each block; <= 0: (block width + height) / 8.
+  double window_sigma{-1.0};
+  double l2hys_threshold{0.2};
+  /// Square root of the intensities before the gradient.
+  bool gamma_correction{true};
+  /// Orientations over 360 degrees instead of 180.
+  bool signed_gradient{false};
+
+  [[nodiscard]] double sigma() const noexcept {
+    return window_sigma > 0.0 ? window_sigma : (block.width + block.height) / 8.0;
+  }
+  [[nodiscard]] cv::Size blocksPerWindow() const noexcept {
+    return {(window.width - block.width) / block_stride.width + 1,
+            (window.height - block.height) / block_stride.height + 1};
+  }
+  [[nodiscard]] cv::Size cellsPerBlock() const noexcept {
+    return {block.width / cell.width, block.height / cell.height};
+  }
+  [[nodiscard]] int blockHistogramSize() const noexcept { return cellsPerBlock().area() * bins; }
+  /// Floats per window: cv::HOGDescriptor::getDescriptorSize().
+  [[nodiscard]] std::size_t descriptorSize() const noexcept {
+    return static_cast<std::size_t>(blocksPerWindow().area()) * static_cast<std::size_t>(blockHistogramSize());
+  }
+  /// Why the geometry is unusable, or nothing.
+  [[nodiscard]] std::optional<std::string> invalidReason() const;
+};
+
+/// Platt's sigmoid on the SVM score f: s = 1 / (1 + exp(a f + b)).
+struct PlattCalibration {
+  double a{-1.0};
+  double b{0.0};
+  [[nodiscard]] double probability(double score) const noexcept;
+};
+
+/// A linear SVM over HOG descriptors: score = bias + weights . descriptor,
+/// with the weights in cv::HOGDescriptor's descriptor layout (blocks and the
+/// cells in a block column by column, 9 bins each).
+struct HogModel {
+  HogParameters parameters;
+  std::vector<float> weights;
+  double bias{0.0};
+  std::optional<PlattCalibration> calibration;
+
+  /// OpenCV's built-in detectors (getDefaultPeopleDetector, 64x128, and
+  /// getDaimlerPeopleDetector, 48x96), with the parameters OpenCV's
+  /// peopledetect sample uses them with.
+  [[nodiscard]] static HogModel openCvDefaultPeople();
+  [[nodiscard]] static HogModel openCvDaimlerPeople();
+
+  /// Why the model is unusable (sizes, non-finite weights), or nothing.
+  [[nodiscard]] std::optional<std::string> invalidReason() const;
+};
+
+/// Reads a model in cv::HOGDescriptor::save's format (YAML or XML, the
+/// text itself), with our calibration keys if present. Errors name what is
+/// wrong; nothing throws.
+[[nodiscard]] Expected<HogModel> parseHogModel(std::string_view text);
+/// The model in cv::HOGDescriptor::save's format (YAML), readable by
+/// cv::HOGDescriptor::load; the calibration rides along in extra keys that
+/// OpenCV ignores.
+[[nodiscard]] std::string serializeHogModel(const HogModel& model);
+
+struct HogDetectOptions {
+  /// Window step in pixels at every level (the paper's 8).
+  cv::Size window_stride{8, 8};
+  /// Each level is padded by this much on every side (reflected), so that
+  /// windows may overhang the image (cv::HOGDescriptor's padding).
+  cv::Size padding{0, 0};
+  /// Scale between pyramid levels; 1 or less: the first level only.
+  double scale_step{1.05};
+  int max_levels{64};
+  /// Windows scoring below this are not reported (OpenCV's hitThreshold).
+  double hit_threshold{0.0};
+  /// Object height range in input pixels; 0: no limit.
+  int min_object_height{0};
+  int max_object_height{0};
+};
+
+/// One window that scored at least the hit threshold, in input pixels.
+struct HogWindow {
+  cv::Rect box;
+  double score{0.0};
+  double scale{1.0};
+};
+
+/// A HOG+SVM sliding-window detector whose descriptors and scores follow
+/// cv::HOGDescriptor's numerics: the same gradients (central differences,
+/// reflected borders, the strongest colour channel, cv::cartToPolar), the
+/// same trilinear and Gaussian weighting in the same summation order, the
+/// same L2-Hys normalisation, the same pyramid (cv::resize, linear exact).
+/// Blocks are computed once per level and shared by every window; buffers
+/// are kept between frames, so a detector allocates only while it sees a
+/// larger frame than before. Not thread-safe: one detector per thread, the
+/// levels of one frame may run on a TaskRunner.
+class HogDetector {
+ public:
+  explicit HogDetector(HogModel model);
+  ~HogDetector();
+  HogDetector(HogDetector&&) noexcept;
+  HogDetector& operator=(HogDetector&&) noexcept;
+  HogDetector(const HogDetector&) = delete;
+  HogDetector& operator=(const HogDetector&) = delete;
+
+  [[nodiscard]] const HogModel& model() const noexcept { return model_; }
+
+  /// Every window at every level whose score reaches the hit threshold
+  /// (raw windows: no grouping, no clipping). 8-bit grey or BGR images of any
+  /// size; one smaller than the window gives none.
+  void detect(const cv::Mat& image, const HogDetectOptions& options, std::vector<HogWindow>& windows,
+              TaskRunner* runner = nullptr);
+
+  /// The descriptors of the windows of one level (no resizing), in
+  /// cv::HOGDescriptor::compute's order and layout (with its default
+  /// locations: every window of the padded image, row by row).
+  void compute(const cv::Mat& image, cv::Size window_stride, cv::Size padding, std::vector<float>& descriptors);
+
+ private:
+  struct Level;
+  struct PixelWeight {
+    int x, y;              ///< the pixel in the block
+    int hist_offset[4];    ///< cell histograms it adds to, in the block's
+    float hist_weight[4];  ///< spatial (bilinear) weight of each cell
+    float gauss;           ///< Gaussian window weight
+  };
+  void prepareLevel(Level& level, const cv::Mat& image, cv::Size padding, int grid_step) const;
+  void computeBlocks(Level& level) const;
+  void scoreWindows(const Level& level, double scale, const HogDetectOptions& options, cv::Size stride,
+                    std::vector<HogWindow>& out) const;
+  [[nodiscard]] const float* blockAt(const Level& level, int grid_x, int grid_y) const noexcept;
+
+  HogModel model_;
+  std::vector<PixelWeight> pixels_;  ///< OpenCV's order: 1-cell, 2-cell, then 4-cell pixels
+  int one_cell_{0}, two_cell_{0};
+  std::vector<Level> levels_;
+  std::vector<std::vector<HogWindow>> level_windows_;
+  std::vector<double> scales_;
+};
+
+}  // namespace usard::detection

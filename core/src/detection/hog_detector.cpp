@@ -1,0 +1,415 @@
+// HOG+SVM sliding windows with cv::HOGDescriptor's numerics. Each step names
+// the detail of OpenCV's implementation it follows, since bit-level agreement
+// depends on the order of float operations as much as on the formulas.
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <numeric>
+
+#include "usard/core/detection/hog.hpp"
+
+namespace usard::detection {
+
+struct HogDetector::Level {
+  cv::Mat resized;
+  cv::Size padding;
+  cv::Size padded;  ///< the image plus the padding on every side
+  /// Per padded pixel: the magnitude split between its two nearest
+  /// orientation bins, and those bins (OpenCV's grad and qangle).
+  std::vector<float> grad;
+  std::vector<std::uint8_t> bins;
+  std::vector<float> dx, dy, magnitude, angle;  ///< one row
+  std::vector<int> xmap, ymap;
+  /// Normalised block histograms at every grid position (a step of `step`
+  /// pixels in the padded image), row by row.
+  int step{8};
+  cv::Size grid;
+  std::vector<float> blocks;
+};
+
+namespace {
+
+/// cvRound: to nearest, ties to even (the FPU's default mode).
+int roundToInt(double v) noexcept {
+  return static_cast<int>(std::lrint(v));
+}
+
+}  // namespace
+
+HogDetector::HogDetector(HogModel model) : model_(std::move(model)) {
+  // cv::HOGCache::init: per pixel of a block, its Gaussian weight and the
+  // cells it adds to with their bilinear weights, enumerated column by
+  // column and grouped by how many cells the pixel reaches.
+  const HogParameters& p = model_.parameters;
+  const cv::Size cells = p.cellsPerBlock();
+  const auto sigma = static_cast<float>(p.sigma());
+  const float scale = 1.F / (sigma * sigma * 2);
+  const float bh = static_cast<float>(p.block.height) * 0.5F, bw = static_cast<float>(p.block.width) * 0.5F;
+  std::vector<PixelWeight> one, two, four;
+  for (int j = 0; j < p.block.width; ++j) {
+    for (int i = 0; i < p.block.height; ++i) {
+      PixelWeight w{j, i, {0, 0, 0, 0}, {0, 0, 0, 0}, 0.0F};
+      float di = static_cast<float>(i) - bh;
+      di *= di;
+      float dj = static_cast<float>(j) - bw;
+      dj *= dj;
+      w.gauss = std::exp(-(di + dj) * scale);
+      float cell_x = (static_cast<float>(j) + 0.5F) / static_cast<float>(p.cell.width) - 0.5F;
+      float cell_y = (static_cast<float>(i) + 0.5F) / static_cast<float>(p.cell.height) - 0.5F;
+      const int x0 = static_cast<int>(std::floor(cell_x)), y0 = static_cast<int>(std::floor(cell_y));
+      int x1 = x0 + 1, y1 = y0 + 1;
+      cell_x -= static_cast<float>(x0);
+      cell_y -= static_cast<float>(y0);
+      const auto inside = [](int v, int n) { return static_cast<unsigned>(v) < static_cast<unsigned>(n); };
+      const auto hist = [&](int cx, int cy) { return (cx * cells.height + cy) * p.bins; };
+      const bool both_x = inside(x0, cells.width) && inside(x1, cells.width);
+      const bool both_y = inside(y0, cells.height) && inside(y1, cells.height);
+      if (both_x && both_y) {
+        w.hist_offset[0] = hist(x0, y0);
+        w.hist_weight[0] = (1.F - cell_x) * (1.F - cell_y);
+        w.hist_offset[1] = hist(x1, y0);
+        w.hist_weight[1] = cell_x * (1.F - cell_y);
+        w.hist_offset[2] = hist(x0, y1);
+        w.hist_weight[2] = (1.F - cell_x) * cell_y;
+        w.hist_offset[3] = hist(x1, y1);
+        w.hist_weight[3] = cell_x * cell_y;
+        four.push_back(w);
+      } else if (both_x) {
+        if (inside(y0, cells.height)) {
+          y1 = y0;
+          cell_y = 1.F - cell_y;
+        }
+        w.hist_offset[0] = hist(x0, y1);
+        w.hist_weight[0] = (1.F - cell_x) * cell_y;
+        w.hist_offset[1] = hist(x1, y1);
+        w.hist_weight[1] = cell_x * cell_y;
+        two.push_back(w);
+      } else {
+        if (inside(x0, cells.width)) {
+          x1 = x0;
+          cell_x = 1.F - cell_x;
+        }
+        if (both_y) {
+          w.hist_offset[0] = hist(x1, y0);
+          w.hist_weight[0] = cell_x * (1.F - cell_y);
+          w.hist_offset[1] = hist(x1, y1);
+          w.hist_weight[1] = cell_x * cell_y;
+          two.push_back(w);
+        } else {
+          if (inside(y0, cells.height)) {
+            y1 = y0;
+            cell_y = 1.F - cell_y;
+          }
+          w.hist_offset[0] = hist(x1, y1);
+          w.hist_weight[0] = cell_x * cell_y;
+          one.push_back(w);
+        }
+      }
+    }
+  }
+  one_cell_ = static_cast<int>(one.size());
+  two_cell_ = static_cast<int>(two.size());
+  pixels_ = std::move(one);
+  pixels_.insert(pixels_.end(), two.begin(), two.end());
+  pixels_.insert(pixels_.end(), four.begin(), four.end());
+}
+
+HogDetector::~HogDetector() = default;
+HogDetector::HogDetector(HogDetector&&) noexcept = default;
+HogDetector& HogDetector::operator=(HogDetector&&) noexcept = default;
+
+void HogDetector::prepareLevel(Level& level, const cv::Mat& image, cv::Size padding, int grid_step) const {
+  // cv::HOGDescriptor::computeGradient over the padded image.
+  const HogParameters& p = model_.parameters;
+  level.padding = padding;
+  level.padded = {image.cols + 2 * padding.width, image.rows + 2 * padding.height};
+  const int width = level.padded.width, height = level.padded.height;
+  const auto pixels = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
+  level.grad.resize(2 * pixels);
+  level.bins.resize(2 * pixels);
+  level.dx.resize(static_cast<std::size_t>(width));
+  level.dy.resize(static_cast<std::size_t>(width));
+  level.magnitude.resize(static_cast<std::size_t>(width));
+  level.angle.resize(static_cast<std::size_t>(width));
+  float lut[256];
+  for (int i = 0; i < 256; ++i) lut[i] = p.gamma_correction ? std::sqrt(static_cast<float>(i)) : static_cast<float>(i);
+  // Reflected borders (BORDER_REFLECT_101), relative to the parent image
+  // when `image` is a region of one, as OpenCV reads it.
+  cv::Size whole;
+  cv::Point offset;
+  image.locateROI(whole, offset);
+  level.xmap.resize(static_cast<std::size_t>(width) + 2);
+  level.ymap.resize(static_cast<std::size_t>(height) + 2);
+  int* xmap = level.xmap.data() + 1;
+  int* ymap = level.ymap.data() + 1;
+  for (int x = -1; x < width + 1; ++x) {
+    xmap[x] = cv::borderInterpolate(x - padding.width + offset.x, whole.width, cv::BORDER_REFLECT_101) - offset.x;
+  }
+  for (int y = -1; y < height + 1; ++y) {
+    ymap[y] = cv::borderInterpolate(y - padding.height + offset.y, whole.height, cv::BORDER_REFLECT_101) - offset.y;
+  }
+  const int channels = image.channels();
+  const float angle_scale = p.signed_gradient ? static_cast<float>(p.bins / (2.0 * std::numbers::pi))
+                                              : static_cast<float>(p.bins / std::numbers::pi);
+  cv::Mat dx(1, width, CV_32F, level.dx.data()), dy(1, width, CV_32F, level.dy.data());
+  cv::Mat mag(1, width, CV_32F, level.magnitude.data()), ang(1, width, CV_32F, level.angle.data());
+  // OpenCV's colour path picks, per pixel, the channel with the largest
+  // squared gradient; its 4-wide vector loop and its scalar tail break ties
+  // differently, and so do we.
+  const int vector_end = width - width % 4;
+  for (int y = 0; y < height; ++y) {
+    const std::uint8_t* row = image.data + image.step * static_cast<std::size_t>(ymap[y]);
+    const std::uint8_t* prev = image.data + image.step * static_cast<std::size_t>(ymap[y - 1]);
+    const std::uint8_t* next = image.data + image.step * static_cast<std::size_t>(ymap[y + 1]);
+    if (channels == 1) {
+      for (int x = 0; x < width; ++x) {
+        level.dx[static_cast<std::size_t>(x)] = lut[row[xmap[x + 1]]] - lut[row[xmap[x - 1]]];
+        level.dy[static_cast<std::size_t>(x)] = lut[next[xmap[x]]] - lut[prev[xmap[x]]];
+      }
+    } else {
+      for (int x = 0; x < width; ++x) {
+        const int c = xmap[x] * 3, r = xmap[x + 1] * 3, l = xmap[x - 1] * 3;
+        float gx[3], gy[3], m[3];
+        for (int k = 0; k < 3; ++k) {
+          gx[k] = lut[row[r + k]] - lut[row[l + k]];
+          gy[k] = lut[next[c + k]] - lut[prev[c + k]];
+          m[k] = gx[k] * gx[k] + gy[k] * gy[k];
+        }
+        int best = 0;
+        if (x < vector_end) {
+          const int hi = m[2] > m[1] ? 2 : 1;
+          best = std::max(m[2], m[1]) > m[0] ? hi : 0;
+        } else {
+          best = 2;
+          if (m[best] < m[1]) best = 1;
+          if (m[best] < m[0]) best = 0;
+        }
+        level.dx[static_cast<std::size_t>(x)] = gx[best];
+        level.dy[static_cast<std::size_t>(x)] = gy[best];
+      }
+    }
+    cv::cartToPolar(dx, dy, mag, ang, false);
+    float* grad = level.grad.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width) * 2;
+    std::uint8_t* bins = level.bins.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width) * 2;
+    for (int x = 0; x < width; ++x) {
+      const float m = level.magnitude[static_cast<std::size_t>(x)];
+      float a = level.angle[static_cast<std::size_t>(x)] * angle_scale - 0.5F;
+      int bin = static_cast<int>(std::floor(a));
+      a -= static_cast<float>(bin);
+      grad[2 * x] = m * (1.F - a);
+      grad[2 * x + 1] = m * a;
+      if (bin < 0) {
+        bin += p.bins;
+      } else if (bin >= p.bins) {
+        bin -= p.bins;
+      }
+      bins[2 * x] = static_cast<std::uint8_t>(bin);
+      ++bin;
+      bins[2 * x + 1] = static_cast<std::uint8_t>(bin < p.bins ? bin : 0);
+    }
+  }
+  level.step = grid_step;
+  level.grid = {width >= p.block.width ? (width - p.block.width) / grid_step + 1 : 0,
+                height >= p.block.height ? (height - p.block.height) / grid_step + 1 : 0};
+  level.blocks.resize(static_cast<std::size_t>(level.grid.area()) * static_cast<std::size_t>(p.blockHistogramSize()));
+}
+
+void HogDetector::computeBlocks(Level& level) const {
+  // cv::HOGCache::getBlock and normalizeBlockHistogram, for every block of
+  // the grid once.
+  const HogParameters& p = model_.parameters;
+  const int size = p.blockHistogramSize();
+  const auto width = static_cast<std::size_t>(level.padded.width);
+  const auto threshold = static_cast<float>(p.l2hys_threshold);
+  for (int gy = 0; gy < level.grid.height; ++gy) {
+    for (int gx = 0; gx < level.grid.width; ++gx) {
+      float* hist = level.blocks.data() + (static_cast<std::size_t>(gy) * static_cast<std::size_t>(level.grid.width) +
+                                           static_cast<std::size_t>(gx)) *
+                                              static_cast<std::size_t>(size);
+      std::fill(hist, hist + size, 0.0F);
+      const std::size_t origin =
+          static_cast<std::size_t>(gy * level.step) * width + static_cast<std::size_t>(gx * level.step);
+      const int groups[3] = {one_cell_, two_cell_, static_cast<int>(pixels_.size()) - one_cell_ - two_cell_};
+      std::size_t k = 0;
+      for (int g = 0; g < 3; ++g) {
+        const int reach = g == 0 ? 1 : g == 1 ? 2 : 4;
+        for (int n = 0; n < groups[g]; ++n, ++k) {
+          const PixelWeight& w = pixels_[k];
+          const std::size_t at = origin + static_cast<std::size_t>(w.y) * width + static_cast<std::size_t>(w.x);
+          const float a0 = level.grad[2 * at], a1 = level.grad[2 * at + 1];
+          const int h0 = level.bins[2 * at], h1 = level.bins[2 * at + 1];
+          for (int c = 0; c < reach; ++c) {
+            float* cell = hist + w.hist_offset[c];
+            const float weight = w.gauss * w.hist_weight[c];
+            const float t0 = cell[h0] + a0 * weight;
+            const float t1 = cell[h1] + a1 * weight;
+            cell[h0] = t0;
+            cell[h1] = t1;
+          }
+        }
+      }
+      // L2-Hys with OpenCV's summation order: four partial sums, paired.
+      const auto squares = [&](bool clip, float scale) {
+        float lane[4] = {0, 0, 0, 0};
+        int i = 0;
+        for (; i + 4 <= size; i += 4) {
+          for (int l = 0; l < 4; ++l) {
+            if (clip) hist[i + l] = std::min(hist[i + l] * scale, threshold);
+            lane[l] += hist[i + l] * hist[i + l];
+          }
+        }
+        float sum = (lane[0] + lane[1]) + (lane[2] + lane[3]);
+        for (; i < size; ++i) {
+          if (clip) hist[i] = std::min(hist[i] * scale, threshold);
+          sum += hist[i] * hist[i];
+        }
+        return sum;
+      };
+      const float first = 1.F / (std::sqrt(squares(false, 0.0F)) + static_cast<float>(size) * 0.1F);
+      const float second = 1.F / (std::sqrt(squares(true, first)) + 1e-3F);
+      for (int i = 0; i < size; ++i) hist[i] *= second;
+    }
+  }
+}
+
+const float* HogDetector::blockAt(const Level& level, int grid_x, int grid_y) const noexcept {
+  return level.blocks.data() + (static_cast<std::size_t>(grid_y) * static_cast<std::size_t>(level.grid.width) +
+                                static_cast<std::size_t>(grid_x)) *
+                                   static_cast<std::size_t>(model_.parameters.blockHistogramSize());
+}
+
+void HogDetector::scoreWindows(const Level& level, double scale, const HogDetectOptions& options, cv::Size stride,
+                               std::vector<HogWindow>& out) const {
+  // cv::HOGDescriptor::detect: the bias plus one dot product per block, in
+  // four float lanes, paired and added in double.
+  const HogParameters& p = model_.parameters;
+  const cv::Size blocks = p.blocksPerWindow();
+  const int size = p.blockHistogramSize();
+  if (level.padded.width < p.window.width || level.padded.height < p.window.height) return;
+  const int nx = (level.padded.width - p.window.width) / stride.width + 1;
+  const int ny = (level.padded.height - p.window.height) / stride.height + 1;
+  const cv::Size box{roundToInt(p.window.width * scale), roundToInt(p.window.height * scale)};
+  for (int wy = 0; wy < ny; ++wy) {
+    for (int wx = 0; wx < nx; ++wx) {
+      double s = model_.bias;
+      const float* svm = model_.weights.data();
+      for (int j = 0; j < blocks.width; ++j) {
+        for (int i = 0; i < blocks.height; ++i, svm += size) {
+          const float* vec = blockAt(level, (wx * stride.width + j * p.block_stride.width) / level.step,
+                                     (wy * stride.height + i * p.block_stride.height) / level.step);
+          float lane[4] = {0, 0, 0, 0};
+          int k = 0;
+          for (; k + 4 <= size; k += 4) {
+            for (int l = 0; l < 4; ++l) lane[l] += vec[k + l] * svm[k + l];
+          }
+          const double t0 = lane[0] + lane[1];
+          const double t1 = lane[2] + lane[3];
+          s += t0 + t1;
+          for (; k < size; ++k) s += vec[k] * svm[k];
+        }
+      }
+      if (s >= options.hit_threshold) {
+        const int x = wx * stride.width - level.padding.width, y = wy * stride.height - level.padding.height;
+        out.push_back({{roundToInt(x * scale), roundToInt(y * scale), box.width, box.height}, s, scale});
+      }
+    }
+  }
+}
+
+void HogDetector::detect(const cv::Mat& image, const HogDetectOptions& options, std::vector<HogWindow>& windows,
+                         TaskRunner* runner) {
+  windows.clear();
+  const HogParameters& p = model_.parameters;
+  if (image.empty() || image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3)) return;
+  const cv::Size stride{std::max(1, options.window_stride.width), std::max(1, options.window_stride.height)};
+  // The pyramid of cv::HOGDescriptor::detectMultiScale.
+  scales_.clear();
+  double scale = 1.0;
+  for (int level = 0; level < std::max(1, options.max_levels); ++level) {
+    scales_.push_back(scale);
+    if (roundToInt(image.cols / scale) < p.window.width || roundToInt(image.rows / scale) < p.window.height ||
+        options.scale_step <= 1.0) {
+      if (level > 0) scales_.pop_back();
+      break;
+    }
+    scale *= options.scale_step;
+  }
+  // Blocks on a grid of the step both strides share (OpenCV's cacheStride).
+  const int step_x = std::gcd(stride.width, p.block_stride.width);
+  const int step_y = std::gcd(stride.height, p.block_stride.height);
+  const int step = std::gcd(step_x, step_y);
+  const auto align = [](int v, int to) { return (std::max(v, 0) + to - 1) / to * to; };
+  const cv::Size padding{align(options.padding.width, step_x), align(options.padding.height, step_y)};
+
+  SerialTaskRunner serial;
+  TaskRunner& pool = runner != nullptr ? *runner : serial;
+  const int workers = std::max(1, std::min(pool.concurrency(), static_cast<int>(scales_.size())));
+  if (static_cast<int>(levels_.size()) < workers) levels_.resize(static_cast<std::size_t>(workers));
+  level_windows_.resize(scales_.size());
+  pool.run(workers, [&](int worker) {
+    // Levels interleaved over the workers: their sizes fall geometrically.
+    Level& level = levels_[static_cast<std::size_t>(worker)];
+    for (std::size_t i = static_cast<std::size_t>(worker); i < scales_.size(); i += static_cast<std::size_t>(workers)) {
+      std::vector<HogWindow>& found = level_windows_[i];
+      found.clear();
+      const double s = scales_[i];
+      const int height = roundToInt(p.window.height * s);
+      if ((options.min_object_height > 0 && height < options.min_object_height) ||
+          (options.max_object_height > 0 && height > options.max_object_height)) {
+        continue;
+      }
+      const cv::Size size{roundToInt(image.cols / s), roundToInt(image.rows / s)};
+      // The first level is a plain header on the input: like OpenCV's, its
+      // borders reflect inside the image even when it is a region of one.
+      cv::Mat source(image.size(), image.type(), image.data, image.step);
+      if (size != image.size()) {
+        cv::resize(image, level.resized, size, 0, 0, cv::INTER_LINEAR_EXACT);
+        source = level.resized;
+      }
+      prepareLevel(level, source, padding, step);
+      computeBlocks(level);
+      scoreWindows(level, s, options, stride, found);
+    }
+  });
+  for (const auto& found : level_windows_) windows.insert(windows.end(), found.begin(), found.end());
+}
+
+void HogDetector::compute(const cv::Mat& image, cv::Size window_stride, cv::Size padding,
+                          std::vector<float>& descriptors) {
+  descriptors.clear();
+  const HogParameters& p = model_.parameters;
+  if (image.empty() || image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3)) return;
+  const cv::Size stride{std::max(1, window_stride.width), std::max(1, window_stride.height)};
+  const int step_x = std::gcd(stride.width, p.block_stride.width);
+  const int step_y = std::gcd(stride.height, p.block_stride.height);
+  const int step = std::gcd(step_x, step_y);
+  const auto align = [](int v, int to) { return (std::max(v, 0) + to - 1) / to * to; };
+  const cv::Size pad{align(padding.width, step_x), align(padding.height, step_y)};
+  if (levels_.empty()) levels_.resize(1);
+  Level& level = levels_.front();
+  prepareLevel(level, image, pad, step);
+  computeBlocks(level);
+  if (level.padded.width < p.window.width || level.padded.height < p.window.height) return;
+  const int nx = (level.padded.width - p.window.width) / stride.width + 1;
+  const int ny = (level.padded.height - p.window.height) / stride.height + 1;
+  const cv::Size blocks = p.blocksPerWindow();
+  const int size = p.blockHistogramSize();
+  descriptors.reserve(static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny) * p.descriptorSize());
+  for (int wy = 0; wy < ny; ++wy) {
+    for (int wx = 0; wx < nx; ++wx) {
+      for (int j = 0; j < blocks.width; ++j) {
+        for (int i = 0; i < blocks.height; ++i) {
+          const float* vec = blockAt(level, (wx * stride.width + j * p.block_stride.width) / level.step,
+                                     (wy * stride.height + i * p.block_stride.height) / level.step);
+          descriptors.insert(descriptors.end(), vec, vec + size);
+        }
+      }
+    }
+  }
+}
+
+}  // namespace usard::detection

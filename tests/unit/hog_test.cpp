@@ -1,0 +1,215 @@
+// The HOG engine against cv::HOGDescriptor on real PETS 2009 frames:
+// descriptors, raw detection windows and their scores; model files; and
+// images of every awkward size.
+
+#include <gtest/gtest.h>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/objdetect.hpp>
+#include <opencv2/videoio.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <tuple>
+
+#include "usard/core/detection/hog.hpp"
+
+namespace usard::detection {
+namespace {
+
+const std::string kVideo = std::string(USARD_SOURCE_DIR) + "/../shared/data/pets09-s2l1/vtest.avi";
+
+/// Frames 1, 101, 201, ... of the PETS video (768x576 BGR).
+const std::vector<cv::Mat>& petsFrames() {
+  static const std::vector<cv::Mat> frames = [] {
+    std::vector<cv::Mat> out;
+    cv::VideoCapture video(kVideo);
+    cv::Mat frame;
+    for (int i = 0; video.read(frame) && out.size() < 4; ++i) {
+      if (i % 100 == 0) out.push_back(frame.clone());
+    }
+    return out;
+  }();
+  return frames;
+}
+
+cv::HOGDescriptor openCvFor(const HogModel& m) {
+  cv::HOGDescriptor hog;
+  hog.winSize = m.parameters.window;
+  std::vector<float> detector = m.weights;
+  detector.push_back(static_cast<float>(m.bias));
+  hog.setSVMDetector(detector);
+  return hog;
+}
+
+TEST(HogDescriptor, EqualsOpenCvsComputeOnRealFrames) {
+  ASSERT_FALSE(petsFrames().empty()) << "cannot read " << kVideo;
+  HogDetector ours(HogModel::openCvDefaultPeople());
+  const cv::HOGDescriptor theirs = openCvFor(ours.model());
+  for (const bool grey : {false, true}) {
+    // A region with people in it, as its own image.
+    cv::Mat image = petsFrames()[0](cv::Rect(200, 100, 200, 300)).clone();
+    if (grey) cv::cvtColor(image, image, cv::COLOR_BGR2GRAY);
+    std::vector<float> expected, actual;
+    theirs.compute(image, expected, cv::Size(8, 8), cv::Size(16, 16));
+    ours.compute(image, {8, 8}, {16, 16}, actual);
+    ASSERT_EQ(actual.size(), expected.size());
+    double worst = 0.0;
+    std::size_t differing = 0;
+    for (std::size_t i = 0; i < actual.size(); ++i) {
+      const double d = std::fabs(static_cast<double>(actual[i]) - expected[i]);
+      worst = std::max(worst, d);
+      if (d > 0.0) ++differing;
+    }
+    EXPECT_LT(worst, 1e-5) << (grey ? "grey" : "colour") << ": " << differing << " of " << actual.size()
+                           << " values differ";
+    std::printf("%s: %zu values, %zu differ, largest difference %.3g\n", grey ? "grey" : "colour", actual.size(),
+                differing, worst);
+  }
+}
+
+using BoxKey = std::tuple<int, int, int, int>;
+
+/// Raw windows (finalThreshold 0: no grouping) down to a negative score, so
+/// that thousands of windows are compared, not only the few hits.
+constexpr double kHitThreshold = -2.0;
+
+std::map<BoxKey, double> openCvRawWindows(const cv::HOGDescriptor& hog, const cv::Mat& image, cv::Size padding) {
+  std::vector<cv::Rect> boxes;
+  std::vector<double> weights;
+  hog.detectMultiScale(image, boxes, weights, kHitThreshold, cv::Size(8, 8), padding, 1.05, 0.0, false);
+  std::map<BoxKey, double> out;
+  for (std::size_t i = 0; i < boxes.size(); ++i) {
+    const cv::Rect& b = boxes[i];
+    out[{b.x, b.y, b.width, b.height}] = weights[i];
+  }
+  return out;
+}
+
+void expectSameWindows(const HogModel& model, const cv::Mat& image, cv::Size padding) {
+  HogDetector ours(model);
+  const auto expected = openCvRawWindows(openCvFor(model), image, padding);
+  HogDetectOptions options;
+  options.padding = padding;
+  options.hit_threshold = kHitThreshold;
+  std::vector<HogWindow> windows;
+  ours.detect(image, options, windows);
+  std::map<BoxKey, double> actual;
+  for (const auto& w : windows) {
+    // OpenCV clips its output to the image and drops what falls outside.
+    const cv::Rect b = w.box & cv::Rect(0, 0, image.cols, image.rows);
+    if (b.area() > 0) actual[{b.x, b.y, b.width, b.height}] = w.score;
+  }
+  ASSERT_GT(expected.size(), 500U);
+  std::size_t matched = 0;
+  double worst = 0.0;
+  for (const auto& [box, score] : expected) {
+    const auto it = actual.find(box);
+    if (it == actual.end()) continue;
+    ++matched;
+    worst = std::max(worst, std::fabs(it->second - score));
+  }
+  // Windows right at the threshold may fall either side of it.
+  EXPECT_GE(matched, expected.size() * 99 / 100) << matched << " of " << expected.size() << " matched";
+  EXPECT_LE(actual.size(), expected.size() + expected.size() / 100 + 1);
+  EXPECT_LT(worst, 1e-3);
+  std::printf("%dx%d window: %zu of %zu OpenCV windows found, %zu of ours; largest score difference %.3g\n",
+              model.parameters.window.width, model.parameters.window.height, matched, expected.size(), actual.size(),
+              worst);
+}
+
+TEST(HogDetector, RawWindowsAndScoresMatchOpenCvOnRealFrames) {
+  ASSERT_GE(petsFrames().size(), 2U);
+  expectSameWindows(HogModel::openCvDefaultPeople(), petsFrames()[0], {0, 0});
+  expectSameWindows(HogModel::openCvDaimlerPeople(), petsFrames()[1], {0, 0});
+  expectSameWindows(HogModel::openCvDefaultPeople(), petsFrames()[1], {16, 16});
+}
+
+TEST(HogDetector, AnyImageSizeIsHandled) {
+  HogDetector hog(HogModel::openCvDefaultPeople());
+  std::vector<HogWindow> windows;
+  HogDetectOptions options;
+  options.hit_threshold = -1e9;  // every window that exists is reported
+  hog.detect(cv::Mat(), options, windows);
+  EXPECT_TRUE(windows.empty());
+  for (const cv::Size size : {cv::Size(1, 1), cv::Size(63, 127), cv::Size(64, 127), cv::Size(3, 500)}) {
+    hog.detect(cv::Mat(size, CV_8UC3, cv::Scalar(90, 120, 200)), options, windows);
+    EXPECT_TRUE(windows.empty()) << size;
+  }
+  // Exactly one window's size: one window.
+  hog.detect(cv::Mat(128, 64, CV_8UC1, cv::Scalar(7)), options, windows);
+  EXPECT_EQ(windows.size(), 1U);
+  // A window smaller than the image, with padding: windows overhang it.
+  options.padding = {8, 8};
+  hog.detect(cv::Mat(40, 30, CV_8UC1, cv::Scalar(7)), options, windows);
+  EXPECT_TRUE(windows.empty());
+  hog.detect(cv::Mat(120, 60, CV_8UC1, cv::Scalar(7)), options, windows);
+  EXPECT_FALSE(windows.empty());
+  // Other pixel types are refused, not misread.
+  hog.detect(cv::Mat(200, 100, CV_16UC1, cv::Scalar(7)), options, windows);
+  EXPECT_TRUE(windows.empty());
+}
+
+TEST(HogModel, SavedLoadedAndSavedAgainIsTheSameAndOpenCvReadsIt) {
+  HogModel model = HogModel::openCvDaimlerPeople();
+  model.calibration = PlattCalibration{-1.7, 0.3};
+  const std::string text = serializeHogModel(model);
+  const auto back = parseHogModel(text);
+  ASSERT_TRUE(back.has_value()) << back.error().message;
+  EXPECT_EQ(back->weights, model.weights);
+  EXPECT_EQ(static_cast<float>(back->bias), static_cast<float>(model.bias));
+  ASSERT_TRUE(back->calibration.has_value());
+  EXPECT_EQ(back->calibration->a, -1.7);
+  EXPECT_EQ(serializeHogModel(*back), text);
+  // OpenCV loads our file and sees the same detector.
+  const auto path = std::filesystem::temp_directory_path() / "usard-hog-model-test.yml";
+  {
+    cv::FileStorage fs(path.string(), cv::FileStorage::WRITE);
+    fs.release();
+    std::FILE* f = std::fopen(path.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fwrite(text.data(), 1, text.size(), f);
+    std::fclose(f);
+  }
+  cv::HOGDescriptor hog;
+  ASSERT_TRUE(hog.load(path.string()));
+  std::filesystem::remove(path);
+  EXPECT_EQ(hog.winSize, cv::Size(48, 96));
+  ASSERT_EQ(hog.svmDetector.size(), model.weights.size() + 1);
+  EXPECT_EQ(hog.svmDetector[5], model.weights[5]);
+  // And a file OpenCV saved loads here.
+  cv::HOGDescriptor saved;
+  saved.setSVMDetector(cv::HOGDescriptor::getDefaultPeopleDetector());
+  cv::FileStorage out(".xml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY);
+  saved.write(out, "hog");
+  const auto from_opencv = parseHogModel(out.releaseAndGetString());
+  ASSERT_TRUE(from_opencv.has_value()) << from_opencv.error().message;
+  EXPECT_EQ(from_opencv->weights, HogModel::openCvDefaultPeople().weights);
+}
+
+TEST(HogModel, BadFilesGiveAClearError) {
+  const std::string good = serializeHogModel(HogModel::openCvDaimlerPeople());
+  const auto expectError = [](const std::string& text, const std::string& words) {
+    const auto m = parseHogModel(text);
+    ASSERT_FALSE(m.has_value()) << "accepted: " << text.substr(0, 80);
+    EXPECT_NE(m.error().message.find(words), std::string::npos) << m.error().message;
+  };
+  expectError("", "empty");
+  expectError(good.substr(0, good.size() / 2), "");
+  expectError("%YAML:1.0\n---\nhog: 3\n", "map");
+  std::string wrong_window = good;
+  wrong_window.replace(wrong_window.find("[ 48, 96 ]"), 10, "[ 64, 128 ]");
+  expectError(wrong_window, "SVM coefficients");
+  std::string nan = good;
+  const auto at = nan.find("SVMDetector: [ ") + 15;
+  nan.replace(at, nan.find(',', at) - at, ".nan");
+  expectError(nan, "not a finite number");
+  std::string bad_cell = good;
+  bad_cell.replace(bad_cell.find("cellSize: [ 8, 8 ]"), 18, "cellSize: [ 7, 8 ]");
+  expectError(bad_cell, "whole number of cells");
+}
+
+}  // namespace
+}  // namespace usard::detection
