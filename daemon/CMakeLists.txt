@@ -13,7 +13,9 @@ usard_add_library(daemon
     src/persistence.cpp
     src/status_protocol.cpp
     src/status_server.cpp
-  PUBLIC_DEPS usard::hal usard::hal_sim usard::drivers usard::slam usard::yaml_schema nlohmann_json::nlohmann_json
+    src/task_pool.cpp
+  PUBLIC_DEPS usard::hal usard::hal_sim usard::drivers usard::slam usard::detection usard::yaml_schema
+              nlohmann_json::nlohmann_json
   PRIVATE_DEPS yaml-cpp spdlog::spdlog fmt::fmt CLI11::CLI11 Boost::headers PkgConfig::SYSTEMD
                opencv_core opencv_imgproc opencv_imgcodecs ${GEOTIFF_LIBRARY} TIFF::TIFF)
 target_include_directories(usard_daemon PRIVATE ${GEOTIFF_INCLUDE_DIR})

@@ -13,3 +13,12 @@ target_link_libraries(slam_bench PRIVATE usard::slam usard::offline_slam benchma
 target_include_directories(slam_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/unit)
 target_compile_definitions(slam_bench PRIVATE USARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 usard_target_warnings(slam_bench)
+
+# HOG detection: our engine against cv::HOGDescriptor::detectMultiScale on the
+# same PETS frames at 640x480, the same detectors and parameters, 1 and 2
+# threads, in one run.
+add_executable(hog_bench hog_bench.cpp)
+target_link_libraries(hog_bench PRIVATE usard::detection usard::daemon opencv_objdetect opencv_videoio
+                      benchmark::benchmark)
+target_compile_definitions(hog_bench PRIVATE USARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+usard_target_warnings(hog_bench)

@@ -1,0 +1,75 @@
+#include "usard/daemon/task_pool.hpp"
+
+#include <algorithm>
+
+namespace usard::daemon {
+
+TaskPool::TaskPool(int threads) {
+  const int extra = std::max(0, threads - 1);
+  workers_.reserve(static_cast<std::size_t>(extra));
+  for (int i = 0; i < extra; ++i) workers_.emplace_back([this, i] { work(static_cast<std::size_t>(i)); });
+}
+
+TaskPool::~TaskPool() {
+  {
+    std::lock_guard lock(mutex_);
+    stopping_ = true;
+  }
+  wake_.notify_all();
+  for (auto& w : workers_) w.join();
+}
+
+void TaskPool::run(int count, const std::function<void(int task)>& task) {
+  if (count <= 0) return;
+  if (workers_.empty() || count == 1) {
+    for (int i = 0; i < count; ++i) task(i);
+    return;
+  }
+  {
+    std::lock_guard lock(mutex_);
+    task_ = &task;
+    count_ = count;
+    next_ = 0;
+    running_ = 0;
+    ++generation_;
+  }
+  wake_.notify_all();
+  // The caller takes tasks too, until none is left.
+  for (;;) {
+    int mine = 0;
+    {
+      std::lock_guard lock(mutex_);
+      if (next_ >= count_) break;
+      mine = next_++;
+      ++running_;
+    }
+    task(mine);
+    std::lock_guard lock(mutex_);
+    --running_;
+  }
+  std::unique_lock lock(mutex_);
+  done_.wait(lock, [this] { return running_ == 0 && next_ >= count_; });
+  task_ = nullptr;
+}
+
+void TaskPool::work(std::size_t /*index*/) {
+  std::uint64_t seen = 0;
+  std::unique_lock lock(mutex_);
+  for (;;) {
+    wake_.wait(lock, [&] { return stopping_ || (generation_ != seen && task_ != nullptr && next_ < count_); });
+    if (stopping_) return;
+    seen = generation_;
+    while (task_ != nullptr && next_ < count_) {
+      const int mine = next_++;
+      ++running_;
+      const auto* task = task_;
+      lock.unlock();
+      (*task)(mine);
+      lock.lock();
+      --running_;
+    }
+    done_.notify_all();
+  }
+}
+
+}  // namespace usard::daemon
