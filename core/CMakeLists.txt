@@ -40,6 +40,7 @@ target_compile_options(usard_slam PRIVATE $<$<CONFIG:Release,RelWithDebInfo>:-O3
 # as OpenCV's do.
 usard_add_library(detection
   SOURCES
+    src/detection/evaluation.cpp
     src/detection/hog_detector.cpp
     src/detection/hog_model.cpp
   PUBLIC_DEPS usard::core opencv_core opencv_imgproc

@@ -14,6 +14,7 @@
 #include <map>
 #include <tuple>
 
+#include "usard/core/detection/evaluation.hpp"
 #include "usard/core/detection/hog.hpp"
 
 namespace usard::detection {
@@ -209,6 +210,61 @@ TEST(HogModel, BadFilesGiveAClearError) {
   std::string bad_cell = good;
   bad_cell.replace(bad_cell.find("cellSize: [ 8, 8 ]"), 18, "cellSize: [ 7, 8 ]");
   expectError(bad_cell, "whole number of cells");
+}
+
+}  // namespace
+}  // namespace usard::detection
+
+namespace usard::detection {
+namespace {
+
+TEST(DetectionEvaluation, MotBoxesParseAndBadLinesAreNamed) {
+  const auto ok = parseMotBoxes("1,9,499,158,31.03,75.17,1,-4.1,-7.3,0\n\n2,3,10,20,30,40,0\r\n");
+  ASSERT_TRUE(ok.has_value()) << ok.error().message;
+  ASSERT_EQ(ok->size(), 2U);
+  EXPECT_EQ((*ok)[0].frame, 1);
+  EXPECT_DOUBLE_EQ((*ok)[0].box.x, 498.0) << "1-based pixels become 0-based";
+  EXPECT_DOUBLE_EQ((*ok)[1].conf, 0.0);
+  const auto bad = parseMotBoxes("1,2,3,4,5,6\n1,2,x,4,5,6\n");
+  ASSERT_FALSE(bad.has_value());
+  EXPECT_NE(bad.error().message.find("line 2"), std::string::npos) << bad.error().message;
+  EXPECT_FALSE(parseMotBoxes("1,2,3\n").has_value());
+  EXPECT_FALSE(parseMotBoxes("0,2,3,4,5,6\n").has_value());
+}
+
+TEST(DetectionEvaluation, NmsAndTheVocApAreHandComputedCases) {
+  std::vector<ScoredBox> boxes{{{0, 0, 10, 10}, 0.5}, {{1, 0, 10, 10}, 0.9}, {{50, 50, 10, 10}, 0.1}};
+  greedyNms(boxes, 0.5);
+  ASSERT_EQ(boxes.size(), 2U);
+  EXPECT_EQ(boxes[0].score, 0.9);
+  EXPECT_EQ(boxes[1].score, 0.1);
+  // Two images, three people (one of them ignored in image 2).
+  std::vector<ImageTruth> truth(2);
+  truth[0].positives = {{0, 0, 10, 20}, {100, 0, 10, 20}};
+  truth[1].positives = {{0, 0, 10, 20}};
+  truth[1].ignored = {{200, 0, 10, 20}};
+  std::vector<std::vector<ScoredBox>> dets(2);
+  dets[0] = {{{0, 0, 10, 20}, 0.9}, {{300, 0, 10, 20}, 0.8}, {{0, 1, 10, 20}, 0.7}};
+  dets[1] = {{{200, 0, 10, 20}, 0.95}, {{0, 0, 10, 20}, 0.6}};
+  const PrecisionRecall r = evaluateDetections(dets, truth);
+  // In score order: ignored (dropped), TP, FP, FP (box taken), TP.
+  EXPECT_EQ(r.positives, 3U);
+  EXPECT_EQ(r.detections, 4U);
+  EXPECT_EQ(r.true_positives, 2U);
+  EXPECT_DOUBLE_EQ(r.recall, 2.0 / 3.0);
+  // Envelope: precision 1 up to recall 1/3, then 1/2 up to 2/3.
+  EXPECT_NEAR(r.average_precision, 1.0 / 3.0 * 1.0 + 1.0 / 3.0 * 0.5, 1e-12);
+  // The ignore rule: conf 0, too short, or mostly outside the image.
+  const ImageTruth t = truthForImage({{1, 1, {10, 10, 20, 80}, 1},
+                                      {1, 2, {10, 10, 20, 80}, 0},
+                                      {1, 3, {10, 10, 20, 40}, 1},
+                                      {1, 4, {-15, 10, 20, 80}, 1}},
+                                     {100, 100}, 64);
+  EXPECT_EQ(t.positives.size(), 1U);
+  EXPECT_EQ(t.ignored.size(), 3U);
+  // peopledetect's shrink.
+  const cv::Rect2d s = shrinkToPerson({100, 50, 64, 128});
+  EXPECT_EQ(s, cv::Rect2d(106, 59, 51, 102));
 }
 
 }  // namespace

@@ -4,6 +4,9 @@
 //   usar-eval slam --carmen-suite DIR [--out DIR]
 //       runs the SLAM on every noisy-odometry log in DIR and prints the
 //       table of the issue against hector_mapping's measured reference
+//   usar-eval detect --video V --gt gt.txt [--detector default|daimler]
+//       single-frame detection AP for OpenCV's HOG and ours (and a det.txt),
+//       window-level parity of ours with OpenCV's, a precision-recall PNG
 
 #include <array>
 #include <cmath>
@@ -18,6 +21,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "detect.hpp"
 #include "usard/core/slam/trajectory_metrics.hpp"
 #include "usard/tools/offline_slam.hpp"
 #include "usard/tools/progress_bar.hpp"
@@ -226,7 +230,19 @@ int main(int argc, char** argv) {
   slam->add_option("--logs", logs, "logs of the suite")->needs(suite_opt)->delimiter(',');
   slam->add_option("--seeds", seeds, "seeds of the suite")->needs(suite_opt)->delimiter(',');
   usard::tools::addSlamOptions(*slam, cli);
+  CLI::App* detect = app.add_subcommand("detect", "single-frame detection AP on a video with MOTChallenge boxes");
+  usard::tools::DetectArgs d;
+  detect->add_option("--video", d.video, "the video")->required();
+  detect->add_option("--gt", d.ground_truth, "MOTChallenge gt.txt (frame k is the video's frame k)")->required();
+  detect->add_option("--detector", d.detector, "OpenCV's built-in HOG people detector: default or daimler");
+  detect->add_option("--engines", d.engines, "HOG engines to run: opencv, usard")->delimiter(',');
+  detect->add_option("--detections", d.detections, "also score these detections (MOTChallenge det.txt)");
+  detect->add_option("--frames", d.frames, "first N frames only (0: all)");
+  detect->add_option("--threads", d.threads, "threads for each engine")->check(CLI::Range(1, 64));
+  detect->add_option("--hit-threshold", d.hit_threshold, "SVM score a window needs");
+  detect->add_option("--plot", d.plot, "write the precision-recall curves here (PNG)");
   CLI11_PARSE(app, argc, argv);
+  if (detect->parsed()) return usard::tools::runDetect(d);
   if (!suite.empty()) return runSuite(suite, out, cli, logs, seeds);
   if (estimate.empty()) {
     std::cerr << "usar-eval slam: give --estimate and --reference, or --carmen-suite\n";

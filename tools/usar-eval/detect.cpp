@@ -1,0 +1,255 @@
+// usar-eval detect: single-frame detection AP on a video with MOTChallenge
+// ground truth, for OpenCV's HOG, for ours, or for detections from a file;
+// and the window-level parity of ours with OpenCV's.
+
+#include "detect.hpp"
+
+#include <fmt/format.h>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/objdetect.hpp>
+#include <opencv2/videoio.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <sstream>
+
+#include "usard/core/detection/evaluation.hpp"
+#include "usard/core/detection/hog.hpp"
+#include "usard/daemon/task_pool.hpp"
+#include "usard/tools/progress_bar.hpp"
+
+namespace usard::tools {
+namespace {
+
+using detection::HogModel;
+using detection::ScoredBox;
+
+constexpr int kExitUsage = 64;
+constexpr int kExitDataError = 65;
+constexpr int kExitNoInput = 66;
+constexpr int kExitIo = 74;
+
+std::optional<std::string> slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return std::nullopt;
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+struct Engine {
+  std::string name;
+  std::vector<std::vector<ScoredBox>> per_frame;  ///< after NMS, shrunk and clipped
+};
+
+/// Raw windows to the protocol's detections: greedy NMS at IoU 0.5 on the
+/// windows, then each shrunk to the person and clipped to the image.
+std::vector<ScoredBox> toDetections(std::vector<ScoredBox> windows, cv::Size image) {
+  detection::greedyNms(windows, 0.5);
+  const cv::Rect2d frame(0, 0, image.width, image.height);
+  for (auto& w : windows) {
+    const cv::Rect r(static_cast<int>(w.box.x), static_cast<int>(w.box.y), static_cast<int>(w.box.width),
+                     static_cast<int>(w.box.height));
+    w.box = detection::shrinkToPerson(r) & frame;
+  }
+  return windows;
+}
+
+void drawCurves(const std::vector<std::pair<std::string, detection::PrecisionRecall>>& results, const std::string& path,
+                const std::string& title) {
+  const int w = 640, h = 520, left = 60, bottom = 60, top = 40, right = 20;
+  cv::Mat img(h, w, CV_8UC3, cv::Scalar(255, 255, 255));
+  const auto px = [&](double recall, double precision) {
+    return cv::Point(left + static_cast<int>(recall * (w - left - right)),
+                     h - bottom - static_cast<int>(precision * (h - bottom - top)));
+  };
+  for (int i = 0; i <= 10; ++i) {
+    const double v = i / 10.0;
+    cv::line(img, px(v, 0), px(v, 1), cv::Scalar(230, 230, 230));
+    cv::line(img, px(0, v), px(1, v), cv::Scalar(230, 230, 230));
+    cv::putText(img, fmt::format("{:.1f}", v), px(v, 0) + cv::Point(-10, 20), cv::FONT_HERSHEY_SIMPLEX, 0.4,
+                cv::Scalar(0, 0, 0));
+    cv::putText(img, fmt::format("{:.1f}", v), px(0, v) + cv::Point(-35, 5), cv::FONT_HERSHEY_SIMPLEX, 0.4,
+                cv::Scalar(0, 0, 0));
+  }
+  cv::rectangle(img, px(0, 1), px(1, 0), cv::Scalar(0, 0, 0));
+  cv::putText(img, "recall", {w / 2 - 20, h - 15}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0));
+  cv::putText(img, "precision", {5, top - 10}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0));
+  cv::putText(img, title, {left + 80, top - 10}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0));
+  const cv::Scalar colours[] = {{200, 60, 0}, {0, 120, 230}, {40, 160, 40}};
+  for (std::size_t i = 0; i < results.size(); ++i) {
+    const cv::Scalar c = colours[i % 3];
+    const auto& curve = results[i].second.curve;
+    for (std::size_t k = 1; k < curve.size(); ++k) {
+      cv::line(img, px(curve[k - 1].x, curve[k - 1].y), px(curve[k].x, curve[k].y), c, 2, cv::LINE_AA);
+    }
+    cv::putText(img,
+                fmt::format("{}: AP {:.3f}, recall {:.3f}", results[i].first, results[i].second.average_precision,
+                            results[i].second.recall),
+                {left + 200, top + 25 + 22 * static_cast<int>(i)}, cv::FONT_HERSHEY_SIMPLEX, 0.5, c, 1, cv::LINE_AA);
+  }
+  cv::imwrite(path, img);
+}
+
+}  // namespace
+
+int runDetect(const DetectArgs& args) {
+  const bool daimler = args.detector == "daimler";
+  if (!daimler && args.detector != "default") {
+    std::cerr << "usar-eval detect: --detector is default or daimler\n";
+    return kExitUsage;
+  }
+  const auto gt_text = slurp(args.ground_truth);
+  if (!gt_text) {
+    std::cerr << "usar-eval detect: cannot read " << args.ground_truth << '\n';
+    return kExitNoInput;
+  }
+  auto gt = detection::parseMotBoxes(*gt_text);
+  if (!gt) {
+    std::cerr << "usar-eval detect: " << args.ground_truth << ": " << gt.error().message << '\n';
+    return kExitDataError;
+  }
+  std::map<int, std::vector<detection::MotBox>> gt_by_frame;
+  for (const auto& b : *gt) gt_by_frame[b.frame].push_back(b);
+  std::map<int, std::vector<ScoredBox>> file_detections;
+  if (!args.detections.empty()) {
+    const auto text = slurp(args.detections);
+    if (!text) {
+      std::cerr << "usar-eval detect: cannot read " << args.detections << '\n';
+      return kExitNoInput;
+    }
+    auto dets = detection::parseMotBoxes(*text);
+    if (!dets) {
+      std::cerr << "usar-eval detect: " << args.detections << ": " << dets.error().message << '\n';
+      return kExitDataError;
+    }
+    for (const auto& d : *dets) file_detections[d.frame].push_back({d.box, d.conf});
+  }
+
+  cv::VideoCapture video(args.video);
+  if (!video.isOpened()) {
+    std::cerr << "usar-eval detect: cannot open " << args.video << '\n';
+    return kExitNoInput;
+  }
+  const auto total = static_cast<std::size_t>(std::max(0.0, video.get(cv::CAP_PROP_FRAME_COUNT)));
+  const std::size_t frames = args.frames > 0 ? std::min<std::size_t>(args.frames, total) : total;
+  const HogModel model = daimler ? HogModel::openCvDaimlerPeople() : HogModel::openCvDefaultPeople();
+  const double min_height = daimler ? 48.0 : 64.0;
+  cv::HOGDescriptor opencv;
+  opencv.winSize = model.parameters.window;
+  {
+    std::vector<float> d = model.weights;
+    d.push_back(static_cast<float>(model.bias));
+    opencv.setSVMDetector(d);
+  }
+  cv::setNumThreads(args.threads);
+  detection::HogDetector ours(model);
+  daemon::TaskPool pool(args.threads);
+  detection::HogDetectOptions options;
+  options.hit_threshold = args.hit_threshold;
+
+  const bool run_opencv = args.engines.count("opencv") != 0, run_usard = args.engines.count("usard") != 0;
+  Engine e_opencv{"OpenCV " + std::string(CV_VERSION), {}}, e_usard{"usard", {}}, e_file{args.detections, {}};
+  std::vector<detection::ImageTruth> truth;
+  std::size_t windows_opencv = 0, windows_matched = 0, frames_all_matched = 0;
+  double worst_frame_share = 1.0, worst_score_difference = 0.0;
+  int worst_frame = 0;
+  ProgressBar bar(frames, "frames");
+  cv::Mat frame;
+  std::vector<cv::Rect> cv_boxes;
+  std::vector<double> cv_scores;
+  std::vector<detection::HogWindow> windows;
+  for (std::size_t i = 0; i < frames && video.read(frame); ++i) {
+    const int number = static_cast<int>(i) + 1;  // MOTChallenge frames start at 1
+    const cv::Rect image_rect(0, 0, frame.cols, frame.rows);
+    truth.push_back(detection::truthForImage(gt_by_frame[number], frame.size(), min_height));
+    std::vector<ScoredBox> raw_opencv, raw_usard;
+    if (run_opencv) {
+      opencv.detectMultiScale(frame, cv_boxes, cv_scores, args.hit_threshold, cv::Size(8, 8), cv::Size(0, 0), 1.05, 0.0,
+                              false);
+      for (std::size_t k = 0; k < cv_boxes.size(); ++k) raw_opencv.push_back({cv::Rect2d(cv_boxes[k]), cv_scores[k]});
+      e_opencv.per_frame.push_back(toDetections(raw_opencv, frame.size()));
+    }
+    if (run_usard) {
+      ours.detect(frame, options, windows, &pool);
+      for (const auto& w : windows) {
+        const cv::Rect r = w.box & image_rect;  // OpenCV clips its raw windows too
+        if (r.area() > 0) raw_usard.push_back({cv::Rect2d(r), w.score});
+      }
+      e_usard.per_frame.push_back(toDetections(raw_usard, frame.size()));
+    }
+    if (run_opencv && run_usard) {
+      // Window-level parity: each of OpenCV's raw windows must have one of
+      // ours at IoU >= 0.9 with a score within 1e-3.
+      std::size_t matched = 0;
+      for (const auto& c : raw_opencv) {
+        bool found = false;
+        for (const auto& u : raw_usard) {
+          if (detection::intersectionOverUnion(c.box, u.box) >= 0.9 && std::fabs(c.score - u.score) <= 1e-3) {
+            found = true;
+            break;
+          }
+        }
+        double nearest = 1e9;
+        for (const auto& u : raw_usard) {
+          if (detection::intersectionOverUnion(c.box, u.box) >= 0.9)
+            nearest = std::min(nearest, std::fabs(c.score - u.score));
+        }
+        if (nearest < 1e9) worst_score_difference = std::max(worst_score_difference, nearest);
+        matched += found ? 1 : 0;
+      }
+      windows_opencv += raw_opencv.size();
+      windows_matched += matched;
+      const double share =
+          raw_opencv.empty() ? 1.0 : static_cast<double>(matched) / static_cast<double>(raw_opencv.size());
+      if (share >= 1.0) ++frames_all_matched;
+      if (share < worst_frame_share) {
+        worst_frame_share = share;
+        worst_frame = number;
+      }
+    }
+    if (!file_detections.empty()) e_file.per_frame.push_back(toDetections(file_detections[number], frame.size()));
+    bar.update(i + 1);
+  }
+  std::vector<std::pair<std::string, detection::PrecisionRecall>> results;
+  for (const Engine* e : {&e_opencv, &e_usard, &e_file}) {
+    if (e->per_frame.empty()) continue;
+    results.emplace_back(e->name, detection::evaluateDetections(e->per_frame, truth));
+  }
+  std::cout << fmt::format(
+      "{} frames of {}, {} detector ({}x{}), hit threshold {}, ground-truth boxes {} px and taller\n", truth.size(),
+      args.video, args.detector, model.parameters.window.width, model.parameters.window.height, args.hit_threshold,
+      min_height);
+  for (const auto& [name, r] : results) {
+    std::cout << fmt::format("{:<14} AP {:.4f}  recall {:.4f}  ({} of {} boxes found, {} detections)\n", name,
+                             r.average_precision, r.recall, r.true_positives, r.positives, r.detections);
+  }
+  if (run_opencv && run_usard) {
+    std::cout << fmt::format(
+        "parity: {} of {} OpenCV raw windows ({:.3f}%) matched by ours at IoU >= 0.9 and |score difference| <= 1e-3; "
+        "{} of {} frames fully; worst frame {} at {:.3f}%; largest score difference {:.3g}\n",
+        windows_matched, windows_opencv,
+        windows_opencv > 0 ? 100.0 * static_cast<double>(windows_matched) / static_cast<double>(windows_opencv) : 100.0,
+        frames_all_matched, truth.size(), worst_frame, 100.0 * worst_frame_share, worst_score_difference);
+    if (results.size() >= 2) {
+      std::cout << fmt::format("AP difference (ours - OpenCV): {:+.4f} points\n",
+                               100.0 * (results[1].second.average_precision - results[0].second.average_precision));
+    }
+  }
+  if (!args.plot.empty()) {
+    drawCurves(results, args.plot, fmt::format("PETS S2.L1, {} detector", args.detector));
+    if (!std::ifstream(args.plot)) {
+      std::cerr << "usar-eval detect: cannot write " << args.plot << '\n';
+      return kExitIo;
+    }
+    std::cout << "wrote " << args.plot << '\n';
+  }
+  return 0;
+}
+
+}  // namespace usard::tools
