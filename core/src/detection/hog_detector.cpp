@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <numeric>
@@ -24,6 +25,8 @@ struct HogDetector::Level {
   std::vector<std::uint8_t> bins;
   std::vector<float> dx, dy, magnitude, angle;  ///< one row
   std::vector<int> xmap, ymap;
+  std::vector<float> rows;            ///< source rows as float planes
+  std::array<int, 3> current_rows{};  ///< the source rows the current output row reads
   /// Normalised block histograms at every grid position (a step of `step`
   /// pixels in the padded image), row by row.
   int step{8};
@@ -123,18 +126,22 @@ HogDetector::HogDetector(HogDetector&&) noexcept = default;
 HogDetector& HogDetector::operator=(HogDetector&&) noexcept = default;
 
 void HogDetector::prepareLevel(Level& level, const cv::Mat& image, cv::Size padding, int grid_step) const {
-  // cv::HOGDescriptor::computeGradient over the padded image.
+  // cv::HOGDescriptor::computeGradient over the padded image, row by row on
+  // float planes (each source row converted once, for the three output rows
+  // that read it), so that the loops vectorise; every pixel's arithmetic is
+  // OpenCV's.
   const HogParameters& p = model_.parameters;
   level.padding = padding;
   level.padded = {image.cols + 2 * padding.width, image.rows + 2 * padding.height};
   const int width = level.padded.width, height = level.padded.height;
-  const auto pixels = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
+  const auto w = static_cast<std::size_t>(width);
+  const auto pixels = w * static_cast<std::size_t>(height);
   level.grad.resize(2 * pixels);
   level.bins.resize(2 * pixels);
-  level.dx.resize(static_cast<std::size_t>(width));
-  level.dy.resize(static_cast<std::size_t>(width));
-  level.magnitude.resize(static_cast<std::size_t>(width));
-  level.angle.resize(static_cast<std::size_t>(width));
+  level.dx.resize(w);
+  level.dy.resize(w);
+  level.magnitude.resize(w);
+  level.angle.resize(w);
   float lut[256];
   for (int i = 0; i < 256; ++i) lut[i] = p.gamma_correction ? std::sqrt(static_cast<float>(i)) : static_cast<float>(i);
   // Reflected borders (BORDER_REFLECT_101), relative to the parent image
@@ -142,7 +149,7 @@ void HogDetector::prepareLevel(Level& level, const cv::Mat& image, cv::Size padd
   cv::Size whole;
   cv::Point offset;
   image.locateROI(whole, offset);
-  level.xmap.resize(static_cast<std::size_t>(width) + 2);
+  level.xmap.resize(w + 2);
   level.ymap.resize(static_cast<std::size_t>(height) + 2);
   int* xmap = level.xmap.data() + 1;
   int* ymap = level.ymap.data() + 1;
@@ -153,6 +160,33 @@ void HogDetector::prepareLevel(Level& level, const cv::Mat& image, cv::Size padd
     ymap[y] = cv::borderInterpolate(y - padding.height + offset.y, whole.height, cv::BORDER_REFLECT_101) - offset.y;
   }
   const int channels = image.channels();
+  // Three converted source rows (previous, this, next), each `channels`
+  // planes of width + 2 values (x from -1 to width).
+  const std::size_t plane = w + 2;
+  level.rows.resize(3 * static_cast<std::size_t>(channels) * plane);
+  int row_of_slot[3] = {-1, -1, -1};
+  const auto converted = [&](int source_row) -> const float* {
+    for (int k = 0; k < 3; ++k) {
+      if (row_of_slot[k] == source_row) return level.rows.data() + static_cast<std::size_t>(k * channels) * plane;
+    }
+    // Evict a slot no longer needed (not one of the three rows in use).
+    int slot = 0;
+    for (int k = 0; k < 3; ++k) {
+      const int r = row_of_slot[k];
+      if (r < 0 || (r != level.current_rows[0] && r != level.current_rows[1] && r != level.current_rows[2])) {
+        slot = k;
+        break;
+      }
+    }
+    row_of_slot[slot] = source_row;
+    float* out = level.rows.data() + static_cast<std::size_t>(slot * channels) * plane;
+    const std::uint8_t* src = image.data + image.step * static_cast<std::size_t>(source_row);
+    for (int c = 0; c < channels; ++c) {
+      float* dst = out + static_cast<std::size_t>(c) * plane;
+      for (int x = -1; x < width + 1; ++x) dst[x + 1] = lut[src[xmap[x] * channels + c]];
+    }
+    return out;
+  };
   const float angle_scale = p.signed_gradient ? static_cast<float>(p.bins / (2.0 * std::numbers::pi))
                                               : static_cast<float>(p.bins / std::numbers::pi);
   cv::Mat dx(1, width, CV_32F, level.dx.data()), dy(1, width, CV_32F, level.dy.data());
@@ -161,55 +195,79 @@ void HogDetector::prepareLevel(Level& level, const cv::Mat& image, cv::Size padd
   // squared gradient; its 4-wide vector loop and its scalar tail break ties
   // differently, and so do we.
   const int vector_end = width - width % 4;
+  float* gx = level.dx.data();
+  float* gy = level.dy.data();
   for (int y = 0; y < height; ++y) {
-    const std::uint8_t* row = image.data + image.step * static_cast<std::size_t>(ymap[y]);
-    const std::uint8_t* prev = image.data + image.step * static_cast<std::size_t>(ymap[y - 1]);
-    const std::uint8_t* next = image.data + image.step * static_cast<std::size_t>(ymap[y + 1]);
+    level.current_rows = {ymap[y - 1], ymap[y], ymap[y + 1]};
+    const float* prev = converted(ymap[y - 1]);
+    const float* row = converted(ymap[y]);
+    const float* next = converted(ymap[y + 1]);
     if (channels == 1) {
       for (int x = 0; x < width; ++x) {
-        level.dx[static_cast<std::size_t>(x)] = lut[row[xmap[x + 1]]] - lut[row[xmap[x - 1]]];
-        level.dy[static_cast<std::size_t>(x)] = lut[next[xmap[x]]] - lut[prev[xmap[x]]];
+        gx[x] = row[x + 2] - row[x];
+        gy[x] = next[x + 1] - prev[x + 1];
       }
     } else {
-      for (int x = 0; x < width; ++x) {
-        const int c = xmap[x] * 3, r = xmap[x + 1] * 3, l = xmap[x - 1] * 3;
-        float gx[3], gy[3], m[3];
-        for (int k = 0; k < 3; ++k) {
-          gx[k] = lut[row[r + k]] - lut[row[l + k]];
-          gy[k] = lut[next[c + k]] - lut[prev[c + k]];
-          m[k] = gx[k] * gx[k] + gy[k] * gy[k];
-        }
-        int best = 0;
-        if (x < vector_end) {
-          const int hi = m[2] > m[1] ? 2 : 1;
-          best = std::max(m[2], m[1]) > m[0] ? hi : 0;
+      const float* r0 = row;
+      const float* r1 = row + plane;
+      const float* r2 = row + 2 * plane;
+      const float* p0 = prev;
+      const float* p1 = prev + plane;
+      const float* p2 = prev + 2 * plane;
+      const float* n0 = next;
+      const float* n1 = next + plane;
+      const float* n2 = next + 2 * plane;
+      const auto pick = [&](int x, bool vector_rule) {
+        const float dx0 = r0[x + 2] - r0[x], dy0 = n0[x + 1] - p0[x + 1];
+        const float dx1 = r1[x + 2] - r1[x], dy1 = n1[x + 1] - p1[x + 1];
+        const float dx2 = r2[x + 2] - r2[x], dy2 = n2[x + 1] - p2[x + 1];
+        const float m0 = dx0 * dx0 + dy0 * dy0, m1 = dx1 * dx1 + dy1 * dy1, m2 = dx2 * dx2 + dy2 * dy2;
+        float bx = 0, by = 0;
+        if (vector_rule) {
+          const bool two = m2 > m1;
+          bx = two ? dx2 : dx1;
+          by = two ? dy2 : dy1;
+          const bool not_zero = std::max(m2, m1) > m0;
+          bx = not_zero ? bx : dx0;
+          by = not_zero ? by : dy0;
         } else {
-          best = 2;
-          if (m[best] < m[1]) best = 1;
-          if (m[best] < m[0]) best = 0;
+          bx = dx2;
+          by = dy2;
+          float m = m2;
+          if (m < m1) {
+            bx = dx1;
+            by = dy1;
+            m = m1;
+          }
+          if (m < m0) {
+            bx = dx0;
+            by = dy0;
+          }
         }
-        level.dx[static_cast<std::size_t>(x)] = gx[best];
-        level.dy[static_cast<std::size_t>(x)] = gy[best];
-      }
+        gx[x] = bx;
+        gy[x] = by;
+      };
+      for (int x = 0; x < vector_end; ++x) pick(x, true);
+      for (int x = vector_end; x < width; ++x) pick(x, false);
     }
     cv::cartToPolar(dx, dy, mag, ang, false);
-    float* grad = level.grad.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width) * 2;
-    std::uint8_t* bins = level.bins.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width) * 2;
+    float* grad = level.grad.data() + static_cast<std::size_t>(y) * w * 2;
+    std::uint8_t* bins = level.bins.data() + static_cast<std::size_t>(y) * w * 2;
+    const float* m = level.magnitude.data();
+    const float* an = level.angle.data();
+    const int nbins = p.bins;
     for (int x = 0; x < width; ++x) {
-      const float m = level.magnitude[static_cast<std::size_t>(x)];
-      float a = level.angle[static_cast<std::size_t>(x)] * angle_scale - 0.5F;
-      int bin = static_cast<int>(std::floor(a));
-      a -= static_cast<float>(bin);
-      grad[2 * x] = m * (1.F - a);
-      grad[2 * x + 1] = m * a;
-      if (bin < 0) {
-        bin += p.bins;
-      } else if (bin >= p.bins) {
-        bin -= p.bins;
-      }
+      float a = an[x] * angle_scale - 0.5F;
+      const float fl = std::floor(a);
+      int bin = static_cast<int>(fl);
+      a -= fl;
+      grad[2 * x] = m[x] * (1.F - a);
+      grad[2 * x + 1] = m[x] * a;
+      bin += bin < 0 ? nbins : 0;
+      bin -= bin >= nbins ? nbins : 0;
+      const int up = bin + 1 < nbins ? bin + 1 : 0;
       bins[2 * x] = static_cast<std::uint8_t>(bin);
-      ++bin;
-      bins[2 * x + 1] = static_cast<std::uint8_t>(bin < p.bins ? bin : 0);
+      bins[2 * x + 1] = static_cast<std::uint8_t>(up);
     }
   }
   level.step = grid_step;
