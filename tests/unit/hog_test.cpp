@@ -45,29 +45,36 @@ cv::HOGDescriptor openCvFor(const HogModel& m) {
   return hog;
 }
 
+// kExact must equal OpenCV bit for bit; kFast to float rounding.
 TEST(HogDescriptor, EqualsOpenCvsComputeOnRealFrames) {
   ASSERT_FALSE(petsFrames().empty()) << "cannot read " << kVideo;
-  HogDetector ours(HogModel::openCvDefaultPeople());
-  const cv::HOGDescriptor theirs = openCvFor(ours.model());
-  for (const bool grey : {false, true}) {
-    // A region with people in it, as its own image.
-    cv::Mat image = petsFrames()[0](cv::Rect(200, 100, 200, 300)).clone();
-    if (grey) cv::cvtColor(image, image, cv::COLOR_BGR2GRAY);
-    std::vector<float> expected, actual;
-    theirs.compute(image, expected, cv::Size(8, 8), cv::Size(16, 16));
-    ours.compute(image, {8, 8}, {16, 16}, actual);
-    ASSERT_EQ(actual.size(), expected.size());
-    double worst = 0.0;
-    std::size_t differing = 0;
-    for (std::size_t i = 0; i < actual.size(); ++i) {
-      const double d = std::fabs(static_cast<double>(actual[i]) - expected[i]);
-      worst = std::max(worst, d);
-      if (d > 0.0) ++differing;
+  for (const HogNumerics numerics : {HogNumerics::kExact, HogNumerics::kFast}) {
+    const bool exact = numerics == HogNumerics::kExact;
+    HogDetector ours(HogModel::openCvDefaultPeople(), numerics);
+    const cv::HOGDescriptor theirs = openCvFor(ours.model());
+    for (const bool grey : {false, true}) {
+      // A region with people in it, as its own image.
+      cv::Mat image = petsFrames()[0](cv::Rect(200, 100, 200, 300)).clone();
+      if (grey) cv::cvtColor(image, image, cv::COLOR_BGR2GRAY);
+      std::vector<float> expected, actual;
+      theirs.compute(image, expected, cv::Size(8, 8), cv::Size(16, 16));
+      ours.compute(image, {8, 8}, {16, 16}, actual);
+      ASSERT_EQ(actual.size(), expected.size());
+      double worst = 0.0;
+      std::size_t differing = 0;
+      for (std::size_t i = 0; i < actual.size(); ++i) {
+        const double d = std::fabs(static_cast<double>(actual[i]) - expected[i]);
+        worst = std::max(worst, d);
+        if (d > 0.0) ++differing;
+      }
+      if (exact) {
+        EXPECT_EQ(differing, 0U) << (grey ? "grey" : "colour") << ": largest difference " << worst;
+      } else {
+        EXPECT_LT(worst, 1e-5) << (grey ? "grey" : "colour");
+      }
+      std::printf("%s, %s: %zu values, %zu differ, largest difference %.3g\n", exact ? "exact" : "fast",
+                  grey ? "grey" : "colour", actual.size(), differing, worst);
     }
-    EXPECT_LT(worst, 1e-5) << (grey ? "grey" : "colour") << ": " << differing << " of " << actual.size()
-                           << " values differ";
-    std::printf("%s: %zu values, %zu differ, largest difference %.3g\n", grey ? "grey" : "colour", actual.size(),
-                differing, worst);
   }
 }
 
@@ -89,8 +96,8 @@ std::map<BoxKey, double> openCvRawWindows(const cv::HOGDescriptor& hog, const cv
   return out;
 }
 
-void expectSameWindows(const HogModel& model, const cv::Mat& image, cv::Size padding) {
-  HogDetector ours(model);
+void expectSameWindows(const HogModel& model, const cv::Mat& image, cv::Size padding, HogNumerics numerics) {
+  HogDetector ours(model, numerics);
   const auto expected = openCvRawWindows(openCvFor(model), image, padding);
   HogDetectOptions options;
   options.padding = padding;
@@ -115,17 +122,25 @@ void expectSameWindows(const HogModel& model, const cv::Mat& image, cv::Size pad
   // Windows right at the threshold may fall either side of it.
   EXPECT_GE(matched, expected.size() * 99 / 100) << matched << " of " << expected.size() << " matched";
   EXPECT_LE(actual.size(), expected.size() + expected.size() / 100 + 1);
-  EXPECT_LT(worst, 1e-3);
-  std::printf("%dx%d window: %zu of %zu OpenCV windows found, %zu of ours; largest score difference %.3g\n",
-              model.parameters.window.width, model.parameters.window.height, matched, expected.size(), actual.size(),
-              worst);
+  if (numerics == HogNumerics::kExact) {
+    EXPECT_EQ(matched, expected.size());
+    EXPECT_EQ(actual.size(), expected.size());
+    EXPECT_EQ(worst, 0.0);
+  } else {
+    EXPECT_LT(worst, 1e-4);
+  }
+  std::printf("%s, %dx%d window: %zu of %zu OpenCV windows found, %zu of ours; largest score difference %.3g\n",
+              numerics == HogNumerics::kExact ? "exact" : "fast", model.parameters.window.width,
+              model.parameters.window.height, matched, expected.size(), actual.size(), worst);
 }
 
 TEST(HogDetector, RawWindowsAndScoresMatchOpenCvOnRealFrames) {
   ASSERT_GE(petsFrames().size(), 2U);
-  expectSameWindows(HogModel::openCvDefaultPeople(), petsFrames()[0], {0, 0});
-  expectSameWindows(HogModel::openCvDaimlerPeople(), petsFrames()[1], {0, 0});
-  expectSameWindows(HogModel::openCvDefaultPeople(), petsFrames()[1], {16, 16});
+  for (const HogNumerics numerics : {HogNumerics::kExact, HogNumerics::kFast}) {
+    expectSameWindows(HogModel::openCvDefaultPeople(), petsFrames()[0], {0, 0}, numerics);
+    expectSameWindows(HogModel::openCvDaimlerPeople(), petsFrames()[1], {0, 0}, numerics);
+    expectSameWindows(HogModel::openCvDefaultPeople(), petsFrames()[1], {16, 16}, numerics);
+  }
 }
 
 TEST(HogDetector, AnyImageSizeIsHandled) {

@@ -3,6 +3,7 @@
 // depends on the order of float operations as much as on the formulas.
 
 #include <opencv2/core.hpp>
+#include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -26,6 +27,7 @@ struct HogDetector::Level {
   std::vector<float> dx, dy, magnitude, angle;  ///< one row
   std::vector<int> xmap, ymap;
   std::vector<float> rows;            ///< source rows as float planes
+  std::vector<float> row_sums;        ///< kFast: per row and block column, two cells' votes
   std::array<int, 3> current_rows{};  ///< the source rows the current output row reads
   /// Normalised block histograms at every grid position (a step of `step`
   /// pixels in the padded image), row by row.
@@ -43,7 +45,7 @@ int roundToInt(double v) noexcept {
 
 }  // namespace
 
-HogDetector::HogDetector(HogModel model) : model_(std::move(model)) {
+HogDetector::HogDetector(HogModel model, HogNumerics numerics) : model_(std::move(model)) {
   // cv::HOGCache::init: per pixel of a block, its Gaussian weight and the
   // cells it adds to with their bilinear weights, enumerated column by
   // column and grouped by how many cells the pixel reaches.
@@ -113,6 +115,36 @@ HogDetector::HogDetector(HogModel model) : model_(std::move(model)) {
         }
       }
     }
+  }
+  // The separable form: along x, block column j adds to cell column cx with
+  // exp(-dj * scale) times its bilinear weight; the same along y.
+  const cv::Size cpb = p.cellsPerBlock();
+  separable_ = numerics == HogNumerics::kFast && cpb == cv::Size(2, 2) && p.block_stride == p.cell;
+  if (separable_) {
+    const auto profile = [&](int n, int cell, float half_size, std::vector<float>& out) {
+      out.assign(static_cast<std::size_t>(n) * 2, 0.0F);
+      for (int j = 0; j < n; ++j) {
+        float d = static_cast<float>(j) - half_size;
+        d *= d;
+        const float g = std::exp(-d * scale);
+        float c = (static_cast<float>(j) + 0.5F) / static_cast<float>(cell) - 0.5F;
+        const int c0 = static_cast<int>(std::floor(c));
+        c -= static_cast<float>(c0);
+        float w0 = 0, w1 = 0;
+        if (c0 < 0) {
+          w0 = c;  // only the first cell, from its outer half
+        } else if (c0 >= 1) {
+          w1 = 1.F - c;  // only the second cell
+        } else {
+          w0 = 1.F - c;
+          w1 = c;
+        }
+        out[2 * static_cast<std::size_t>(j)] = g * w0;
+        out[2 * static_cast<std::size_t>(j) + 1] = g * w1;
+      }
+    };
+    profile(p.block.width, p.cell.width, bw, column_weights_);
+    profile(p.block.height, p.cell.height, bh, row_weights_);
   }
   one_cell_ = static_cast<int>(one.size());
   two_cell_ = static_cast<int>(two.size());
@@ -217,38 +249,46 @@ void HogDetector::prepareLevel(Level& level, const cv::Mat& image, cv::Size padd
       const float* n0 = next;
       const float* n1 = next + plane;
       const float* n2 = next + 2 * plane;
-      const auto pick = [&](int x, bool vector_rule) {
+      // OpenCV's vector rule, four lanes at a time (the same arithmetic
+      // per lane: separate multiplies and adds, no fused ones).
+      int x = 0;
+      for (; x + 4 <= vector_end; x += 4) {
+        const cv::v_float32x4 dx0 = cv::v_load(r0 + x + 2) - cv::v_load(r0 + x);
+        const cv::v_float32x4 dy0 = cv::v_load(n0 + x + 1) - cv::v_load(p0 + x + 1);
+        const cv::v_float32x4 dx1 = cv::v_load(r1 + x + 2) - cv::v_load(r1 + x);
+        const cv::v_float32x4 dy1 = cv::v_load(n1 + x + 1) - cv::v_load(p1 + x + 1);
+        const cv::v_float32x4 dx2 = cv::v_load(r2 + x + 2) - cv::v_load(r2 + x);
+        const cv::v_float32x4 dy2 = cv::v_load(n2 + x + 1) - cv::v_load(p2 + x + 1);
+        const cv::v_float32x4 m0 = dx0 * dx0 + dy0 * dy0;
+        const cv::v_float32x4 m1 = dx1 * dx1 + dy1 * dy1;
+        const cv::v_float32x4 m2 = dx2 * dx2 + dy2 * dy2;
+        const cv::v_float32x4 two = m2 > m1;
+        cv::v_float32x4 bx = cv::v_select(two, dx2, dx1), by = cv::v_select(two, dy2, dy1);
+        const cv::v_float32x4 not_zero = cv::v_max(m2, m1) > m0;
+        bx = cv::v_select(not_zero, bx, dx0);
+        by = cv::v_select(not_zero, by, dy0);
+        cv::v_store(gx + x, bx);
+        cv::v_store(gy + x, by);
+      }
+      // The scalar tail: OpenCV's other tie rule.
+      for (; x < width; ++x) {
         const float dx0 = r0[x + 2] - r0[x], dy0 = n0[x + 1] - p0[x + 1];
         const float dx1 = r1[x + 2] - r1[x], dy1 = n1[x + 1] - p1[x + 1];
         const float dx2 = r2[x + 2] - r2[x], dy2 = n2[x + 1] - p2[x + 1];
         const float m0 = dx0 * dx0 + dy0 * dy0, m1 = dx1 * dx1 + dy1 * dy1, m2 = dx2 * dx2 + dy2 * dy2;
-        float bx = 0, by = 0;
-        if (vector_rule) {
-          const bool two = m2 > m1;
-          bx = two ? dx2 : dx1;
-          by = two ? dy2 : dy1;
-          const bool not_zero = std::max(m2, m1) > m0;
-          bx = not_zero ? bx : dx0;
-          by = not_zero ? by : dy0;
-        } else {
-          bx = dx2;
-          by = dy2;
-          float m = m2;
-          if (m < m1) {
-            bx = dx1;
-            by = dy1;
-            m = m1;
-          }
-          if (m < m0) {
-            bx = dx0;
-            by = dy0;
-          }
+        float bx = dx2, by = dy2, m = m2;
+        if (m < m1) {
+          bx = dx1;
+          by = dy1;
+          m = m1;
+        }
+        if (m < m0) {
+          bx = dx0;
+          by = dy0;
         }
         gx[x] = bx;
         gy[x] = by;
-      };
-      for (int x = 0; x < vector_end; ++x) pick(x, true);
-      for (int x = vector_end; x < width; ++x) pick(x, false);
+      }
     }
     cv::cartToPolar(dx, dy, mag, ang, false);
     float* grad = level.grad.data() + static_cast<std::size_t>(y) * w * 2;
@@ -256,13 +296,40 @@ void HogDetector::prepareLevel(Level& level, const cv::Mat& image, cv::Size padd
     const float* m = level.magnitude.data();
     const float* an = level.angle.data();
     const int nbins = p.bins;
-    for (int x = 0; x < width; ++x) {
+    int x = 0;
+    {
+      const cv::v_float32x4 scale4 = cv::v_setall_f32(angle_scale), half = cv::v_setall_f32(0.5F),
+                            one = cv::v_setall_f32(1.F);
+      const cv::v_int32x4 zero = cv::v_setzero_s32(), n4 = cv::v_setall_s32(nbins), ione = cv::v_setall_s32(1);
+      alignas(16) int lower[4], upper[4];
+      for (; x + 4 <= width; x += 4) {
+        cv::v_float32x4 a = cv::v_load(an + x) * scale4 - half;
+        const cv::v_int32x4 fl = cv::v_floor(a);
+        a = a - cv::v_cvt_f32(fl);
+        const cv::v_float32x4 mv = cv::v_load(m + x);
+        cv::v_float32x4 lo, hi;
+        cv::v_zip(mv * (one - a), mv * a, lo, hi);
+        cv::v_store(grad + 2 * x, lo);
+        cv::v_store(grad + 2 * x + 4, hi);
+        cv::v_int32x4 bin = fl + (n4 & (fl < zero));
+        bin = bin - (n4 & (bin >= n4));
+        cv::v_int32x4 up = bin + ione;
+        up = up & (up < n4);
+        cv::v_store_aligned(lower, bin);
+        cv::v_store_aligned(upper, up);
+        for (int l = 0; l < 4; ++l) {
+          bins[2 * (x + l)] = static_cast<std::uint8_t>(lower[l]);
+          bins[2 * (x + l) + 1] = static_cast<std::uint8_t>(upper[l]);
+        }
+      }
+    }
+    for (; x < width; ++x) {
       float a = an[x] * angle_scale - 0.5F;
-      const float fl = std::floor(a);
-      int bin = static_cast<int>(fl);
-      a -= fl;
+      const int bin0 = static_cast<int>(std::floor(a));
+      a -= static_cast<float>(bin0);
       grad[2 * x] = m[x] * (1.F - a);
       grad[2 * x + 1] = m[x] * a;
+      int bin = bin0;
       bin += bin < 0 ? nbins : 0;
       bin -= bin >= nbins ? nbins : 0;
       const int up = bin + 1 < nbins ? bin + 1 : 0;
@@ -280,9 +347,13 @@ void HogDetector::computeBlocks(Level& level) const {
   // cv::HOGCache::getBlock and normalizeBlockHistogram, for every block of
   // the grid once.
   const HogParameters& p = model_.parameters;
+  if (separable_ && level.step == p.cell.width && level.step == p.cell.height) {
+    computeBlocksSeparable(level);
+    normalizeBlocks(level);
+    return;
+  }
   const int size = p.blockHistogramSize();
   const auto width = static_cast<std::size_t>(level.padded.width);
-  const auto threshold = static_cast<float>(p.l2hys_threshold);
   for (int gy = 0; gy < level.grid.height; ++gy) {
     for (int gx = 0; gx < level.grid.width; ++gx) {
       float* hist = level.blocks.data() + (static_cast<std::size_t>(gy) * static_cast<std::size_t>(level.grid.width) +
@@ -310,27 +381,107 @@ void HogDetector::computeBlocks(Level& level) const {
           }
         }
       }
-      // L2-Hys with OpenCV's summation order: four partial sums, paired.
-      const auto squares = [&](bool clip, float scale) {
-        float lane[4] = {0, 0, 0, 0};
-        int i = 0;
-        for (; i + 4 <= size; i += 4) {
-          for (int l = 0; l < 4; ++l) {
-            if (clip) hist[i + l] = std::min(hist[i + l] * scale, threshold);
-            lane[l] += hist[i + l] * hist[i + l];
+    }
+  }
+  normalizeBlocks(level);
+}
+
+void HogDetector::computeBlocksSeparable(Level& level) const {
+  // hist[cx][cy][bin] = sum over the block's rows i of V_cy(i) times the
+  // row's sum over columns j of U_cx(j) times the pixel's vote. The row
+  // sums (one per row and block column) are shared by the blocks above and
+  // below; each pixel is in two block columns, as the left or the right
+  // half.
+  const HogParameters& p = model_.parameters;
+  const int nb = p.bins;
+  const int cell_w = p.cell.width, cell_h = p.cell.height;
+  const int columns = level.grid.width, rows = level.grid.height;
+  const int width = level.padded.width, height = level.padded.height;
+  // Per block column, two cell columns of nb + 1 bins: a pixel's two votes
+  // go to bins h0 and h0 + 1 as one pair (bin nb is bin 0, folded in after).
+  const int padded_bins = nb + 1;
+  const auto column_size = static_cast<std::size_t>(2 * padded_bins);
+  const auto row_size = static_cast<std::size_t>(columns) * column_size;
+  level.row_sums.assign(static_cast<std::size_t>(height) * row_size, 0.0F);
+  const float* u = column_weights_.data();
+  const int x_end = std::min(width, (columns - 1) * cell_w + p.block.width);
+  for (int y = 0; y < height && columns > 0; ++y) {
+    float* sums = level.row_sums.data() + static_cast<std::size_t>(y) * row_size;
+    const float* grad = level.grad.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width) * 2;
+    const std::uint8_t* bins = level.bins.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width) * 2;
+    for (int x = 0; x < x_end; ++x) {
+      const cv::v_float32x4 a = cv::v_load_low(grad + 2 * x);  // a0, a1, 0, 0
+      const int h0 = bins[2 * x];
+      const int segment = x / cell_w, offset = x - segment * cell_w;
+      const auto vote = [&](int column, int j) {
+        float* r = sums + static_cast<std::size_t>(column) * column_size + h0;
+        const float w0 = u[2 * j], w1 = u[2 * j + 1];
+        if (w0 != 0.0F) cv::v_store_low(r, cv::v_load_low(r) + a * cv::v_setall_f32(w0));
+        if (w1 != 0.0F) {
+          float* r1 = r + padded_bins;
+          cv::v_store_low(r1, cv::v_load_low(r1) + a * cv::v_setall_f32(w1));
+        }
+      };
+      if (segment < columns) vote(segment, offset);                                   // left half
+      if (segment >= 1 && segment - 1 < columns) vote(segment - 1, offset + cell_w);  // right half
+    }
+    for (int c = 0; c < 2 * columns; ++c) {
+      float* r = sums + static_cast<std::size_t>(c) * static_cast<std::size_t>(padded_bins);
+      r[0] += r[nb];
+    }
+  }
+  const int size = p.blockHistogramSize();
+  const float* v = row_weights_.data();
+  for (int gy = 0; gy < rows; ++gy) {
+    for (int gx = 0; gx < columns; ++gx) {
+      float* hist = level.blocks.data() +
+                    (static_cast<std::size_t>(gy) * static_cast<std::size_t>(columns) + static_cast<std::size_t>(gx)) *
+                        static_cast<std::size_t>(size);
+      std::fill(hist, hist + size, 0.0F);
+      for (int i = 0; i < p.block.height; ++i) {
+        const float v0 = v[2 * i], v1 = v[2 * i + 1];
+        const float* r = level.row_sums.data() + static_cast<std::size_t>(gy * cell_h + i) * row_size +
+                         static_cast<std::size_t>(gx) * column_size;
+        for (int cx = 0; cx < 2; ++cx) {
+          float* top = hist + (cx * 2) * nb;
+          float* bottom = hist + (cx * 2 + 1) * nb;
+          const float* src = r + cx * padded_bins;
+          for (int b = 0; b < nb; ++b) {
+            top[b] += v0 * src[b];
+            bottom[b] += v1 * src[b];
           }
         }
-        float sum = (lane[0] + lane[1]) + (lane[2] + lane[3]);
-        for (; i < size; ++i) {
-          if (clip) hist[i] = std::min(hist[i] * scale, threshold);
-          sum += hist[i] * hist[i];
-        }
-        return sum;
-      };
-      const float first = 1.F / (std::sqrt(squares(false, 0.0F)) + static_cast<float>(size) * 0.1F);
-      const float second = 1.F / (std::sqrt(squares(true, first)) + 1e-3F);
-      for (int i = 0; i < size; ++i) hist[i] *= second;
+      }
     }
+  }
+}
+
+void HogDetector::normalizeBlocks(Level& level) const {
+  const int size = model_.parameters.blockHistogramSize();
+  const auto threshold = static_cast<float>(model_.parameters.l2hys_threshold);
+  const std::size_t count = static_cast<std::size_t>(level.grid.area());
+  for (std::size_t n = 0; n < count; ++n) {
+    float* hist = level.blocks.data() + n * static_cast<std::size_t>(size);
+    // L2-Hys with OpenCV's summation order: four partial sums, paired.
+    const auto squares = [&](bool clip, float scale) {
+      float lane[4] = {0, 0, 0, 0};
+      int i = 0;
+      for (; i + 4 <= size; i += 4) {
+        for (int l = 0; l < 4; ++l) {
+          if (clip) hist[i + l] = std::min(hist[i + l] * scale, threshold);
+          lane[l] += hist[i + l] * hist[i + l];
+        }
+      }
+      float sum = (lane[0] + lane[1]) + (lane[2] + lane[3]);
+      for (; i < size; ++i) {
+        if (clip) hist[i] = std::min(hist[i] * scale, threshold);
+        sum += hist[i] * hist[i];
+      }
+      return sum;
+    };
+    const float first = 1.F / (std::sqrt(squares(false, 0.0F)) + static_cast<float>(size) * 0.1F);
+    const float second = 1.F / (std::sqrt(squares(true, first)) + 1e-3F);
+    for (int i = 0; i < size; ++i) hist[i] *= second;
   }
 }
 
@@ -353,17 +504,34 @@ void HogDetector::scoreWindows(const Level& level, double scale, const HogDetect
   const cv::Size box{roundToInt(p.window.width * scale), roundToInt(p.window.height * scale)};
   for (int wy = 0; wy < ny; ++wy) {
     for (int wx = 0; wx < nx; ++wx) {
-      double s = model_.bias;
       const float* svm = model_.weights.data();
+      if (separable_ && size % 4 == 0) {
+        // Fast numerics: one set of four lanes for the whole window.
+        cv::v_float32x4 sum = cv::v_setzero_f32();
+        for (int j = 0; j < blocks.width; ++j) {
+          for (int i = 0; i < blocks.height; ++i, svm += size) {
+            const float* vec = blockAt(level, (wx * stride.width + j * p.block_stride.width) / level.step,
+                                       (wy * stride.height + i * p.block_stride.height) / level.step);
+            for (int k = 0; k < size; k += 4) sum = sum + cv::v_load(vec + k) * cv::v_load(svm + k);
+          }
+        }
+        const double score = model_.bias + static_cast<double>(cv::v_reduce_sum(sum));
+        if (score >= options.hit_threshold) {
+          const int x = wx * stride.width - level.padding.width, y = wy * stride.height - level.padding.height;
+          out.push_back({{roundToInt(x * scale), roundToInt(y * scale), box.width, box.height}, score, scale});
+        }
+        continue;
+      }
+      double s = model_.bias;
       for (int j = 0; j < blocks.width; ++j) {
         for (int i = 0; i < blocks.height; ++i, svm += size) {
           const float* vec = blockAt(level, (wx * stride.width + j * p.block_stride.width) / level.step,
                                      (wy * stride.height + i * p.block_stride.height) / level.step);
-          float lane[4] = {0, 0, 0, 0};
+          cv::v_float32x4 sum = cv::v_setzero_f32();
           int k = 0;
-          for (; k + 4 <= size; k += 4) {
-            for (int l = 0; l < 4; ++l) lane[l] += vec[k + l] * svm[k + l];
-          }
+          for (; k + 4 <= size; k += 4) sum = sum + cv::v_load(vec + k) * cv::v_load(svm + k);
+          alignas(16) float lane[4];
+          cv::v_store_aligned(lane, sum);
           const double t0 = lane[0] + lane[1];
           const double t1 = lane[2] + lane[3];
           s += t0 + t1;

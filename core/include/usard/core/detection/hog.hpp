@@ -106,6 +106,19 @@ struct HogWindow {
   double scale{1.0};
 };
 
+/// How block histograms are summed.
+enum class HogNumerics : std::uint8_t {
+  /// Each pixel's votes in OpenCV's order: bit-identical descriptors and
+  /// scores.
+  kExact,
+  /// The Gaussian and bilinear weights factored into a pass along rows and
+  /// one along columns, shared by neighbouring blocks: about 3 times less
+  /// work, the same values to float rounding (scores within about 1e-5).
+  /// Needs 2x2-cell blocks with the block stride one cell; other geometries
+  /// are summed exactly.
+  kFast,
+};
+
 /// A HOG+SVM sliding-window detector whose descriptors and scores follow
 /// cv::HOGDescriptor's numerics: the same gradients (central differences,
 /// reflected borders, the strongest colour channel, cv::cartToPolar), the
@@ -117,7 +130,7 @@ struct HogWindow {
 /// levels of one frame may run on a TaskRunner.
 class HogDetector {
  public:
-  explicit HogDetector(HogModel model);
+  explicit HogDetector(HogModel model, HogNumerics numerics = HogNumerics::kFast);
   ~HogDetector();
   HogDetector(HogDetector&&) noexcept;
   HogDetector& operator=(HogDetector&&) noexcept;
@@ -147,11 +160,17 @@ class HogDetector {
   };
   void prepareLevel(Level& level, const cv::Mat& image, cv::Size padding, int grid_step) const;
   void computeBlocks(Level& level) const;
+  void computeBlocksSeparable(Level& level) const;
+  void normalizeBlocks(Level& level) const;
   void scoreWindows(const Level& level, double scale, const HogDetectOptions& options, cv::Size stride,
                     std::vector<HogWindow>& out) const;
   [[nodiscard]] const float* blockAt(const Level& level, int grid_x, int grid_y) const noexcept;
 
   HogModel model_;
+  bool separable_{false};
+  /// kFast: per block column offset j (and row offset i), the weight of
+  /// each of the block's two cell columns (rows): Gaussian times bilinear.
+  std::vector<float> column_weights_, row_weights_;
   std::vector<PixelWeight> pixels_;  ///< OpenCV's order: 1-cell, 2-cell, then 4-cell pixels
   int one_cell_{0}, two_cell_{0};
   std::vector<Level> levels_;
