@@ -77,6 +77,10 @@ void BM_Usard(benchmark::State& state, bool daimler) {
   const int threads = static_cast<int>(state.range(0));
   usard::detection::HogDetector hog(model(daimler));
   usard::daemon::TaskPool pool(threads);
+  // Our threads are the pool's; OpenCV's own pool (used inside cv::resize
+  // and cv::cartToPolar) would only compete with them.
+  const int before = cv::getNumThreads();
+  cv::setNumThreads(1);
   usard::detection::HogDetectOptions options;
   std::vector<usard::detection::HogWindow> windows;
   std::size_t i = 0, found = 0;
@@ -84,6 +88,7 @@ void BM_Usard(benchmark::State& state, bool daimler) {
     hog.detect(frames()[i++ % frames().size()], options, windows, &pool);
     found += windows.size();
   }
+  cv::setNumThreads(before);
   state.counters["frames_per_s"] =
       benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
   state.counters["windows_per_frame"] = static_cast<double>(found) / static_cast<double>(state.iterations());
