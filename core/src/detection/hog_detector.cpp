@@ -26,9 +26,11 @@ struct HogDetector::Level {
   std::vector<std::uint8_t> bins;
   std::vector<float> dx, dy, magnitude, angle;  ///< one row
   std::vector<int> xmap, ymap;
-  std::vector<float> rows;            ///< source rows as float planes
-  std::vector<float> row_sums;        ///< kFast: per row and block column, two cells' votes
-  std::array<int, 3> current_rows{};  ///< the source rows the current output row reads
+  std::vector<float> rows;  ///< source rows as float planes
+  std::vector<float> row_sums;
+  std::vector<std::size_t> block_offsets;  ///< of a window's blocks from its first        ///< kFast: per row and block
+                                           ///< column, two cells' votes
+  std::array<int, 3> current_rows{};       ///< the source rows the current output row reads
   /// Normalised block histograms at every grid position (a step of `step`
   /// pixels in the padded image), row by row.
   int step{8};
@@ -491,7 +493,7 @@ const float* HogDetector::blockAt(const Level& level, int grid_x, int grid_y) co
                                    static_cast<std::size_t>(model_.parameters.blockHistogramSize());
 }
 
-void HogDetector::scoreWindows(const Level& level, double scale, const HogDetectOptions& options, cv::Size stride,
+void HogDetector::scoreWindows(Level& level, double scale, const HogDetectOptions& options, cv::Size stride,
                                std::vector<HogWindow>& out) const {
   // cv::HOGDescriptor::detect: the bias plus one dot product per block, in
   // four float lanes, paired and added in double.
@@ -502,20 +504,40 @@ void HogDetector::scoreWindows(const Level& level, double scale, const HogDetect
   const int nx = (level.padded.width - p.window.width) / stride.width + 1;
   const int ny = (level.padded.height - p.window.height) / stride.height + 1;
   const cv::Size box{roundToInt(p.window.width * scale), roundToInt(p.window.height * scale)};
+  // Where each of the window's blocks (OpenCV's order: columns of blocks)
+  // lies from its first one, in the block grid.
+  const bool fast = separable_ && size % 4 == 0 && stride.width % level.step == 0 && stride.height % level.step == 0;
+  level.block_offsets.clear();
+  for (int j = 0; j < blocks.width; ++j) {
+    for (int i = 0; i < blocks.height; ++i) {
+      level.block_offsets.push_back((static_cast<std::size_t>(i * p.block_stride.height / level.step) *
+                                         static_cast<std::size_t>(level.grid.width) +
+                                     static_cast<std::size_t>(j * p.block_stride.width / level.step)) *
+                                    static_cast<std::size_t>(size));
+    }
+  }
   for (int wy = 0; wy < ny; ++wy) {
     for (int wx = 0; wx < nx; ++wx) {
       const float* svm = model_.weights.data();
-      if (separable_ && size % 4 == 0) {
-        // Fast numerics: one set of four lanes for the whole window.
-        cv::v_float32x4 sum = cv::v_setzero_f32();
-        for (int j = 0; j < blocks.width; ++j) {
-          for (int i = 0; i < blocks.height; ++i, svm += size) {
-            const float* vec = blockAt(level, (wx * stride.width + j * p.block_stride.width) / level.step,
-                                       (wy * stride.height + i * p.block_stride.height) / level.step);
-            for (int k = 0; k < size; k += 4) sum = sum + cv::v_load(vec + k) * cv::v_load(svm + k);
+      if (fast) {
+        // Fast numerics: the window's blocks by precomputed offsets, two
+        // sets of lanes (independent chains), one reduction per window.
+        const float* base = level.blocks.data() + (static_cast<std::size_t>(wy * stride.height / level.step) *
+                                                       static_cast<std::size_t>(level.grid.width) +
+                                                   static_cast<std::size_t>(wx * stride.width / level.step)) *
+                                                      static_cast<std::size_t>(size);
+        cv::v_float32x4 sum0 = cv::v_setzero_f32(), sum1 = cv::v_setzero_f32();
+        for (const std::size_t offset : level.block_offsets) {
+          const float* vec = base + offset;
+          int k = 0;
+          for (; k + 8 <= size; k += 8) {
+            sum0 = sum0 + cv::v_load(vec + k) * cv::v_load(svm + k);
+            sum1 = sum1 + cv::v_load(vec + k + 4) * cv::v_load(svm + k + 4);
           }
+          for (; k < size; k += 4) sum0 = sum0 + cv::v_load(vec + k) * cv::v_load(svm + k);
+          svm += size;
         }
-        const double score = model_.bias + static_cast<double>(cv::v_reduce_sum(sum));
+        const double score = model_.bias + static_cast<double>(cv::v_reduce_sum(sum0 + sum1));
         if (score >= options.hit_threshold) {
           const int x = wx * stride.width - level.padding.width, y = wy * stride.height - level.padding.height;
           out.push_back({{roundToInt(x * scale), roundToInt(y * scale), box.width, box.height}, score, scale});

@@ -162,7 +162,7 @@ class HogDetector {
   void computeBlocks(Level& level) const;
   void computeBlocksSeparable(Level& level) const;
   void normalizeBlocks(Level& level) const;
-  void scoreWindows(const Level& level, double scale, const HogDetectOptions& options, cv::Size stride,
+  void scoreWindows(Level& level, double scale, const HogDetectOptions& options, cv::Size stride,
                     std::vector<HogWindow>& out) const;
   [[nodiscard]] const float* blockAt(const Level& level, int grid_x, int grid_y) const noexcept;
 
