@@ -73,6 +73,7 @@ usard_add_test(unit_daemon LABELS unit
     unit/map_export_test.cpp
     unit/loop_closure_worker_test.cpp
     unit/fusion_nees_test.cpp
+    unit/task_pool_test.cpp
   LIBS usard::daemon)
 
 # Its own binary: it replaces the global operator new.

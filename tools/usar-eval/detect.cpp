@@ -147,7 +147,6 @@ int runDetect(const DetectArgs& args) {
     d.push_back(static_cast<float>(model.bias));
     opencv.setSVMDetector(d);
   }
-  cv::setNumThreads(args.threads);
   detection::HogDetector ours(model);
   daemon::TaskPool pool(args.threads);
   detection::HogDetectOptions options;
@@ -170,12 +169,19 @@ int runDetect(const DetectArgs& args) {
     truth.push_back(detection::truthForImage(gt_by_frame[number], frame.size(), min_height));
     std::vector<ScoredBox> raw_opencv, raw_usard;
     if (run_opencv) {
+      // One thread: OpenCV 4.6's detectMultiScale on two threads gave other
+      // windows in two runs of the same video (AP 0.7427 and 0.7421 with
+      // the Daimler detector); on one it is repeatable.
+      cv::setNumThreads(1);
       opencv.detectMultiScale(frame, cv_boxes, cv_scores, args.hit_threshold, cv::Size(8, 8), cv::Size(0, 0), 1.05, 0.0,
                               false);
       for (std::size_t k = 0; k < cv_boxes.size(); ++k) raw_opencv.push_back({cv::Rect2d(cv_boxes[k]), cv_scores[k]});
       e_opencv.per_frame.push_back(toDetections(raw_opencv, frame.size()));
     }
     if (run_usard) {
+      // Our threads are the pool's: OpenCV's own pool (inside cv::resize and
+      // cv::cartToPolar) stays out of their way.
+      cv::setNumThreads(1);
       ours.detect(frame, options, windows, &pool);
       for (const auto& w : windows) {
         const cv::Rect r = w.box & image_rect;  // OpenCV clips its raw windows too
@@ -232,7 +238,7 @@ int runDetect(const DetectArgs& args) {
   if (run_opencv && run_usard) {
     std::cout << fmt::format(
         "parity: {} of {} OpenCV raw windows ({:.3f}%) matched by ours at IoU >= 0.9 and |score difference| <= 1e-3; "
-        "{} of {} frames fully; worst frame {} at {:.3f}%; largest score difference {:.3g}\n",
+        "{} of {} frames fully; worst frame {} at {:.3f}%; largest score difference {:.3g} (IoU >= 0.9)\n",
         windows_matched, windows_opencv,
         windows_opencv > 0 ? 100.0 * static_cast<double>(windows_matched) / static_cast<double>(windows_opencv) : 100.0,
         frames_all_matched, truth.size(), worst_frame, 100.0 * worst_frame_share, worst_score_difference);

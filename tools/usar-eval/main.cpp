@@ -238,7 +238,8 @@ int main(int argc, char** argv) {
   detect->add_option("--engines", d.engines, "HOG engines to run: opencv, usard")->delimiter(',');
   detect->add_option("--detections", d.detections, "also score these detections (MOTChallenge det.txt)");
   detect->add_option("--frames", d.frames, "first N frames only (0: all)");
-  detect->add_option("--threads", d.threads, "threads for each engine")->check(CLI::Range(1, 64));
+  detect->add_option("--threads", d.threads, "threads for our engine (OpenCV runs on one: see detect.cpp)")
+      ->check(CLI::Range(1, 64));
   detect->add_option("--hit-threshold", d.hit_threshold, "SVM score a window needs");
   detect->add_option("--plot", d.plot, "write the precision-recall curves here (PNG)");
   CLI11_PARSE(app, argc, argv);
