@@ -91,7 +91,8 @@ void drawCurves(const std::vector<std::pair<std::string, detection::PrecisionRec
     cv::putText(img,
                 fmt::format("{}: AP {:.3f}, recall {:.3f}", results[i].first, results[i].second.average_precision,
                             results[i].second.recall),
-                {left + 200, top + 25 + 22 * static_cast<int>(i)}, cv::FONT_HERSHEY_SIMPLEX, 0.5, c, 1, cv::LINE_AA);
+                {left + 20, h - bottom - 20 - 22 * static_cast<int>(results.size() - 1 - i)}, cv::FONT_HERSHEY_SIMPLEX,
+                0.5, c, 1, cv::LINE_AA);
   }
   cv::imwrite(path, img);
 }
