@@ -40,6 +40,20 @@ struct HogDetector::Level {
 
 namespace {
 
+struct BlockGrid {
+  int step;
+  cv::Size padding;
+};
+
+/// Blocks on a grid of the step both strides share (OpenCV's cacheStride),
+/// and the padding rounded up to it per axis, as cv::HOGDescriptor does.
+BlockGrid blockGrid(cv::Size window_stride, cv::Size block_stride, cv::Size padding) noexcept {
+  const int step_x = std::gcd(window_stride.width, block_stride.width);
+  const int step_y = std::gcd(window_stride.height, block_stride.height);
+  const auto align = [](int v, int to) { return (std::max(v, 0) + to - 1) / to * to; };
+  return {std::gcd(step_x, step_y), {align(padding.width, step_x), align(padding.height, step_y)}};
+}
+
 /// cvRound: to nearest, ties to even (the FPU's default mode).
 int roundToInt(double v) noexcept {
   return static_cast<int>(std::lrint(v));
@@ -586,12 +600,7 @@ void HogDetector::detect(const cv::Mat& image, const HogDetectOptions& options, 
     }
     scale *= options.scale_step;
   }
-  // Blocks on a grid of the step both strides share (OpenCV's cacheStride).
-  const int step_x = std::gcd(stride.width, p.block_stride.width);
-  const int step_y = std::gcd(stride.height, p.block_stride.height);
-  const int step = std::gcd(step_x, step_y);
-  const auto align = [](int v, int to) { return (std::max(v, 0) + to - 1) / to * to; };
-  const cv::Size padding{align(options.padding.width, step_x), align(options.padding.height, step_y)};
+  const auto [step, padding] = blockGrid(stride, p.block_stride, options.padding);
 
   SerialTaskRunner serial;
   TaskRunner& pool = runner != nullptr ? *runner : serial;
@@ -632,11 +641,7 @@ void HogDetector::compute(const cv::Mat& image, cv::Size window_stride, cv::Size
   const HogParameters& p = model_.parameters;
   if (image.empty() || image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3)) return;
   const cv::Size stride{std::max(1, window_stride.width), std::max(1, window_stride.height)};
-  const int step_x = std::gcd(stride.width, p.block_stride.width);
-  const int step_y = std::gcd(stride.height, p.block_stride.height);
-  const int step = std::gcd(step_x, step_y);
-  const auto align = [](int v, int to) { return (std::max(v, 0) + to - 1) / to * to; };
-  const cv::Size pad{align(padding.width, step_x), align(padding.height, step_y)};
+  const auto [step, pad] = blockGrid(stride, p.block_stride, padding);
   if (levels_.empty()) levels_.resize(1);
   Level& level = levels_.front();
   prepareLevel(level, image, pad, step);
