@@ -42,6 +42,7 @@ usard_add_library(detection
   SOURCES
     src/detection/evaluation.cpp
     src/detection/hog_detector.cpp
+    src/detection/hog_grouping.cpp
     src/detection/hog_model.cpp
   PUBLIC_DEPS usard::core opencv_core opencv_imgproc
   PRIVATE_DEPS opencv_objdetect fmt::fmt)

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/objdetect.hpp>
 #include <opencv2/videoio.hpp>
@@ -37,6 +38,9 @@ const std::vector<cv::Mat>& petsFrames() {
 }
 
 cv::HOGDescriptor openCvFor(const HogModel& m) {
+  // The reference on one thread: OpenCV 4.6's multi-threaded
+  // detectMultiScale does not give the same windows every run.
+  cv::setNumThreads(1);
   cv::HOGDescriptor hog;
   hog.winSize = m.parameters.window;
   std::vector<float> detector = m.weights;
@@ -141,6 +145,35 @@ TEST(HogDetector, RawWindowsAndScoresMatchOpenCvOnRealFrames) {
     expectSameWindows(HogModel::openCvDaimlerPeople(), petsFrames()[1], {0, 0}, numerics);
     expectSameWindows(HogModel::openCvDefaultPeople(), petsFrames()[1], {16, 16}, numerics);
   }
+}
+
+TEST(HogDetector, OpenCvGroupingGivesDetectMultiScalesDetections) {
+  ASSERT_GE(petsFrames().size(), 3U);
+  for (const HogModel& model : {HogModel::openCvDefaultPeople(), HogModel::openCvDaimlerPeople()}) {
+    const cv::Mat& frame = petsFrames()[2];
+    const cv::HOGDescriptor theirs = openCvFor(model);
+    std::vector<cv::Rect> expected;
+    std::vector<double> expected_scores;
+    theirs.detectMultiScale(frame, expected, expected_scores, 0.0, cv::Size(8, 8), cv::Size(0, 0), 1.05, 2.0, false);
+    HogDetector ours(model, HogNumerics::kExact);
+    std::vector<HogWindow> windows;
+    ours.detect(frame, {}, windows);
+    // OpenCV groups the windows in the order its levels finished; ours are
+    // in level order, which is the order OpenCV's one-thread run has.
+    groupWindows(windows, frame.size(), {HogGrouping::kOpenCv, 0.5, 2, 0.2});
+    ASSERT_FALSE(expected.empty());
+    std::map<BoxKey, double> theirs_by_box, ours_by_box;
+    for (std::size_t i = 0; i < expected.size(); ++i) {
+      theirs_by_box[{expected[i].x, expected[i].y, expected[i].width, expected[i].height}] = expected_scores[i];
+    }
+    for (const auto& w : windows) ours_by_box[{w.box.x, w.box.y, w.box.width, w.box.height}] = w.score;
+    EXPECT_EQ(ours_by_box, theirs_by_box) << model.parameters.window;
+  }
+  // NMS keeps the best of overlapping windows, and nothing outside the image.
+  std::vector<HogWindow> w{{{0, 0, 10, 10}, 1.0, 1}, {{1, 0, 10, 10}, 2.0, 1}, {{-50, 0, 10, 10}, 3.0, 1}};
+  groupWindows(w, {100, 100}, {HogGrouping::kNms, 0.5, 2, 0.2});
+  ASSERT_EQ(w.size(), 1U);
+  EXPECT_EQ(w[0].score, 2.0);
 }
 
 TEST(HogDetector, AnyImageSizeIsHandled) {

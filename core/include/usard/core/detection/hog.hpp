@@ -106,6 +106,24 @@ struct HogWindow {
   double scale{1.0};
 };
 
+/// How overlapping windows become detections.
+enum class HogGrouping : std::uint8_t {
+  kNone,    ///< every raw window
+  kNms,     ///< greedy non-maximum suppression by score
+  kOpenCv,  ///< cv::HOGDescriptor::groupRectangles, as detectMultiScale's finalThreshold
+};
+
+struct HogGroupingOptions {
+  HogGrouping mode{HogGrouping::kOpenCv};
+  double nms_iou{0.5};    ///< kNms: a window overlapping a kept one by more is dropped
+  int min_neighbours{2};  ///< kOpenCv: clusters of this many windows or fewer are dropped
+  double eps{0.2};        ///< kOpenCv: how far apart windows of one cluster may be
+};
+
+/// Groups raw windows into detections and clips them to the image, as
+/// cv::HOGDescriptor::detectMultiScale does after its search.
+void groupWindows(std::vector<HogWindow>& windows, cv::Size image, const HogGroupingOptions& options);
+
 /// How block histograms are summed.
 enum class HogNumerics : std::uint8_t {
   /// Each pixel's votes in OpenCV's order: bit-identical descriptors and
