@@ -600,7 +600,11 @@ void HogDetector::detect(const cv::Mat& image, const HogDetectOptions& options, 
     }
     scale *= options.scale_step;
   }
-  const auto [step, padding] = blockGrid(stride, p.block_stride, options.padding);
+  // Plain variables, not a structured binding: the lambda below captures
+  // them, which clang 14 does not allow for bindings.
+  const BlockGrid grid = blockGrid(stride, p.block_stride, options.padding);
+  const int step = grid.step;
+  const cv::Size padding = grid.padding;
 
   SerialTaskRunner serial;
   TaskRunner& pool = runner != nullptr ? *runner : serial;
@@ -641,7 +645,9 @@ void HogDetector::compute(const cv::Mat& image, cv::Size window_stride, cv::Size
   const HogParameters& p = model_.parameters;
   if (image.empty() || image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3)) return;
   const cv::Size stride{std::max(1, window_stride.width), std::max(1, window_stride.height)};
-  const auto [step, pad] = blockGrid(stride, p.block_stride, padding);
+  const BlockGrid grid = blockGrid(stride, p.block_stride, padding);
+  const int step = grid.step;
+  const cv::Size pad = grid.padding;
   if (levels_.empty()) levels_.resize(1);
   Level& level = levels_.front();
   prepareLevel(level, image, pad, step);
