@@ -52,19 +52,6 @@ double intersectionOverUnion(const cv::Rect2d& a, const cv::Rect2d& b) noexcept 
   return uni > 0.0 ? inter / uni : 0.0;
 }
 
-void greedyNms(std::vector<ScoredBox>& boxes, double iou) {
-  std::stable_sort(boxes.begin(), boxes.end(),
-                   [](const ScoredBox& x, const ScoredBox& y) { return x.score > y.score; });
-  std::size_t kept = 0;
-  for (std::size_t i = 0; i < boxes.size(); ++i) {
-    bool suppressed = false;
-    for (std::size_t k = 0; k < kept && !suppressed; ++k)
-      suppressed = intersectionOverUnion(boxes[k].box, boxes[i].box) > iou;
-    if (!suppressed) boxes[kept++] = boxes[i];
-  }
-  boxes.resize(kept);
-}
-
 cv::Rect2d shrinkToPerson(const cv::Rect& w) noexcept {
   // As peopledetect.cpp: the window has a margin around the person.
   cv::Rect r = w;

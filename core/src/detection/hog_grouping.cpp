@@ -14,20 +14,9 @@ void groupWindows(std::vector<HogWindow>& windows, cv::Size image, const HogGrou
   const cv::Rect frame(0, 0, image.width, image.height);
   switch (options.mode) {
     case HogGrouping::kNone: break;
-    case HogGrouping::kNms: {
-      std::stable_sort(windows.begin(), windows.end(),
-                       [](const HogWindow& a, const HogWindow& b) { return a.score > b.score; });
-      std::size_t kept = 0;
-      for (std::size_t i = 0; i < windows.size(); ++i) {
-        bool suppressed = false;
-        for (std::size_t k = 0; k < kept && !suppressed; ++k) {
-          suppressed = intersectionOverUnion(cv::Rect2d(windows[k].box), cv::Rect2d(windows[i].box)) > options.nms_iou;
-        }
-        if (!suppressed) windows[kept++] = windows[i];
-      }
-      windows.resize(kept);
+    case HogGrouping::kNms:
+      greedyNmsBy(windows, options.nms_iou, [](const HogWindow& w) { return cv::Rect2d(w.box); });
       break;
-    }
     case HogGrouping::kOpenCv: {
       std::vector<cv::Rect> boxes;
       std::vector<double> scores;

@@ -2,6 +2,7 @@
 
 #include <opencv2/core/types.hpp>
 
+#include <algorithm>
 #include <string_view>
 #include <vector>
 
@@ -28,10 +29,26 @@ struct ScoredBox {
 
 [[nodiscard]] double intersectionOverUnion(const cv::Rect2d& a, const cv::Rect2d& b) noexcept;
 
-/// Greedy non-maximum suppression: highest score first, dropping every box
-/// that overlaps a kept one by more than `iou`. Keeps the survivors sorted
-/// by score, highest first.
-void greedyNms(std::vector<ScoredBox>& boxes, double iou);
+/// Greedy non-maximum suppression: highest score first, dropping every item
+/// whose box overlaps a kept one's by more than `iou`. Keeps the survivors
+/// sorted by score, highest first. `box(item)` gives a cv::Rect2d.
+template <typename T, typename BoxOf>
+void greedyNmsBy(std::vector<T>& items, double iou, BoxOf box) {
+  std::stable_sort(items.begin(), items.end(), [](const T& x, const T& y) { return x.score > y.score; });
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    bool suppressed = false;
+    for (std::size_t k = 0; k < kept && !suppressed; ++k) {
+      suppressed = intersectionOverUnion(box(items[k]), box(items[i])) > iou;
+    }
+    if (!suppressed) items[kept++] = items[i];
+  }
+  items.resize(kept);
+}
+
+inline void greedyNms(std::vector<ScoredBox>& boxes, double iou) {
+  greedyNmsBy(boxes, iou, [](const ScoredBox& b) { return b.box; });
+}
 
 /// OpenCV's peopledetect sample shrinks a HOG window to the person in it.
 [[nodiscard]] cv::Rect2d shrinkToPerson(const cv::Rect& window) noexcept;
