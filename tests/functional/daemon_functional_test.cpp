@@ -78,11 +78,33 @@ nlohmann::json statusViaUsarctl(const DaemonProcess& d) {
   return reply.value("result", nlohmann::json::object());
 }
 
+bool anyDeviceStalled(const nlohmann::json& status) {
+  if (!status.contains("devices")) return false;
+  for (const auto& [name, device] : status.at("devices").items()) {
+    if (device.value("state", "") == "stalled") return true;
+  }
+  return false;
+}
+
+/// The status for expectHealthyStreams. A sanitizer build on a loaded CI
+/// machine can starve a simulated device for more than the half-second stall
+/// limit; there a stall must clear within 3 s (a dead device stays stalled).
+/// The release build takes the first reply.
+nlohmann::json streamingStatus(const DaemonProcess& d) {
+  nlohmann::json status = statusViaUsarctl(d);
+  for (int attempt = 0; !kRealTimeCapable && attempt < 10 && anyDeviceStalled(status); ++attempt) {
+    std::cout << "[   NOTE   ] sanitizer build: a device reported stalled, asking again\n";
+    std::this_thread::sleep_for(300ms);
+    status = statusViaUsarctl(d);
+  }
+  return status;
+}
+
 TEST(DaemonFunctional, StreamsAtConfiguredRatesThenShutsDownOnRequest) {
   DaemonProcess d({});
   ASSERT_TRUE(d.waitForSocket(10s)) << d.stderrText();
   std::this_thread::sleep_for(3s);  // past the 2 s rate window
-  const nlohmann::json status = statusViaUsarctl(d);
+  const nlohmann::json status = streamingStatus(d);
   expectHealthyStreams(status);
   EXPECT_EQ(status.at("mode"), "sim");
   EXPECT_GT(status.at("fusion").at("laser_scans").get<int>(), kRealTimeCapable ? 80 : 0);
@@ -104,7 +126,7 @@ TEST(DaemonFunctional, SigtermSavesOutputsAndExitsZeroWithinTwoSeconds) {
   DaemonProcess d({});
   ASSERT_TRUE(d.waitForSocket(10s)) << d.stderrText();
   std::this_thread::sleep_for(3s);
-  expectHealthyStreams(statusViaUsarctl(d));
+  expectHealthyStreams(streamingStatus(d));
   const auto start = std::chrono::steady_clock::now();
   d.sendSignal(SIGTERM);
   const auto rc = d.waitExit(5s);
@@ -362,7 +384,7 @@ TEST(DaemonFunctional, RealModeRunsSimulatedDevicesOnTheMonotonicClock) {
   DaemonProcess d(options);
   ASSERT_TRUE(d.waitForSocket(10s)) << d.stderrText();
   std::this_thread::sleep_for(3s);
-  const auto status = statusViaUsarctl(d);
+  const auto status = streamingStatus(d);
   EXPECT_EQ(status.at("mode"), "real");
   EXPECT_FALSE(status.at("clock").at("simulated").get<bool>());
   expectHealthyStreams(status);

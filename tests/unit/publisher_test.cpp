@@ -28,8 +28,11 @@ TEST(SensorPublisher, StampsHeadersAndCountsOverflows) {
     clock.set(timeFromNanos(i * 10'000'000));
     pub.publish(timeFromNanos(i * 10'000'000), 1000 + i, stop.get_token());
   }
-  EXPECT_EQ(health.samples.load(), 2U);
+  EXPECT_EQ(health.samples.load(), 5U) << "the device delivered five, whether or not they fit";
   EXPECT_EQ(health.overflows.load(), 3U) << "a full FIFO loses the newest sample, counted";
+  EXPECT_EQ(health.state.load(), DeviceState::kStreaming) << "a lagging consumer is not a stalled device";
+  EXPECT_EQ(toNanos(timeFromNanos(health.last_sample_arrival_ns.load())), 40'000'000)
+      << "the last delivery counts as an arrival even though it overflowed";
   ImuSample s;
   ASSERT_TRUE(stream.ring.tryPop(s));
   EXPECT_EQ(s.header.sequence, 0U);

@@ -98,11 +98,11 @@ class SensorPublisher : public ProgressNotifier {
     }
     core_.stamp(draft_.header, sample_time, device_time_ns);
     const bool pushed = stream_.ring.tryPush(draft_);
-    if (pushed) {
-      core_.recordArrival();
-    } else {
-      core_.countOverflow();
-    }
+    // The device delivered either way: its rate and liveness are the
+    // device's, and a consumer that falls behind shows as overflows instead
+    // of as a stalled device.
+    core_.recordArrival();
+    if (!pushed) core_.countOverflow();
     stream_.doorbell.ring();
     return pushed;
   }
