@@ -21,4 +21,6 @@ add_executable(hog_bench hog_bench.cpp)
 target_link_libraries(hog_bench PRIVATE usard::detection usard::daemon opencv_objdetect opencv_videoio
                       benchmark::benchmark)
 target_compile_definitions(hog_bench PRIVATE USARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The floor measurement compiles like the engine (usard::detection): -O3, no contraction.
+target_compile_options(hog_bench PRIVATE $<$<CONFIG:Release,RelWithDebInfo>:-O3> -ffp-contract=off)
 usard_target_warnings(hog_bench)

@@ -13,9 +13,12 @@
 #include <opencv2/objdetect.hpp>
 #include <opencv2/videoio.hpp>
 
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 #include "usard/core/detection/hog.hpp"
 #include "usard/daemon/task_pool.hpp"
@@ -94,6 +97,87 @@ void BM_Usard(benchmark::State& state, bool daimler) {
   state.counters["windows_per_frame"] = static_cast<double>(found) / static_cast<double>(state.iterations());
 }
 
+// The machine's sustained multiply-add rate on data in L1, vectorised as
+// the engine's kernels are (with the same AVX2 clone on x86-64): the
+// denominator of the lower bound below.
+#if defined(__x86_64__) && defined(__has_attribute)
+#if __has_attribute(target_clones) && !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+#endif
+float multiplyAddLoop(const float* x, const float* w, int rounds) {
+  float acc[64] = {};
+  for (int r = 0; r < rounds; ++r) {
+    for (int k = 0; k < 64; ++k) {
+      const float wk = w[k];
+      for (int l = 0; l < 64; ++l) acc[l] += x[l] * wk;
+    }
+  }
+  float sum = 0;
+  for (float a : acc) sum += a;
+  return sum;
+}
+
+double multiplyAddsPerSecond() {
+  std::vector<float> x(64, 1e-3F), w(64, 1e-3F);
+  const int rounds = 20000;
+  double best = 0;
+  for (int attempt = 0; attempt < 5; ++attempt) {
+    const auto start = std::chrono::steady_clock::now();
+    benchmark::DoNotOptimize(multiplyAddLoop(x.data(), w.data(), rounds));
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    best = std::max(best, 64.0 * 64.0 * rounds / s);
+  }
+  return best;
+}
+
+/// Our engine on one thread with its stage timing on: per-frame ms of each
+/// stage, and the floor the arithmetic alone sets (the operation counts
+/// below over the measured multiply-add rate; memory traffic ignored).
+void BM_UsardStages(benchmark::State& state, bool daimler) {
+  usard::detection::HogDetector hog(model(daimler));
+  const int before = cv::getNumThreads();
+  cv::setNumThreads(1);
+  usard::detection::HogDetectOptions options;
+  std::vector<usard::detection::HogWindow> windows;
+  hog.enableStageTiming(true);
+  hog.detect(frames()[0], options, windows);  // warm-up, not counted
+  hog.resetStageTimes();
+  std::size_t i = 0;
+  for (auto _ : state) hog.detect(frames()[i++ % frames().size()], options, windows);
+  cv::setNumThreads(before);
+  const auto t = hog.stageTimes();
+  const double n = static_cast<double>(state.iterations());
+  const auto per_frame_ms = [&](double s) { return 1e3 * s / n; };
+  state.counters["resize_ms"] = per_frame_ms(t.resize_s);
+  state.counters["gradients_ms"] = per_frame_ms(t.gradients_s);
+  state.counters["histograms_ms"] = per_frame_ms(t.histograms_s);
+  state.counters["normalization_ms"] = per_frame_ms(t.normalization_s);
+  state.counters["svm_ms"] = per_frame_ms(t.scoring_s);
+  // Operation counts per frame, in multiply-add equivalents:
+  //   gradients: 3 channels x (2 differences, 2 squares, 1 sum) + the
+  //     channel choice, magnitude and angle, about 24 per padded pixel;
+  //   histograms: 8 per pixel along the row (two bins, two cells, two
+  //     blocks) + 10 along the columns (20 values per block column, two
+  //     open block rows, every 8 pixels... per pixel: 2 x 2 x 20 / 8);
+  //   normalisation: about 5 per histogram value (36 per block);
+  //   SVM: one per descriptor value per window.
+  const double rate = multiplyAddsPerSecond();
+  const double pixels = static_cast<double>(t.pixels) / n, blocks = static_cast<double>(t.blocks) / n;
+  const double scored = static_cast<double>(t.windows) / n;
+  const auto& p = hog.model().parameters;
+  const double gradient_ops = 24.0 * pixels, histogram_ops = 18.0 * pixels;
+  const double normalization_ops = 5.0 * p.blockHistogramSize() * blocks;
+  const double svm_ops = static_cast<double>(p.descriptorSize()) * scored;
+  state.counters["multiply_adds_per_ns"] = rate * 1e-9;
+  state.counters["floor_gradients_ms"] = 1e3 * gradient_ops / rate;
+  state.counters["floor_histograms_ms"] = 1e3 * histogram_ops / rate;
+  state.counters["floor_normalization_ms"] = 1e3 * normalization_ops / rate;
+  state.counters["floor_svm_ms"] = 1e3 * svm_ops / rate;
+  state.counters["floor_total_ms"] = 1e3 * (gradient_ops + histogram_ops + normalization_ops + svm_ops) / rate;
+  state.counters["windows_scored"] = scored;
+}
+
 BENCHMARK_CAPTURE(BM_OpenCv, default_64x128, false)
     ->Arg(1)
     ->Arg(2)
@@ -118,6 +202,8 @@ BENCHMARK_CAPTURE(BM_Usard, daimler_48x96, true)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->MinTime(3.0);
+BENCHMARK_CAPTURE(BM_UsardStages, default_64x128, false)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3.0);
+BENCHMARK_CAPTURE(BM_UsardStages, daimler_48x96, true)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3.0);
 
 }  // namespace
 

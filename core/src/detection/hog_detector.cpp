@@ -8,6 +8,8 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <numbers>
 #include <numeric>
@@ -26,19 +28,64 @@ struct HogDetector::Level {
   std::vector<std::uint8_t> bins;
   std::vector<float> dx, dy, magnitude, angle;  ///< one row
   std::vector<int> xmap, ymap;
-  std::vector<float> rows;  ///< source rows as float planes
+  int direct_begin{0}, direct_end{0};  ///< the padded columns that read the source unreflected
+  std::array<float, 256> lut{};        ///< 8-bit value to float, with the gamma
+  std::vector<float> rows;             ///< three source rows as float planes
+  std::array<int, 3> row_of_slot{};    ///< which source row each of them holds
+  std::array<int, 3> current_rows{};   ///< the source rows the current output row reads
   std::vector<float> row_sums;
-  std::vector<std::size_t> block_offsets;  ///< of a window's blocks from its first        ///< kFast: per row and block
-                                           ///< column, two cells' votes
-  std::array<int, 3> current_rows{};       ///< the source rows the current output row reads
+  std::vector<std::size_t> block_offsets;  ///< of a window's blocks from its first
   /// Normalised block histograms at every grid position (a step of `step`
   /// pixels in the padded image), row by row.
   int step{8};
   cv::Size grid;
   std::vector<float> blocks;
+  // The streaming kFast pass (scanLevelFast).
+  std::vector<float> row_grad;         ///< one padded row of votes
+  std::vector<std::uint8_t> row_bins;  ///< and their bins
+  std::vector<float> column_sums;      ///< one row's votes summed per block column
+  std::vector<float> block_rows;       ///< two open block rows: top and bottom cells
+  std::vector<float> transposed;       ///< blocks as [grid row][histogram value][grid column]
+  std::size_t transposed_pitch{0};     ///< floats from one value's grid row to the next
+  std::vector<double> window_scores;   ///< one row of windows
+  HogStageTimes times;
 };
 
 namespace {
+
+using StageClock = std::chrono::steady_clock;
+
+/// Adds the time since `since` to `total` and restarts it; nothing unless on.
+void lap(bool on, StageClock::time_point& since, double& total) noexcept {
+  if (!on) return;
+  const auto now = StageClock::now();
+  total += std::chrono::duration<double>(now - since).count();
+  since = now;
+}
+
+/// OpenCV's vote split for four pixels, from their angles in bins less a
+/// half: the magnitude shared between the two nearest bins, and the bins.
+inline void storeVotes(cv::v_float32x4 angle, cv::v_float32x4 magnitude, int nbins, float* grad,
+                       std::uint8_t* bins) noexcept {
+  const cv::v_int32x4 floor = cv::v_floor(angle);
+  angle = angle - cv::v_cvt_f32(floor);
+  cv::v_float32x4 lo, hi;
+  cv::v_zip(magnitude * (cv::v_setall_f32(1.F) - angle), magnitude * angle, lo, hi);
+  cv::v_store(grad, lo);
+  cv::v_store(grad + 4, hi);
+  const cv::v_int32x4 n = cv::v_setall_s32(nbins);
+  cv::v_int32x4 bin = floor + (n & (floor < cv::v_setzero_s32()));
+  bin = bin - (n & (bin >= n));
+  cv::v_int32x4 up = bin + cv::v_setall_s32(1);
+  up = up & (up < n);
+  alignas(16) int lower[4], upper[4];
+  cv::v_store_aligned(lower, bin);
+  cv::v_store_aligned(upper, up);
+  for (int l = 0; l < 4; ++l) {
+    bins[2 * l] = static_cast<std::uint8_t>(lower[l]);
+    bins[2 * l + 1] = static_cast<std::uint8_t>(upper[l]);
+  }
+}
 
 struct BlockGrid {
   int step;
@@ -173,7 +220,7 @@ HogDetector::~HogDetector() = default;
 HogDetector::HogDetector(HogDetector&&) noexcept = default;
 HogDetector& HogDetector::operator=(HogDetector&&) noexcept = default;
 
-void HogDetector::prepareLevel(Level& level, const cv::Mat& image, cv::Size padding, int grid_step) const {
+void HogDetector::beginGradients(Level& level, const cv::Mat& image, cv::Size padding) const {
   // cv::HOGDescriptor::computeGradient over the padded image, row by row on
   // float planes (each source row converted once, for the three output rows
   // that read it), so that the loops vectorise; every pixel's arithmetic is
@@ -183,15 +230,14 @@ void HogDetector::prepareLevel(Level& level, const cv::Mat& image, cv::Size padd
   level.padded = {image.cols + 2 * padding.width, image.rows + 2 * padding.height};
   const int width = level.padded.width, height = level.padded.height;
   const auto w = static_cast<std::size_t>(width);
-  const auto pixels = w * static_cast<std::size_t>(height);
-  level.grad.resize(2 * pixels);
-  level.bins.resize(2 * pixels);
   level.dx.resize(w);
   level.dy.resize(w);
   level.magnitude.resize(w);
   level.angle.resize(w);
-  float lut[256];
-  for (int i = 0; i < 256; ++i) lut[i] = p.gamma_correction ? std::sqrt(static_cast<float>(i)) : static_cast<float>(i);
+  for (int i = 0; i < 256; ++i) {
+    level.lut[static_cast<std::size_t>(i)] =
+        p.gamma_correction ? std::sqrt(static_cast<float>(i)) : static_cast<float>(i);
+  }
   // Reflected borders (BORDER_REFLECT_101), relative to the parent image
   // when `image` is a region of one, as OpenCV reads it.
   cv::Size whole;
@@ -207,151 +253,197 @@ void HogDetector::prepareLevel(Level& level, const cv::Mat& image, cv::Size padd
   for (int y = -1; y < height + 1; ++y) {
     ymap[y] = cv::borderInterpolate(y - padding.height + offset.y, whole.height, cv::BORDER_REFLECT_101) - offset.y;
   }
+  // The columns that read the source pixel straight across (no reflection):
+  // converted many at a time.
+  level.direct_begin = -1;
+  while (level.direct_begin < width + 1 && xmap[level.direct_begin] != level.direct_begin - padding.width) {
+    ++level.direct_begin;
+  }
+  level.direct_end = level.direct_begin;
+  while (level.direct_end < width + 1 && xmap[level.direct_end] == level.direct_end - padding.width) ++level.direct_end;
   const int channels = image.channels();
   // Three converted source rows (previous, this, next), each `channels`
   // planes of width + 2 values (x from -1 to width).
-  const std::size_t plane = w + 2;
-  level.rows.resize(3 * static_cast<std::size_t>(channels) * plane);
-  int row_of_slot[3] = {-1, -1, -1};
-  const auto converted = [&](int source_row) -> const float* {
-    for (int k = 0; k < 3; ++k) {
-      if (row_of_slot[k] == source_row) return level.rows.data() + static_cast<std::size_t>(k * channels) * plane;
+  level.rows.resize(3 * static_cast<std::size_t>(channels) * (w + 2));
+  level.row_of_slot = {-1, -1, -1};
+}
+
+const float* HogDetector::convertedRow(Level& level, const cv::Mat& image, int source_row) const {
+  const int channels = image.channels();
+  const int width = level.padded.width;
+  const std::size_t plane = static_cast<std::size_t>(width) + 2;
+  for (int k = 0; k < 3; ++k) {
+    if (level.row_of_slot[static_cast<std::size_t>(k)] == source_row) {
+      return level.rows.data() + static_cast<std::size_t>(k * channels) * plane;
     }
-    // Evict a slot no longer needed (not one of the three rows in use).
-    int slot = 0;
-    for (int k = 0; k < 3; ++k) {
-      const int r = row_of_slot[k];
-      if (r < 0 || (r != level.current_rows[0] && r != level.current_rows[1] && r != level.current_rows[2])) {
-        slot = k;
-        break;
-      }
+  }
+  // Evict a slot no longer needed (not one of the three rows in use).
+  int slot = 0;
+  for (int k = 0; k < 3; ++k) {
+    const int r = level.row_of_slot[static_cast<std::size_t>(k)];
+    if (r < 0 || (r != level.current_rows[0] && r != level.current_rows[1] && r != level.current_rows[2])) {
+      slot = k;
+      break;
     }
-    row_of_slot[slot] = source_row;
-    float* out = level.rows.data() + static_cast<std::size_t>(slot * channels) * plane;
-    const std::uint8_t* src = image.data + image.step * static_cast<std::size_t>(source_row);
+  }
+  level.row_of_slot[static_cast<std::size_t>(slot)] = source_row;
+  float* out = level.rows.data() + static_cast<std::size_t>(slot * channels) * plane;
+  const std::uint8_t* src = image.data + image.step * static_cast<std::size_t>(source_row);
+  const int* xmap = level.xmap.data() + 1;
+  const float* lut = level.lut.data();
+  const auto scalar = [&](int from, int to) {
     for (int c = 0; c < channels; ++c) {
       float* dst = out + static_cast<std::size_t>(c) * plane;
-      for (int x = -1; x < width + 1; ++x) dst[x + 1] = lut[src[xmap[x] * channels + c]];
+      for (int x = from; x < to; ++x) dst[x + 1] = lut[src[xmap[x] * channels + c]];
     }
-    return out;
   };
-  const float angle_scale = p.signed_gradient ? static_cast<float>(p.bins / (2.0 * std::numbers::pi))
-                                              : static_cast<float>(p.bins / std::numbers::pi);
-  cv::Mat dx(1, width, CV_32F, level.dx.data()), dy(1, width, CV_32F, level.dy.data());
-  cv::Mat mag(1, width, CV_32F, level.magnitude.data()), ang(1, width, CV_32F, level.angle.data());
+  scalar(-1, level.direct_begin);
+  int x = level.direct_begin;
+  if (channels == 3) {
+    // 16 pixels at a time: de-interleave, widen to 32 bits, convert; gamma
+    // is the square root, correctly rounded like the table's std::sqrt.
+    const bool gamma = model_.parameters.gamma_correction;
+    const std::uint8_t* base = src - static_cast<std::ptrdiff_t>(level.padding.width) * 3;
+    float* planes[3] = {out, out + plane, out + 2 * plane};
+    for (; x + 16 <= level.direct_end; x += 16) {
+      cv::v_uint8x16 c8[3];
+      cv::v_load_deinterleave(base + static_cast<std::ptrdiff_t>(x) * 3, c8[0], c8[1], c8[2]);
+      for (int c = 0; c < 3; ++c) {
+        cv::v_uint16x8 lo16, hi16;
+        cv::v_expand(c8[c], lo16, hi16);
+        cv::v_uint32x4 q[4];
+        cv::v_expand(lo16, q[0], q[1]);
+        cv::v_expand(hi16, q[2], q[3]);
+        for (int k = 0; k < 4; ++k) {
+          cv::v_float32x4 f = cv::v_cvt_f32(cv::v_reinterpret_as_s32(q[k]));
+          if (gamma) f = cv::v_sqrt(f);
+          cv::v_store(planes[c] + x + 1 + 4 * k, f);
+        }
+      }
+    }
+  } else {
+    for (; x < level.direct_end; ++x) out[x + 1] = lut[src[x - level.padding.width]];
+  }
+  scalar(x, width + 1);
+  return out;
+}
+
+void HogDetector::differenceRow(Level& level, const cv::Mat& image, int y) const {
+  const int width = level.padded.width;
+  const int* ymap = level.ymap.data() + 1;
+  const int channels = image.channels();
+  const std::size_t plane = static_cast<std::size_t>(width) + 2;
   // OpenCV's colour path picks, per pixel, the channel with the largest
   // squared gradient; its 4-wide vector loop and its scalar tail break ties
   // differently, and so do we.
   const int vector_end = width - width % 4;
   float* gx = level.dx.data();
   float* gy = level.dy.data();
-  for (int y = 0; y < height; ++y) {
-    level.current_rows = {ymap[y - 1], ymap[y], ymap[y + 1]};
-    const float* prev = converted(ymap[y - 1]);
-    const float* row = converted(ymap[y]);
-    const float* next = converted(ymap[y + 1]);
-    if (channels == 1) {
-      for (int x = 0; x < width; ++x) {
-        gx[x] = row[x + 2] - row[x];
-        gy[x] = next[x + 1] - prev[x + 1];
-      }
-    } else {
-      const float* r0 = row;
-      const float* r1 = row + plane;
-      const float* r2 = row + 2 * plane;
-      const float* p0 = prev;
-      const float* p1 = prev + plane;
-      const float* p2 = prev + 2 * plane;
-      const float* n0 = next;
-      const float* n1 = next + plane;
-      const float* n2 = next + 2 * plane;
-      // OpenCV's vector rule, four lanes at a time (the same arithmetic
-      // per lane: separate multiplies and adds, no fused ones).
-      int x = 0;
-      for (; x + 4 <= vector_end; x += 4) {
-        const cv::v_float32x4 dx0 = cv::v_load(r0 + x + 2) - cv::v_load(r0 + x);
-        const cv::v_float32x4 dy0 = cv::v_load(n0 + x + 1) - cv::v_load(p0 + x + 1);
-        const cv::v_float32x4 dx1 = cv::v_load(r1 + x + 2) - cv::v_load(r1 + x);
-        const cv::v_float32x4 dy1 = cv::v_load(n1 + x + 1) - cv::v_load(p1 + x + 1);
-        const cv::v_float32x4 dx2 = cv::v_load(r2 + x + 2) - cv::v_load(r2 + x);
-        const cv::v_float32x4 dy2 = cv::v_load(n2 + x + 1) - cv::v_load(p2 + x + 1);
-        const cv::v_float32x4 m0 = dx0 * dx0 + dy0 * dy0;
-        const cv::v_float32x4 m1 = dx1 * dx1 + dy1 * dy1;
-        const cv::v_float32x4 m2 = dx2 * dx2 + dy2 * dy2;
-        const cv::v_float32x4 two = m2 > m1;
-        cv::v_float32x4 bx = cv::v_select(two, dx2, dx1), by = cv::v_select(two, dy2, dy1);
-        const cv::v_float32x4 not_zero = cv::v_max(m2, m1) > m0;
-        bx = cv::v_select(not_zero, bx, dx0);
-        by = cv::v_select(not_zero, by, dy0);
-        cv::v_store(gx + x, bx);
-        cv::v_store(gy + x, by);
-      }
-      // The scalar tail: OpenCV's other tie rule.
-      for (; x < width; ++x) {
-        const float dx0 = r0[x + 2] - r0[x], dy0 = n0[x + 1] - p0[x + 1];
-        const float dx1 = r1[x + 2] - r1[x], dy1 = n1[x + 1] - p1[x + 1];
-        const float dx2 = r2[x + 2] - r2[x], dy2 = n2[x + 1] - p2[x + 1];
-        const float m0 = dx0 * dx0 + dy0 * dy0, m1 = dx1 * dx1 + dy1 * dy1, m2 = dx2 * dx2 + dy2 * dy2;
-        float bx = dx2, by = dy2, m = m2;
-        if (m < m1) {
-          bx = dx1;
-          by = dy1;
-          m = m1;
-        }
-        if (m < m0) {
-          bx = dx0;
-          by = dy0;
-        }
-        gx[x] = bx;
-        gy[x] = by;
-      }
+  level.current_rows = {ymap[y - 1], ymap[y], ymap[y + 1]};
+  const float* prev = convertedRow(level, image, ymap[y - 1]);
+  const float* row = convertedRow(level, image, ymap[y]);
+  const float* next = convertedRow(level, image, ymap[y + 1]);
+  if (channels == 1) {
+    for (int x = 0; x < width; ++x) {
+      gx[x] = row[x + 2] - row[x];
+      gy[x] = next[x + 1] - prev[x + 1];
     }
-    cv::cartToPolar(dx, dy, mag, ang, false);
-    float* grad = level.grad.data() + static_cast<std::size_t>(y) * w * 2;
-    std::uint8_t* bins = level.bins.data() + static_cast<std::size_t>(y) * w * 2;
-    const float* m = level.magnitude.data();
-    const float* an = level.angle.data();
-    const int nbins = p.bins;
+  } else {
+    const float* r0 = row;
+    const float* r1 = row + plane;
+    const float* r2 = row + 2 * plane;
+    const float* p0 = prev;
+    const float* p1 = prev + plane;
+    const float* p2 = prev + 2 * plane;
+    const float* n0 = next;
+    const float* n1 = next + plane;
+    const float* n2 = next + 2 * plane;
+    // OpenCV's vector rule, four lanes at a time (the same arithmetic
+    // per lane: separate multiplies and adds, no fused ones).
     int x = 0;
-    {
-      const cv::v_float32x4 scale4 = cv::v_setall_f32(angle_scale), half = cv::v_setall_f32(0.5F),
-                            one = cv::v_setall_f32(1.F);
-      const cv::v_int32x4 zero = cv::v_setzero_s32(), n4 = cv::v_setall_s32(nbins), ione = cv::v_setall_s32(1);
-      alignas(16) int lower[4], upper[4];
-      for (; x + 4 <= width; x += 4) {
-        cv::v_float32x4 a = cv::v_load(an + x) * scale4 - half;
-        const cv::v_int32x4 fl = cv::v_floor(a);
-        a = a - cv::v_cvt_f32(fl);
-        const cv::v_float32x4 mv = cv::v_load(m + x);
-        cv::v_float32x4 lo, hi;
-        cv::v_zip(mv * (one - a), mv * a, lo, hi);
-        cv::v_store(grad + 2 * x, lo);
-        cv::v_store(grad + 2 * x + 4, hi);
-        cv::v_int32x4 bin = fl + (n4 & (fl < zero));
-        bin = bin - (n4 & (bin >= n4));
-        cv::v_int32x4 up = bin + ione;
-        up = up & (up < n4);
-        cv::v_store_aligned(lower, bin);
-        cv::v_store_aligned(upper, up);
-        for (int l = 0; l < 4; ++l) {
-          bins[2 * (x + l)] = static_cast<std::uint8_t>(lower[l]);
-          bins[2 * (x + l) + 1] = static_cast<std::uint8_t>(upper[l]);
-        }
-      }
+    for (; x + 4 <= vector_end; x += 4) {
+      const cv::v_float32x4 dx0 = cv::v_load(r0 + x + 2) - cv::v_load(r0 + x);
+      const cv::v_float32x4 dy0 = cv::v_load(n0 + x + 1) - cv::v_load(p0 + x + 1);
+      const cv::v_float32x4 dx1 = cv::v_load(r1 + x + 2) - cv::v_load(r1 + x);
+      const cv::v_float32x4 dy1 = cv::v_load(n1 + x + 1) - cv::v_load(p1 + x + 1);
+      const cv::v_float32x4 dx2 = cv::v_load(r2 + x + 2) - cv::v_load(r2 + x);
+      const cv::v_float32x4 dy2 = cv::v_load(n2 + x + 1) - cv::v_load(p2 + x + 1);
+      const cv::v_float32x4 m0 = dx0 * dx0 + dy0 * dy0;
+      const cv::v_float32x4 m1 = dx1 * dx1 + dy1 * dy1;
+      const cv::v_float32x4 m2 = dx2 * dx2 + dy2 * dy2;
+      const cv::v_float32x4 two = m2 > m1;
+      cv::v_float32x4 bx = cv::v_select(two, dx2, dx1), by = cv::v_select(two, dy2, dy1);
+      const cv::v_float32x4 not_zero = cv::v_max(m2, m1) > m0;
+      bx = cv::v_select(not_zero, bx, dx0);
+      by = cv::v_select(not_zero, by, dy0);
+      cv::v_store(gx + x, bx);
+      cv::v_store(gy + x, by);
     }
+    // The scalar tail: OpenCV's other tie rule.
     for (; x < width; ++x) {
-      float a = an[x] * angle_scale - 0.5F;
-      const int bin0 = static_cast<int>(std::floor(a));
-      a -= static_cast<float>(bin0);
-      grad[2 * x] = m[x] * (1.F - a);
-      grad[2 * x + 1] = m[x] * a;
-      int bin = bin0;
-      bin += bin < 0 ? nbins : 0;
-      bin -= bin >= nbins ? nbins : 0;
-      const int up = bin + 1 < nbins ? bin + 1 : 0;
-      bins[2 * x] = static_cast<std::uint8_t>(bin);
-      bins[2 * x + 1] = static_cast<std::uint8_t>(up);
+      const float dx0 = r0[x + 2] - r0[x], dy0 = n0[x + 1] - p0[x + 1];
+      const float dx1 = r1[x + 2] - r1[x], dy1 = n1[x + 1] - p1[x + 1];
+      const float dx2 = r2[x + 2] - r2[x], dy2 = n2[x + 1] - p2[x + 1];
+      const float m0 = dx0 * dx0 + dy0 * dy0, m1 = dx1 * dx1 + dy1 * dy1, m2 = dx2 * dx2 + dy2 * dy2;
+      float bx = dx2, by = dy2, m = m2;
+      if (m < m1) {
+        bx = dx1;
+        by = dy1;
+        m = m1;
+      }
+      if (m < m0) {
+        bx = dx0;
+        by = dy0;
+      }
+      gx[x] = bx;
+      gy[x] = by;
     }
+  }
+}
+
+void HogDetector::gradientRow(Level& level, const cv::Mat& image, int y, float* grad, std::uint8_t* bins) const {
+  const HogParameters& p = model_.parameters;
+  const int width = level.padded.width;
+  const float angle_scale = p.signed_gradient ? static_cast<float>(p.bins / (2.0 * std::numbers::pi))
+                                              : static_cast<float>(p.bins / std::numbers::pi);
+  differenceRow(level, image, y);
+  cv::Mat dx(1, width, CV_32F, level.dx.data()), dy(1, width, CV_32F, level.dy.data());
+  cv::Mat mag(1, width, CV_32F, level.magnitude.data()), ang(1, width, CV_32F, level.angle.data());
+  cv::cartToPolar(dx, dy, mag, ang, false);
+  const float* m = level.magnitude.data();
+  const float* an = level.angle.data();
+  const int nbins = p.bins;
+  int x = 0;
+  const cv::v_float32x4 scale4 = cv::v_setall_f32(angle_scale), half = cv::v_setall_f32(0.5F);
+  for (; x + 4 <= width; x += 4) {
+    storeVotes(cv::v_load(an + x) * scale4 - half, cv::v_load(m + x), nbins, grad + 2 * x, bins + 2 * x);
+  }
+  for (; x < width; ++x) {
+    float a = an[x] * angle_scale - 0.5F;
+    const int bin0 = static_cast<int>(std::floor(a));
+    a -= static_cast<float>(bin0);
+    grad[2 * x] = m[x] * (1.F - a);
+    grad[2 * x + 1] = m[x] * a;
+    int bin = bin0;
+    bin += bin < 0 ? nbins : 0;
+    bin -= bin >= nbins ? nbins : 0;
+    const int up = bin + 1 < nbins ? bin + 1 : 0;
+    bins[2 * x] = static_cast<std::uint8_t>(bin);
+    bins[2 * x + 1] = static_cast<std::uint8_t>(up);
+  }
+}
+
+void HogDetector::prepareLevel(Level& level, const cv::Mat& image, cv::Size padding, int grid_step) const {
+  const HogParameters& p = model_.parameters;
+  beginGradients(level, image, padding);
+  const int width = level.padded.width, height = level.padded.height;
+  const auto w = static_cast<std::size_t>(width);
+  const auto pixels = w * static_cast<std::size_t>(height);
+  level.grad.resize(2 * pixels);
+  level.bins.resize(2 * pixels);
+  for (int y = 0; y < height; ++y) {
+    gradientRow(level, image, y, level.grad.data() + static_cast<std::size_t>(y) * w * 2,
+                level.bins.data() + static_cast<std::size_t>(y) * w * 2);
   }
   level.step = grid_step;
   level.grid = {width >= p.block.width ? (width - p.block.width) / grid_step + 1 : 0,
@@ -470,6 +562,274 @@ void HogDetector::computeBlocksSeparable(Level& level) const {
       }
     }
   }
+}
+
+namespace {
+
+/// L2-Hys with OpenCV's summation order: four partial sums, paired.
+void normalizeL2Hys(float* hist, int size, float threshold) noexcept {
+  const auto squares = [&](bool clip, float scale) {
+    float lane[4] = {0, 0, 0, 0};
+    int i = 0;
+    for (; i + 4 <= size; i += 4) {
+      for (int l = 0; l < 4; ++l) {
+        if (clip) hist[i + l] = std::min(hist[i + l] * scale, threshold);
+        lane[l] += hist[i + l] * hist[i + l];
+      }
+    }
+    float sum = (lane[0] + lane[1]) + (lane[2] + lane[3]);
+    for (; i < size; ++i) {
+      if (clip) hist[i] = std::min(hist[i] * scale, threshold);
+      sum += hist[i] * hist[i];
+    }
+    return sum;
+  };
+  const float first = 1.F / (std::sqrt(squares(false, 0.0F)) + static_cast<float>(size) * 0.1F);
+  const float second = 1.F / (std::sqrt(squares(true, first)) + 1e-3F);
+  for (int i = 0; i < size; ++i) hist[i] *= second;
+}
+
+// The window scores are a correlation of the block grid with the model:
+// laid out as [grid row][histogram value][grid column], kWindowChunk
+// neighbouring windows take one multiply-add per value from contiguous
+// memory. Plain loops the compiler vectorises: SSE2 or NEON by default, and
+// on x86-64 an AVX2 clone chosen at load time where the CPU has it.
+constexpr int kWindowChunk = 32;
+
+#if defined(__x86_64__) && defined(__has_attribute)
+#if __has_attribute(target_clones) && !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+#define USARD_HOG_CLONES __attribute__((target_clones("avx2", "default")))
+#endif
+#endif
+#ifndef USARD_HOG_CLONES
+#define USARD_HOG_CLONES
+#endif
+
+/// Adds to the scores of kWindowChunk windows, `stride` grid columns apart,
+/// the dot products of their blocks (`columns` x `rows` blocks of `size`
+/// values, from `grid` on) with the model's weights (a column of blocks
+/// after another, `column_weights` values each). For each value of one
+/// block row the window columns read overlapping stretches of one grid row,
+/// from L1; each block row's sums go to double, which keeps the rounding of
+/// a 3780-term sum near OpenCV's.
+template <int kStride>
+[[gnu::always_inline]] inline void correlateWindows(const float* grid, std::size_t pitch, int columns, int rows, int size, const float* weights,
+                      std::size_t column_weights, int stride, double* scores) noexcept {
+  const int step = kStride > 0 ? kStride : stride;
+  for (int i = 0; i < rows; ++i) {
+    float acc[kWindowChunk] = {};
+    for (int k = 0; k < size; ++k) {
+      const float* b =
+          grid + (static_cast<std::size_t>(i) * static_cast<std::size_t>(size) + static_cast<std::size_t>(k)) * pitch;
+      const float* w =
+          weights + static_cast<std::size_t>(i) * static_cast<std::size_t>(size) + static_cast<std::size_t>(k);
+      for (int j = 0; j < columns; ++j, w += column_weights) {
+        const float wk = *w;
+        for (int l = 0; l < kWindowChunk; ++l) acc[l] += b[j + l * step] * wk;
+      }
+    }
+    for (int l = 0; l < kWindowChunk; ++l) scores[l] += static_cast<double>(acc[l]);
+  }
+}
+
+USARD_HOG_CLONES void correlateAdjacentWindows(const float* grid, std::size_t pitch, int columns, int rows, int size,
+                                               const float* weights, std::size_t column_weights,
+                                               double* scores) noexcept {
+  correlateWindows<1>(grid, pitch, columns, rows, size, weights, column_weights, 1, scores);
+}
+
+void correlateStridedWindows(const float* grid, std::size_t pitch, int columns, int rows, int size,
+                             const float* weights, std::size_t column_weights, int stride, double* scores) noexcept {
+  correlateWindows<0>(grid, pitch, columns, rows, size, weights, column_weights, stride, scores);
+}
+
+}  // namespace
+
+void HogDetector::scanLevelFast(Level& level, const cv::Mat& image, cv::Size padding, double scale,
+                                const HogDetectOptions& options, cv::Size stride, std::vector<HogWindow>& out) const {
+  const HogParameters& p = model_.parameters;
+  beginGradients(level, image, padding);
+  const int width = level.padded.width, height = level.padded.height;
+  if (width < p.window.width || height < p.window.height) return;
+  const int nb = p.bins, cell_w = p.cell.width, cell_h = p.cell.height;
+  const int size = p.blockHistogramSize();
+  const int columns = (width - p.block.width) / cell_w + 1;
+  const int grid_rows = (height - p.block.height) / cell_h + 1;
+  level.step = cell_w;
+  level.grid = {columns, grid_rows};
+  const cv::Size blocks = p.blocksPerWindow();
+  const int sx = stride.width / cell_w, sy = stride.height / cell_h;
+  const int nx = (width - p.window.width) / stride.width + 1;
+  const int ny = (height - p.window.height) / stride.height + 1;
+  const int chunks = (nx + kWindowChunk - 1) / kWindowChunk;
+  // Room for the last chunk's spare windows to read zeros.
+  const auto pitch =
+      static_cast<std::size_t>((std::max(columns, (chunks * kWindowChunk - 1) * sx + blocks.width) + 15) / 16 * 16);
+  level.transposed_pitch = pitch;
+  level.transposed.resize(static_cast<std::size_t>(grid_rows) * static_cast<std::size_t>(size) * pitch);
+
+  // Per block column, nb + 1 bins of its two cell columns side by side
+  // ([bin][cell]): a pixel's votes for bins h0 and h0 + 1 in both cells are
+  // four neighbouring values, one vector (bin nb is bin 0, folded in after).
+  // One spare block column on either side takes the votes of the image's
+  // outer half-blocks, so every pixel votes twice without a test.
+  const int padded_bins = nb + 1;
+  const auto column_size = static_cast<std::size_t>(2 * padded_bins);
+  const std::size_t open_size = static_cast<std::size_t>(columns) * column_size;
+  const std::size_t sums_size = open_size + 2 * column_size + 4;
+  level.column_sums.resize(2 * sums_size);
+  level.row_grad.resize(2 * static_cast<std::size_t>(width));
+  level.row_bins.resize(2 * static_cast<std::size_t>(width));
+  // Two block rows are open at a time (a row of pixels is the lower half of
+  // one and the upper half of the next), each with its top and bottom cells.
+  level.block_rows.assign(4 * open_size, 0.0F);
+  const float* u = column_weights_.data();
+  const float* v = row_weights_.data();
+  // Per offset in a cell, the weights of a left-half and a right-half pixel
+  // for the two cells, as (cell 0, cell 1, cell 0, cell 1).
+  std::array<cv::v_float32x4, 16> left_weights, right_weights;
+  for (int o = 0; o < cell_w && o < 16; ++o) {
+    const float* l = u + 2 * o;
+    const float* r = u + 2 * (o + cell_w);
+    left_weights[static_cast<std::size_t>(o)] = cv::v_float32x4(l[0], l[1], l[0], l[1]);
+    right_weights[static_cast<std::size_t>(o)] = cv::v_float32x4(r[0], r[1], r[0], r[1]);
+  }
+  const auto threshold = static_cast<float>(p.l2hys_threshold);
+  const int x_end = std::min(width, (columns - 1) * cell_w + p.block.width);
+  const int y_end = std::min(height, (grid_rows - 1) * cell_h + p.block.height);
+  float hist[64];
+  const bool timing = stage_timing_;
+  HogStageTimes& times = level.times;
+  auto since = timing ? StageClock::now() : StageClock::time_point{};
+  times.pixels += static_cast<std::uint64_t>(width) * static_cast<std::uint64_t>(height);
+  times.blocks += static_cast<std::uint64_t>(columns) * static_cast<std::uint64_t>(grid_rows);
+  times.windows += static_cast<std::uint64_t>(nx) * static_cast<std::uint64_t>(ny);
+  for (int y = 0; y < y_end; ++y) {
+    gradientRow(level, image, y, level.row_grad.data(), level.row_bins.data());
+    lap(timing, since, times.gradients_s);
+    std::fill(level.column_sums.begin(), level.column_sums.end(), 0.0F);
+    // Even and odd pixels vote into separate copies: neighbours often share
+    // a bin, and one copy would chain every add through memory.
+    float* sums = level.column_sums.data() + column_size;
+    float* odd_sums = sums + sums_size;
+    const float* grad = level.row_grad.data();
+    const std::uint8_t* bins = level.row_bins.data();
+    const auto vote = [&](float* copy, int x, int offset, std::size_t column) {
+      // (a0, a0, a1, a1): the two votes, each for both cells.
+      cv::v_float32x4 a = cv::v_load_low(grad + 2 * x), a_hi;
+      cv::v_zip(a, a, a, a_hi);
+      float* left = copy + column + 2 * static_cast<std::size_t>(bins[2 * x]);  // this column's left half
+      float* right = left - column_size;                                        // the previous column's right half
+      cv::v_store(left, cv::v_load(left) + a * left_weights[static_cast<std::size_t>(offset)]);
+      cv::v_store(right, cv::v_load(right) + a * right_weights[static_cast<std::size_t>(offset)]);
+    };
+    for (int segment = 0, x0 = 0; x0 < x_end; ++segment, x0 += cell_w) {
+      const std::size_t column = static_cast<std::size_t>(segment) * column_size;
+      const int count = std::min(cell_w, x_end - x0);
+      int offset = 0;
+      for (; offset + 2 <= count; offset += 2) {
+        vote(sums, x0 + offset, offset, column);
+        vote(odd_sums, x0 + offset + 1, offset + 1, column);
+      }
+      if (offset < count) vote(sums, x0 + offset, offset, column);
+    }
+    for (std::size_t n = 0; n < open_size; ++n) sums[n] += odd_sums[n];
+    for (int c = 0; c < columns; ++c) {
+      float* r = sums + static_cast<std::size_t>(c) * column_size;
+      r[0] += r[2 * nb];
+      r[1] += r[2 * nb + 1];
+    }
+    // This row is row i of block row y / cell_h and row i + cell_h of the
+    // one above; each adds it to its top and bottom cells, in row order.
+    const int below = y / cell_h, i = y - below * cell_h;
+    for (const int gy : {below, below - 1}) {
+      if (gy < 0 || gy >= grid_rows) continue;
+      const int row_in_block = gy == below ? i : i + cell_h;
+      float* top = level.block_rows.data() + static_cast<std::size_t>(gy % 2) * 2 * open_size;
+      float* bottom = top + open_size;
+      const float v0 = v[2 * row_in_block], v1 = v[2 * row_in_block + 1];
+      for (std::size_t n = 0; n < open_size; ++n) {
+        top[n] += v0 * sums[n];
+        bottom[n] += v1 * sums[n];
+      }
+      if (row_in_block != p.block.height - 1) continue;
+      lap(timing, since, times.histograms_s);
+      // Block row gy is complete: normalise each block, store it transposed.
+      float* grid = level.transposed.data() + static_cast<std::size_t>(gy) * static_cast<std::size_t>(size) * pitch;
+      for (int gx = 0; gx < columns; ++gx) {
+        const std::size_t at = static_cast<std::size_t>(gx) * column_size;
+        for (int b = 0; b < nb; ++b) {
+          for (int cx = 0; cx < 2; ++cx) {
+            hist[(cx * 2) * nb + b] = top[at + static_cast<std::size_t>(2 * b + cx)];
+            hist[(cx * 2 + 1) * nb + b] = bottom[at + static_cast<std::size_t>(2 * b + cx)];
+          }
+        }
+        normalizeL2Hys(hist, size, threshold);
+        for (int k = 0; k < size; ++k) {
+          grid[static_cast<std::size_t>(k) * pitch + static_cast<std::size_t>(gx)] = hist[k];
+        }
+      }
+      for (int k = 0; k < size; ++k) {
+        std::fill(grid + static_cast<std::size_t>(k) * pitch + static_cast<std::size_t>(columns),
+                  grid + static_cast<std::size_t>(k + 1) * pitch, 0.0F);
+      }
+      std::fill(top, top + 2 * open_size, 0.0F);  // reused for block row gy + 2
+      lap(timing, since, times.normalization_s);
+    }
+    lap(timing, since, times.histograms_s);
+  }
+
+  // Scores, one row of windows at a time, kWindowChunk windows at once.
+  const cv::Size box{roundToInt(p.window.width * scale), roundToInt(p.window.height * scale)};
+  level.window_scores.resize(static_cast<std::size_t>(chunks) * kWindowChunk);
+  const std::size_t column_weights = static_cast<std::size_t>(blocks.height) * static_cast<std::size_t>(size);
+  for (int wy = 0; wy < ny; ++wy) {
+    double* scores = level.window_scores.data();
+    std::fill(level.window_scores.begin(), level.window_scores.end(), model_.bias);
+    const float* first_row =
+        level.transposed.data() + static_cast<std::size_t>(wy * sy) * static_cast<std::size_t>(size) * pitch;
+    for (int chunk = 0; chunk < chunks; ++chunk) {
+      const float* grid = first_row + static_cast<std::size_t>(chunk * kWindowChunk * sx);
+      double* s = scores + static_cast<std::size_t>(chunk) * kWindowChunk;
+      if (sx == 1) {
+        correlateAdjacentWindows(grid, pitch, blocks.width, blocks.height, size, model_.weights.data(), column_weights,
+                                 s);
+      } else {
+        correlateStridedWindows(grid, pitch, blocks.width, blocks.height, size, model_.weights.data(), column_weights,
+                                sx, s);
+      }
+    }
+    for (int wx = 0; wx < nx; ++wx) {
+      const double score = scores[wx];
+      if (score >= options.hit_threshold) {
+        const int x = wx * stride.width - level.padding.width, yy = wy * stride.height - level.padding.height;
+        out.push_back({{roundToInt(x * scale), roundToInt(yy * scale), box.width, box.height}, score, scale});
+      }
+    }
+  }
+  lap(timing, since, times.scoring_s);
+}
+
+HogStageTimes& HogStageTimes::operator+=(const HogStageTimes& o) noexcept {
+  resize_s += o.resize_s;
+  gradients_s += o.gradients_s;
+  histograms_s += o.histograms_s;
+  normalization_s += o.normalization_s;
+  scoring_s += o.scoring_s;
+  pixels += o.pixels;
+  windows += o.windows;
+  blocks += o.blocks;
+  return *this;
+}
+
+HogStageTimes HogDetector::stageTimes() const noexcept {
+  HogStageTimes sum;
+  for (const Level& level : levels_) sum += level.times;
+  return sum;
+}
+
+void HogDetector::resetStageTimes() noexcept {
+  for (Level& level : levels_) level.times = {};
 }
 
 void HogDetector::normalizeBlocks(Level& level) const {
@@ -611,10 +971,15 @@ void HogDetector::detect(const cv::Mat& image, const HogDetectOptions& options, 
   const int workers = std::max(1, std::min(pool.concurrency(), static_cast<int>(scales_.size())));
   if (static_cast<int>(levels_.size()) < workers) levels_.resize(static_cast<std::size_t>(workers));
   level_windows_.resize(scales_.size());
+  const bool streaming = separable_ && step == p.cell.width && step == p.cell.height && stride.width % step == 0 &&
+                         stride.height % step == 0 && p.blockHistogramSize() <= 64;
+  std::atomic<std::size_t> next_level{0};
   pool.run(workers, [&](int worker) {
-    // Levels interleaved over the workers: their sizes fall geometrically.
+    // Each worker takes the largest level left: sizes fall geometrically, so
+    // the last ones even out the load. Results stay in level order.
     Level& level = levels_[static_cast<std::size_t>(worker)];
-    for (std::size_t i = static_cast<std::size_t>(worker); i < scales_.size(); i += static_cast<std::size_t>(workers)) {
+    for (std::size_t i = next_level.fetch_add(1, std::memory_order_relaxed); i < scales_.size();
+         i = next_level.fetch_add(1, std::memory_order_relaxed)) {
       std::vector<HogWindow>& found = level_windows_[i];
       found.clear();
       const double s = scales_[i];
@@ -628,8 +993,14 @@ void HogDetector::detect(const cv::Mat& image, const HogDetectOptions& options, 
       // borders reflect inside the image even when it is a region of one.
       cv::Mat source(image.size(), image.type(), image.data, image.step);
       if (size != image.size()) {
+        auto since = stage_timing_ ? StageClock::now() : StageClock::time_point{};
         cv::resize(image, level.resized, size, 0, 0, cv::INTER_LINEAR_EXACT);
+        lap(stage_timing_, since, level.times.resize_s);
         source = level.resized;
+      }
+      if (streaming) {
+        scanLevelFast(level, source, padding, s, options, stride, found);
+        continue;
       }
       prepareLevel(level, source, padding, step);
       computeBlocks(level);

@@ -99,6 +99,21 @@ struct HogDetectOptions {
   int max_object_height{0};
 };
 
+/// Thread time spent per stage, summed over levels and workers (the
+/// streaming kFast pass only; collected when enabled, a few clock reads per
+/// row). Gradients include the 8-bit conversion and cv::cartToPolar.
+struct HogStageTimes {
+  double resize_s{0};
+  double gradients_s{0};
+  double histograms_s{0};     ///< the row and column passes of the votes
+  double normalization_s{0};  ///< L2-Hys and the transposed store
+  double scoring_s{0};        ///< the SVM as a correlation
+  std::uint64_t pixels{0};    ///< padded pixels of every level
+  std::uint64_t windows{0};   ///< windows scored
+  std::uint64_t blocks{0};    ///< blocks normalised
+  HogStageTimes& operator+=(const HogStageTimes& o) noexcept;
+};
+
 /// One window that scored at least the hit threshold, in input pixels.
 struct HogWindow {
   cv::Rect box;
@@ -157,6 +172,11 @@ class HogDetector {
 
   [[nodiscard]] const HogModel& model() const noexcept { return model_; }
 
+  /// Per-stage times of the detect() calls since the last reset.
+  void enableStageTiming(bool on) noexcept { stage_timing_ = on; }
+  [[nodiscard]] HogStageTimes stageTimes() const noexcept;
+  void resetStageTimes() noexcept;
+
   /// Every window at every level whose score reaches the hit threshold
   /// (raw windows: no grouping, no clipping). 8-bit grey or BGR images of any
   /// size; one smaller than the window gives none.
@@ -176,7 +196,15 @@ class HogDetector {
     float hist_weight[4];  ///< spatial (bilinear) weight of each cell
     float gauss;           ///< Gaussian window weight
   };
+  void beginGradients(Level& level, const cv::Mat& image, cv::Size padding) const;
+  const float* convertedRow(Level& level, const cv::Mat& image, int source_row) const;
+  void differenceRow(Level& level, const cv::Mat& image, int y) const;
+  void gradientRow(Level& level, const cv::Mat& image, int y, float* grad, std::uint8_t* bins) const;
   void prepareLevel(Level& level, const cv::Mat& image, cv::Size padding, int grid_step) const;
+  /// kFast with cell-sized steps: gradients, blocks and scores of one level
+  /// in one pass down its rows, without the whole-level gradient images.
+  void scanLevelFast(Level& level, const cv::Mat& image, cv::Size padding, double scale,
+                     const HogDetectOptions& options, cv::Size stride, std::vector<HogWindow>& out) const;
   void computeBlocks(Level& level) const;
   void computeBlocksSeparable(Level& level) const;
   void normalizeBlocks(Level& level) const;
@@ -191,6 +219,7 @@ class HogDetector {
   std::vector<float> column_weights_, row_weights_;
   std::vector<PixelWeight> pixels_;  ///< OpenCV's order: 1-cell, 2-cell, then 4-cell pixels
   int one_cell_{0}, two_cell_{0};
+  bool stage_timing_{false};
   std::vector<Level> levels_;
   std::vector<std::vector<HogWindow>> level_windows_;
   std::vector<double> scales_;
