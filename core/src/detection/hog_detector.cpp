@@ -63,6 +63,38 @@ void lap(bool on, StageClock::time_point& since, double& total) noexcept {
   since = now;
 }
 
+// Kernels written as plain loops for the compiler to vectorise: SSE2 or
+// NEON by default, and on x86-64 an AVX2 clone chosen at load time where
+// the CPU has it (not in sanitizer builds).
+#if defined(__x86_64__) && defined(__has_attribute)
+#if __has_attribute(target_clones) && !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+#define USARD_HOG_CLONES __attribute__((target_clones("avx2", "default")))
+#endif
+#endif
+#ifndef USARD_HOG_CLONES
+#define USARD_HOG_CLONES
+#endif
+
+/// Per pixel, the central differences of the colour channel with the
+/// largest squared gradient, by the rule of OpenCV's vector loop (ties go to
+/// the later channel unless the first is at least as strong).
+USARD_HOG_CLONES void strongestChannel(const float* r0, const float* r1, const float* r2, const float* p0,
+                                       const float* p1, const float* p2, const float* n0, const float* n1,
+                                       const float* n2, float* __restrict gx, float* __restrict gy,
+                                       int count) noexcept {
+  for (int x = 0; x < count; ++x) {
+    const float dx0 = r0[x + 2] - r0[x], dy0 = n0[x + 1] - p0[x + 1];
+    const float dx1 = r1[x + 2] - r1[x], dy1 = n1[x + 1] - p1[x + 1];
+    const float dx2 = r2[x + 2] - r2[x], dy2 = n2[x + 1] - p2[x + 1];
+    const float m0 = dx0 * dx0 + dy0 * dy0, m1 = dx1 * dx1 + dy1 * dy1, m2 = dx2 * dx2 + dy2 * dy2;
+    const bool two = m2 > m1;
+    float bx = two ? dx2 : dx1, by = two ? dy2 : dy1;
+    const bool not_first = (m1 < m2 ? m2 : m1) > m0;
+    gx[x] = not_first ? bx : dx0;
+    gy[x] = not_first ? by : dy0;
+  }
+}
+
 /// OpenCV's vote split for four pixels, from their angles in bins less a
 /// half: the magnitude shared between the two nearest bins, and the bins.
 inline void storeVotes(cv::v_float32x4 angle, cv::v_float32x4 magnitude, int nbins, float* grad,
@@ -358,27 +390,10 @@ void HogDetector::differenceRow(Level& level, const cv::Mat& image, int y) const
     const float* n0 = next;
     const float* n1 = next + plane;
     const float* n2 = next + 2 * plane;
-    // OpenCV's vector rule, four lanes at a time (the same arithmetic
-    // per lane: separate multiplies and adds, no fused ones).
-    int x = 0;
-    for (; x + 4 <= vector_end; x += 4) {
-      const cv::v_float32x4 dx0 = cv::v_load(r0 + x + 2) - cv::v_load(r0 + x);
-      const cv::v_float32x4 dy0 = cv::v_load(n0 + x + 1) - cv::v_load(p0 + x + 1);
-      const cv::v_float32x4 dx1 = cv::v_load(r1 + x + 2) - cv::v_load(r1 + x);
-      const cv::v_float32x4 dy1 = cv::v_load(n1 + x + 1) - cv::v_load(p1 + x + 1);
-      const cv::v_float32x4 dx2 = cv::v_load(r2 + x + 2) - cv::v_load(r2 + x);
-      const cv::v_float32x4 dy2 = cv::v_load(n2 + x + 1) - cv::v_load(p2 + x + 1);
-      const cv::v_float32x4 m0 = dx0 * dx0 + dy0 * dy0;
-      const cv::v_float32x4 m1 = dx1 * dx1 + dy1 * dy1;
-      const cv::v_float32x4 m2 = dx2 * dx2 + dy2 * dy2;
-      const cv::v_float32x4 two = m2 > m1;
-      cv::v_float32x4 bx = cv::v_select(two, dx2, dx1), by = cv::v_select(two, dy2, dy1);
-      const cv::v_float32x4 not_zero = cv::v_max(m2, m1) > m0;
-      bx = cv::v_select(not_zero, bx, dx0);
-      by = cv::v_select(not_zero, by, dy0);
-      cv::v_store(gx + x, bx);
-      cv::v_store(gy + x, by);
-    }
+    // OpenCV's vector rule on the pixels its 4-wide loop covers (the rule
+    // is per lane, so any vector width gives the same values).
+    strongestChannel(r0, r1, r2, p0, p1, p2, n0, n1, n2, gx, gy, vector_end);
+    int x = vector_end;
     // The scalar tail: OpenCV's other tie rule.
     for (; x < width; ++x) {
       const float dx0 = r0[x + 2] - r0[x], dy0 = n0[x + 1] - p0[x + 1];
@@ -592,18 +607,8 @@ void normalizeL2Hys(float* hist, int size, float threshold) noexcept {
 // The window scores are a correlation of the block grid with the model:
 // laid out as [grid row][histogram value][grid column], kWindowChunk
 // neighbouring windows take one multiply-add per value from contiguous
-// memory. Plain loops the compiler vectorises: SSE2 or NEON by default, and
-// on x86-64 an AVX2 clone chosen at load time where the CPU has it.
+// memory.
 constexpr int kWindowChunk = 32;
-
-#if defined(__x86_64__) && defined(__has_attribute)
-#if __has_attribute(target_clones) && !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
-#define USARD_HOG_CLONES __attribute__((target_clones("avx2", "default")))
-#endif
-#endif
-#ifndef USARD_HOG_CLONES
-#define USARD_HOG_CLONES
-#endif
 
 /// Adds to the scores of kWindowChunk windows, `stride` grid columns apart,
 /// the dot products of their blocks (`columns` x `rows` blocks of `size`
@@ -612,9 +617,21 @@ constexpr int kWindowChunk = 32;
 /// block row the window columns read overlapping stretches of one grid row,
 /// from L1; each block row's sums go to double, which keeps the rounding of
 /// a 3780-term sum near OpenCV's.
+/// A row's votes (its even and odd pixels' copies) into a block row's top
+/// and bottom cells, with the row's weight in each.
+USARD_HOG_CLONES void addWeightedRow(float* top, float* bottom, const float* even, const float* odd, float top_weight,
+                                     float bottom_weight, std::size_t n) noexcept {
+  for (std::size_t i = 0; i < n; ++i) {
+    const float votes = even[i] + odd[i];
+    top[i] += top_weight * votes;
+    bottom[i] += bottom_weight * votes;
+  }
+}
+
 template <int kStride>
-[[gnu::always_inline]] inline void correlateWindows(const float* grid, std::size_t pitch, int columns, int rows, int size, const float* weights,
-                      std::size_t column_weights, int stride, double* scores) noexcept {
+[[gnu::always_inline]] inline void correlateWindows(const float* grid, std::size_t pitch, int columns, int rows,
+                                                    int size, const float* weights, std::size_t column_weights,
+                                                    int stride, double* scores) noexcept {
   const int step = kStride > 0 ? kStride : stride;
   for (int i = 0; i < rows; ++i) {
     float acc[kWindowChunk] = {};
@@ -733,11 +750,12 @@ void HogDetector::scanLevelFast(Level& level, const cv::Mat& image, cv::Size pad
       }
       if (offset < count) vote(sums, x0 + offset, offset, column);
     }
-    for (std::size_t n = 0; n < open_size; ++n) sums[n] += odd_sums[n];
-    for (int c = 0; c < columns; ++c) {
-      float* r = sums + static_cast<std::size_t>(c) * column_size;
-      r[0] += r[2 * nb];
-      r[1] += r[2 * nb + 1];
+    for (float* copy : {sums, odd_sums}) {
+      for (int c = 0; c < columns; ++c) {
+        float* r = copy + static_cast<std::size_t>(c) * column_size;
+        r[0] += r[2 * nb];
+        r[1] += r[2 * nb + 1];
+      }
     }
     // This row is row i of block row y / cell_h and row i + cell_h of the
     // one above; each adds it to its top and bottom cells, in row order.
@@ -748,10 +766,7 @@ void HogDetector::scanLevelFast(Level& level, const cv::Mat& image, cv::Size pad
       float* top = level.block_rows.data() + static_cast<std::size_t>(gy % 2) * 2 * open_size;
       float* bottom = top + open_size;
       const float v0 = v[2 * row_in_block], v1 = v[2 * row_in_block + 1];
-      for (std::size_t n = 0; n < open_size; ++n) {
-        top[n] += v0 * sums[n];
-        bottom[n] += v1 * sums[n];
-      }
+      addWeightedRow(top, bottom, sums, odd_sums, v0, v1, open_size);
       if (row_in_block != p.block.height - 1) continue;
       lap(timing, since, times.histograms_s);
       // Block row gy is complete: normalise each block, store it transposed.
