@@ -45,6 +45,7 @@ usard_add_library(detection
     src/detection/hog_grouping.cpp
     src/detection/hog_model.cpp
     src/detection/platt.cpp
+    src/detection/resize.cpp
   PUBLIC_DEPS usard::core opencv_core opencv_imgproc
   PRIVATE_DEPS opencv_objdetect fmt::fmt)
 target_compile_options(usard_detection PRIVATE $<$<CONFIG:Release,RelWithDebInfo>:-O3 -fno-math-errno> -ffp-contract=off)

@@ -17,6 +17,7 @@
 
 #include "usard/core/detection/evaluation.hpp"
 #include "usard/core/detection/hog.hpp"
+#include "usard/core/detection/resize.hpp"
 
 namespace usard::detection {
 namespace {
@@ -174,6 +175,39 @@ TEST(HogDetector, OpenCvGroupingGivesDetectMultiScalesDetections) {
   groupWindows(w, {100, 100}, {HogGrouping::kNms, 0.5, 2, 0.2});
   ASSERT_EQ(w.size(), 1U);
   EXPECT_EQ(w[0].score, 2.0);
+}
+
+// Our row-by-row resize is the pyramid's: it must give cv::resize's
+// INTER_LINEAR_EXACT bit for bit, at every level and at odd sizes.
+TEST(LinearExactResize, EqualsOpenCvsOnEveryPyramidLevelAndOddSizes) {
+  ASSERT_FALSE(petsFrames().empty()) << "cannot read " << kVideo;
+  const auto expectSame = [](const cv::Mat& image, cv::Size size) {
+    cv::Mat theirs, ours;
+    cv::resize(image, theirs, size, 0, 0, cv::INTER_LINEAR_EXACT);
+    resizeLinearExact(image, ours, size);
+    ASSERT_EQ(ours.size(), theirs.size());
+    cv::Mat difference;
+    cv::absdiff(ours, theirs, difference);
+    EXPECT_EQ(cv::countNonZero(difference.reshape(1)), 0)
+        << image.size() << " to " << size << ", " << image.channels() << " channels";
+  };
+  cv::Mat grey;
+  cv::cvtColor(petsFrames()[1], grey, cv::COLOR_BGR2GRAY);
+  int levels = 0;
+  for (const cv::Mat& image : {petsFrames()[0], grey}) {
+    for (double scale = 1.05; image.cols / scale >= 48; scale *= 1.05, ++levels) {
+      expectSame(image,
+                 {static_cast<int>(std::lrint(image.cols / scale)), static_cast<int>(std::lrint(image.rows / scale))});
+    }
+  }
+  EXPECT_GT(levels, 50);
+  cv::Mat noise(37, 23, CV_8UC3);
+  cv::randu(noise, 0, 256);
+  for (const cv::Size size : {cv::Size(1, 1), cv::Size(23, 1), cv::Size(1, 37), cv::Size(46, 74), cv::Size(61, 19),
+                              cv::Size(22, 36), cv::Size(5, 3)}) {
+    expectSame(noise, size);
+  }
+  expectSame(cv::Mat(1, 1, CV_8UC1, cv::Scalar(200)), {9, 4});
 }
 
 TEST(HogDetector, AnyImageSizeIsHandled) {

@@ -15,6 +15,7 @@
 #include <numeric>
 
 #include "usard/core/detection/hog.hpp"
+#include "usard/core/detection/resize.hpp"
 
 namespace usard::detection {
 
@@ -49,6 +50,10 @@ struct HogDetector::Level {
   std::size_t transposed_pitch{0};     ///< floats from one value's grid row to the next
   std::vector<double> window_scores;   ///< one row of windows
   HogStageTimes times;
+  double resize_in_gradients_s{0};
+  bool resizing{false};  ///< the level is resampled from the input as rows are read
+  LinearExactResizer resizer;
+  std::vector<std::uint8_t> resized_row;
 };
 
 namespace {
@@ -252,14 +257,21 @@ HogDetector::~HogDetector() = default;
 HogDetector::HogDetector(HogDetector&&) noexcept = default;
 HogDetector& HogDetector::operator=(HogDetector&&) noexcept = default;
 
-void HogDetector::beginGradients(Level& level, const cv::Mat& image, cv::Size padding) const {
+void HogDetector::beginGradients(Level& level, const cv::Mat& image, cv::Size padding, cv::Size size) const {
   // cv::HOGDescriptor::computeGradient over the padded image, row by row on
   // float planes (each source row converted once, for the three output rows
   // that read it), so that the loops vectorise; every pixel's arithmetic is
   // OpenCV's.
   const HogParameters& p = model_.parameters;
+  // A level of another size is resampled row by row as it is read.
+  if (size.width <= 0 || size.height <= 0) size = image.size();
+  level.resizing = size != image.size();
+  if (level.resizing) {
+    level.resizer.prepare(image.size(), size, image.channels());
+    level.resized_row.resize(static_cast<std::size_t>(size.width) * static_cast<std::size_t>(image.channels()));
+  }
   level.padding = padding;
-  level.padded = {image.cols + 2 * padding.width, image.rows + 2 * padding.height};
+  level.padded = {size.width + 2 * padding.width, size.height + 2 * padding.height};
   const int width = level.padded.width, height = level.padded.height;
   const auto w = static_cast<std::size_t>(width);
   level.dx.resize(w);
@@ -272,9 +284,9 @@ void HogDetector::beginGradients(Level& level, const cv::Mat& image, cv::Size pa
   }
   // Reflected borders (BORDER_REFLECT_101), relative to the parent image
   // when `image` is a region of one, as OpenCV reads it.
-  cv::Size whole;
+  cv::Size whole = size;
   cv::Point offset;
-  image.locateROI(whole, offset);
+  if (!level.resizing) image.locateROI(whole, offset);
   level.xmap.resize(w + 2);
   level.ymap.resize(static_cast<std::size_t>(height) + 2);
   int* xmap = level.xmap.data() + 1;
@@ -321,6 +333,12 @@ const float* HogDetector::convertedRow(Level& level, const cv::Mat& image, int s
   level.row_of_slot[static_cast<std::size_t>(slot)] = source_row;
   float* out = level.rows.data() + static_cast<std::size_t>(slot * channels) * plane;
   const std::uint8_t* src = image.data + image.step * static_cast<std::size_t>(source_row);
+  if (level.resizing) {
+    const auto since = stage_timing_ ? StageClock::now() : StageClock::time_point{};
+    level.resizer.row(image, source_row, level.resized_row.data());
+    if (stage_timing_) level.resize_in_gradients_s += std::chrono::duration<double>(StageClock::now() - since).count();
+    src = level.resized_row.data();
+  }
   const int* xmap = level.xmap.data() + 1;
   const float* lut = level.lut.data();
   const auto scalar = [&](int from, int to) {
@@ -450,7 +468,7 @@ void HogDetector::gradientRow(Level& level, const cv::Mat& image, int y, float* 
 
 void HogDetector::prepareLevel(Level& level, const cv::Mat& image, cv::Size padding, int grid_step) const {
   const HogParameters& p = model_.parameters;
-  beginGradients(level, image, padding);
+  beginGradients(level, image, padding, image.size());
   const int width = level.padded.width, height = level.padded.height;
   const auto w = static_cast<std::size_t>(width);
   const auto pixels = w * static_cast<std::size_t>(height);
@@ -662,10 +680,11 @@ void correlateStridedWindows(const float* grid, std::size_t pitch, int columns, 
 
 }  // namespace
 
-void HogDetector::scanLevelFast(Level& level, const cv::Mat& image, cv::Size padding, double scale,
+void HogDetector::scanLevelFast(Level& level, const cv::Mat& image, cv::Size level_size, cv::Size padding, double scale,
                                 const HogDetectOptions& options, cv::Size stride, std::vector<HogWindow>& out) const {
   const HogParameters& p = model_.parameters;
-  beginGradients(level, image, padding);
+  level.resize_in_gradients_s = 0;
+  beginGradients(level, image, padding, level_size);
   const int width = level.padded.width, height = level.padded.height;
   if (width < p.window.width || height < p.window.height) return;
   const int nb = p.bins, cell_w = p.cell.width, cell_h = p.cell.height;
@@ -823,6 +842,8 @@ void HogDetector::scanLevelFast(Level& level, const cv::Mat& image, cv::Size pad
     }
   }
   lap(timing, since, times.scoring_s);
+  times.gradients_s -= level.resize_in_gradients_s;  // the rows resampled as they were read
+  times.resize_s += level.resize_in_gradients_s;
 }
 
 HogStageTimes& HogStageTimes::operator+=(const HogStageTimes& o) noexcept {
@@ -1007,15 +1028,16 @@ void HogDetector::detect(const cv::Mat& image, const HogDetectOptions& options, 
       // The first level is a plain header on the input: like OpenCV's, its
       // borders reflect inside the image even when it is a region of one.
       cv::Mat source(image.size(), image.type(), image.data, image.step);
+      if (streaming) {
+        // Resampled (cv::resize's linear exact) row by row as it is read.
+        scanLevelFast(level, source, size, padding, s, options, stride, found);
+        continue;
+      }
       if (size != image.size()) {
         auto since = stage_timing_ ? StageClock::now() : StageClock::time_point{};
         cv::resize(image, level.resized, size, 0, 0, cv::INTER_LINEAR_EXACT);
         lap(stage_timing_, since, level.times.resize_s);
         source = level.resized;
-      }
-      if (streaming) {
-        scanLevelFast(level, source, padding, s, options, stride, found);
-        continue;
       }
       prepareLevel(level, source, padding, step);
       computeBlocks(level);

@@ -196,14 +196,15 @@ class HogDetector {
     float hist_weight[4];  ///< spatial (bilinear) weight of each cell
     float gauss;           ///< Gaussian window weight
   };
-  void beginGradients(Level& level, const cv::Mat& image, cv::Size padding) const;
+  /// Sets up a level of `size` (the image's own, or resampled from it).
+  void beginGradients(Level& level, const cv::Mat& image, cv::Size padding, cv::Size size) const;
   const float* convertedRow(Level& level, const cv::Mat& image, int source_row) const;
   void differenceRow(Level& level, const cv::Mat& image, int y) const;
   void gradientRow(Level& level, const cv::Mat& image, int y, float* grad, std::uint8_t* bins) const;
   void prepareLevel(Level& level, const cv::Mat& image, cv::Size padding, int grid_step) const;
   /// kFast with cell-sized steps: gradients, blocks and scores of one level
   /// in one pass down its rows, without the whole-level gradient images.
-  void scanLevelFast(Level& level, const cv::Mat& image, cv::Size padding, double scale,
+  void scanLevelFast(Level& level, const cv::Mat& image, cv::Size size, cv::Size padding, double scale,
                      const HogDetectOptions& options, cv::Size stride, std::vector<HogWindow>& out) const;
   void computeBlocks(Level& level) const;
   void computeBlocksSeparable(Level& level) const;
