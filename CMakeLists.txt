@@ -16,11 +16,13 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 include(GNUInstallDirs)
 include(cmake/UsardWarnings.cmake)
-include(cmake/UsardCuda.cmake)
 
 option(USARD_BUILD_TESTS "Build the test suite" ON)
 option(USARD_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 option(USARD_WERROR "Treat warnings as errors" OFF)
+set(USARD_CUDA "AUTO" CACHE STRING "The CUDA HOG engine: AUTO (built where nvcc is found), ON or OFF")
+set_property(CACHE USARD_CUDA PROPERTY STRINGS AUTO ON OFF)
+include(cmake/UsardCuda.cmake)
 
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

@@ -48,4 +48,16 @@ usard_add_library(detection
     src/detection/resize.cpp
   PUBLIC_DEPS usard::core opencv_core opencv_imgproc
   PRIVATE_DEPS opencv_objdetect fmt::fmt)
-target_compile_options(usard_detection PRIVATE $<$<CONFIG:Release,RelWithDebInfo>:-O3 -fno-math-errno> -ffp-contract=off)
+target_compile_options(usard_detection PRIVATE
+  $<$<COMPILE_LANGUAGE:CXX>:$<$<CONFIG:Release,RelWithDebInfo>:-O3 -fno-math-errno> -ffp-contract=off>)
+target_sources(usard_detection PRIVATE src/detection/hog_engine.cpp)
+
+# The CUDA engine where it is built (cmake/UsardCuda.cmake), without FMA
+# contraction like the CPU code.
+if(USARD_HAVE_CUDA)
+  target_sources(usard_detection PRIVATE src/detection/hog_cuda.cu)
+  target_compile_options(usard_detection PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:-fmad=false>)
+  target_link_libraries(usard_detection PRIVATE CUDA::cudart)
+else()
+  target_sources(usard_detection PRIVATE src/detection/hog_cuda_absent.cpp)
+endif()

@@ -61,7 +61,7 @@ usard_add_test(unit_drivers LABELS unit
   LIBS usard::canopen_codec)
 
 usard_add_test(unit_detection LABELS unit
-  SOURCES unit/hog_test.cpp unit/platt_test.cpp
+  SOURCES unit/hog_test.cpp unit/platt_test.cpp unit/hog_engine_test.cpp
   LIBS usard::detection opencv_objdetect opencv_videoio)
 
 usard_add_test(unit_daemon LABELS unit

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "usard/core/detection/hog.hpp"
+#include "usard/core/detection/hog_engine.hpp"
 #include "usard/daemon/task_pool.hpp"
 
 namespace {
@@ -92,6 +93,32 @@ void BM_Usard(benchmark::State& state, bool daimler) {
     found += windows.size();
   }
   cv::setNumThreads(before);
+  state.counters["frames_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["windows_per_frame"] = static_cast<double>(found) / static_cast<double>(state.iterations());
+}
+
+/// The CUDA engine on the same frames (where this build has it and a device
+/// exists; otherwise the benchmark reports why and is skipped).
+void BM_UsardCuda(benchmark::State& state, bool daimler) {
+  auto choice = usard::detection::makeHogEngine(usard::detection::HogBackend::kCuda, model(daimler), nullptr);
+  if (choice.engine->name() != "cuda") {
+    state.SkipWithError(choice.fallback_reason.c_str());
+    for (auto _ : state) {
+    }
+    return;
+  }
+  usard::detection::HogDetectOptions options;
+  std::vector<usard::detection::HogWindow> windows;
+  (void)choice.engine->detect(frames()[0], options, windows);  // warm-up: buffers, module load
+  std::size_t i = 0, found = 0;
+  for (auto _ : state) {
+    if (const auto st = choice.engine->detect(frames()[i++ % frames().size()], options, windows); !st) {
+      state.SkipWithError(st.error().message.c_str());
+      break;
+    }
+    found += windows.size();
+  }
   state.counters["frames_per_s"] =
       benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
   state.counters["windows_per_frame"] = static_cast<double>(found) / static_cast<double>(state.iterations());
@@ -202,6 +229,8 @@ BENCHMARK_CAPTURE(BM_Usard, daimler_48x96, true)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->MinTime(3.0);
+BENCHMARK_CAPTURE(BM_UsardCuda, default_64x128, false)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3.0);
+BENCHMARK_CAPTURE(BM_UsardCuda, daimler_48x96, true)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3.0);
 BENCHMARK_CAPTURE(BM_UsardStages, default_64x128, false)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3.0);
 BENCHMARK_CAPTURE(BM_UsardStages, daimler_48x96, true)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3.0);
 

@@ -145,6 +145,58 @@ int roundToInt(double v) noexcept {
 
 }  // namespace
 
+void separableHogWeights(const HogParameters& p, std::vector<float>& columns, std::vector<float>& rows) {
+  // Along x, block column j adds to cell column cx with exp(-dj * scale)
+  // times its bilinear weight (cv::HOGCache's Gaussian and cell weights
+  // factored); the same along y.
+  const auto sigma = static_cast<float>(p.sigma());
+  const float scale = 1.F / (sigma * sigma * 2);
+  const auto profile = [&](int n, int cell, float half_size, std::vector<float>& out) {
+    out.assign(static_cast<std::size_t>(n) * 2, 0.0F);
+    for (int j = 0; j < n; ++j) {
+      float d = static_cast<float>(j) - half_size;
+      d *= d;
+      const float g = std::exp(-d * scale);
+      float c = (static_cast<float>(j) + 0.5F) / static_cast<float>(cell) - 0.5F;
+      const int c0 = static_cast<int>(std::floor(c));
+      c -= static_cast<float>(c0);
+      float w0 = 0, w1 = 0;
+      if (c0 < 0) {
+        w0 = c;  // only the first cell, from its outer half
+      } else if (c0 >= 1) {
+        w1 = 1.F - c;  // only the second cell
+      } else {
+        w0 = 1.F - c;
+        w1 = c;
+      }
+      out[2 * static_cast<std::size_t>(j)] = g * w0;
+      out[2 * static_cast<std::size_t>(j) + 1] = g * w1;
+    }
+  };
+  profile(p.block.width, p.cell.width, static_cast<float>(p.block.width) * 0.5F, columns);
+  profile(p.block.height, p.cell.height, static_cast<float>(p.block.height) * 0.5F, rows);
+}
+
+std::vector<double> hogPyramidScales(cv::Size image, cv::Size window, const HogDetectOptions& options) {
+  // cv::HOGDescriptor::detectMultiScale's levels.
+  std::vector<double> scales;
+  double scale = 1.0;
+  for (int level = 0; level < std::max(1, options.max_levels); ++level) {
+    scales.push_back(scale);
+    if (roundToInt(image.width / scale) < window.width || roundToInt(image.height / scale) < window.height ||
+        options.scale_step <= 1.0) {
+      if (level > 0) scales.pop_back();
+      break;
+    }
+    scale *= options.scale_step;
+  }
+  return scales;
+}
+
+cv::Size hogAlignedPadding(cv::Size window_stride, cv::Size block_stride, cv::Size padding) noexcept {
+  return blockGrid(window_stride, block_stride, padding).padding;
+}
+
 HogDetector::HogDetector(HogModel model, HogNumerics numerics) : model_(std::move(model)) {
   // cv::HOGCache::init: per pixel of a block, its Gaussian weight and the
   // cells it adds to with their bilinear weights, enumerated column by
@@ -221,30 +273,7 @@ HogDetector::HogDetector(HogModel model, HogNumerics numerics) : model_(std::mov
   const cv::Size cpb = p.cellsPerBlock();
   separable_ = numerics == HogNumerics::kFast && cpb == cv::Size(2, 2) && p.block_stride == p.cell;
   if (separable_) {
-    const auto profile = [&](int n, int cell, float half_size, std::vector<float>& out) {
-      out.assign(static_cast<std::size_t>(n) * 2, 0.0F);
-      for (int j = 0; j < n; ++j) {
-        float d = static_cast<float>(j) - half_size;
-        d *= d;
-        const float g = std::exp(-d * scale);
-        float c = (static_cast<float>(j) + 0.5F) / static_cast<float>(cell) - 0.5F;
-        const int c0 = static_cast<int>(std::floor(c));
-        c -= static_cast<float>(c0);
-        float w0 = 0, w1 = 0;
-        if (c0 < 0) {
-          w0 = c;  // only the first cell, from its outer half
-        } else if (c0 >= 1) {
-          w1 = 1.F - c;  // only the second cell
-        } else {
-          w0 = 1.F - c;
-          w1 = c;
-        }
-        out[2 * static_cast<std::size_t>(j)] = g * w0;
-        out[2 * static_cast<std::size_t>(j) + 1] = g * w1;
-      }
-    };
-    profile(p.block.width, p.cell.width, bw, column_weights_);
-    profile(p.block.height, p.cell.height, bh, row_weights_);
+    separableHogWeights(p, column_weights_, row_weights_);
   }
   one_cell_ = static_cast<int>(one.size());
   two_cell_ = static_cast<int>(two.size());
@@ -985,17 +1014,7 @@ void HogDetector::detect(const cv::Mat& image, const HogDetectOptions& options, 
   if (image.empty() || image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3)) return;
   const cv::Size stride{std::max(1, options.window_stride.width), std::max(1, options.window_stride.height)};
   // The pyramid of cv::HOGDescriptor::detectMultiScale.
-  scales_.clear();
-  double scale = 1.0;
-  for (int level = 0; level < std::max(1, options.max_levels); ++level) {
-    scales_.push_back(scale);
-    if (roundToInt(image.cols / scale) < p.window.width || roundToInt(image.rows / scale) < p.window.height ||
-        options.scale_step <= 1.0) {
-      if (level > 0) scales_.pop_back();
-      break;
-    }
-    scale *= options.scale_step;
-  }
+  scales_ = hogPyramidScales(image.size(), p.window, options);
   // Plain variables, not a structured binding: the lambda below captures
   // them, which clang 14 does not allow for bindings.
   const BlockGrid grid = blockGrid(stride, p.block_stride, options.padding);

@@ -39,7 +39,8 @@ USARD_RESIZE_CLONES void blendColumns(const std::uint16_t* __restrict blended, c
 
 }  // namespace
 
-void LinearExactResizer::weights(int source, int target, Axis& axis) {
+LinearExactAxis linearExactAxis(int source, int target) {
+  LinearExactAxis axis;
   axis.first.resize(static_cast<std::size_t>(target));
   axis.second.resize(static_cast<std::size_t>(target));
   axis.weight_first.resize(static_cast<std::size_t>(target));
@@ -67,14 +68,15 @@ void LinearExactResizer::weights(int source, int target, Axis& axis) {
     axis.weight_first[at] = static_cast<std::uint16_t>(256 - weight_second);
     axis.weight_second[at] = weight_second;
   }
+  return axis;
 }
 
 void LinearExactResizer::prepare(cv::Size source, cv::Size target, int channels) {
   source_ = source;
   target_ = target;
   channels_ = channels;
-  weights(source.width, target.width, x_);
-  weights(source.height, target.height, y_);
+  const LinearExactAxis columns = linearExactAxis(source.width, target.width);
+  y_ = linearExactAxis(source.height, target.height);
   const auto values = static_cast<std::size_t>(target.width) * static_cast<std::size_t>(channels);
   x_offsets_.resize(values);
   x_offsets_second_.resize(values);
@@ -84,10 +86,10 @@ void LinearExactResizer::prepare(cv::Size source, cv::Size target, int channels)
     const auto at = static_cast<std::size_t>(x);
     for (int c = 0; c < channels; ++c) {
       const std::size_t v = at * static_cast<std::size_t>(channels) + static_cast<std::size_t>(c);
-      x_offsets_[v] = x_.first[at] * channels + c;
-      x_offsets_second_[v] = x_.second[at] * channels + c;
-      x_weights_first_[v] = x_.weight_first[at];
-      x_weights_second_[v] = x_.weight_second[at];
+      x_offsets_[v] = columns.first[at] * channels + c;
+      x_offsets_second_[v] = columns.second[at] * channels + c;
+      x_weights_first_[v] = columns.weight_first[at];
+      x_weights_second_[v] = columns.weight_second[at];
     }
   }
   blended_.resize(static_cast<std::size_t>(source.width) * static_cast<std::size_t>(channels));

@@ -99,6 +99,16 @@ struct HogDetectOptions {
   int max_object_height{0};
 };
 
+/// The scales of cv::HOGDescriptor::detectMultiScale's pyramid for an image.
+[[nodiscard]] std::vector<double> hogPyramidScales(cv::Size image, cv::Size window, const HogDetectOptions& options);
+/// The padding as cv::HOGDescriptor uses it: rounded up per axis to the
+/// step that the window and block strides share.
+[[nodiscard]] cv::Size hogAlignedPadding(cv::Size window_stride, cv::Size block_stride, cv::Size padding) noexcept;
+/// The Gaussian-times-bilinear weights of 2x2-cell blocks, factored: per
+/// block column offset j, the weights of its two cell columns ([2j], [2j+1]);
+/// the same per row.
+void separableHogWeights(const HogParameters& p, std::vector<float>& columns, std::vector<float>& rows);
+
 /// Thread time spent per stage, summed over levels and workers (the
 /// streaming kFast pass only; collected when enabled, a few clock reads per
 /// row). Gradients include the 8-bit conversion and cv::cartToPolar.

@@ -7,6 +7,14 @@
 
 namespace usard::detection {
 
+/// One axis of cv::resize's INTER_LINEAR_EXACT: per target index, the two
+/// source indices (equal at an edge) and their weights out of 256.
+struct LinearExactAxis {
+  std::vector<int> first, second;
+  std::vector<std::uint16_t> weight_first, weight_second;
+};
+[[nodiscard]] LinearExactAxis linearExactAxis(int source, int target);
+
 /// cv::resize with INTER_LINEAR_EXACT for 8-bit images, row by row, with
 /// the same results bit for bit: per axis, source position (i + 0.5) / scale
 /// - 0.5 in double, its fraction rounded to 8 bits (ties to even), edges
@@ -30,7 +38,7 @@ class LinearExactResizer {
   static void weights(int source, int target, Axis& axis);
   cv::Size source_, target_;
   int channels_{1};
-  Axis x_, y_;
+  LinearExactAxis y_;
   std::vector<int> x_offsets_;  ///< per output value: its source value index (first pixel)
   std::vector<int> x_offsets_second_;
   std::vector<std::uint16_t> x_weights_first_, x_weights_second_;  ///< per output value
