@@ -1,5 +1,6 @@
 #include "usard/core/detection/resize.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 
@@ -25,16 +26,65 @@ USARD_RESIZE_CLONES void blendRows(const std::uint8_t* __restrict first, const s
   }
 }
 
-/// The blended row resampled along x, rounded once to 8 bits.
-USARD_RESIZE_CLONES void blendColumns(const std::uint16_t* __restrict blended, const int* __restrict first,
-                                      const int* __restrict second, const std::uint16_t* __restrict first_weight,
-                                      const std::uint16_t* __restrict second_weight, std::uint8_t* __restrict out,
-                                      int n) noexcept {
+/// The blended row as pairs: value j in the low half, value j + stride (the
+/// next pixel's, or 0 past the end) in the high half, so that one load
+/// fetches both taps of an output value.
+USARD_RESIZE_CLONES void pairUp(const std::uint16_t* __restrict blended, int n, int stride,
+                                std::uint32_t* __restrict pairs) noexcept {
+  const int paired = n - stride;
+  for (int j = 0; j < paired; ++j) {
+    pairs[j] = static_cast<std::uint32_t>(blended[j]) | (static_cast<std::uint32_t>(blended[j + stride]) << 16);
+  }
+  for (int j = std::max(paired, 0); j < n; ++j) pairs[j] = blended[j];
+}
+
+/// The paired row resampled along x (a tap's second weight is 0 where its
+/// pixel has no right neighbour), rounded once to 8 bits.
+void blendPairs(const std::uint32_t* __restrict pairs, const int* __restrict first,
+                const std::uint16_t* __restrict first_weight, const std::uint16_t* __restrict second_weight,
+                std::uint8_t* __restrict out, int n) noexcept {
   for (int i = 0; i < n; ++i) {
-    const std::uint32_t sum = static_cast<std::uint32_t>(first_weight[i]) * blended[first[i]] +
-                              static_cast<std::uint32_t>(second_weight[i]) * blended[second[i]];
+    const std::uint32_t pair = pairs[first[i]];
+    const std::uint32_t sum = first_weight[i] * (pair & 0xFFFFU) + second_weight[i] * (pair >> 16);
     out[i] = static_cast<std::uint8_t>((sum + (1U << 15)) >> 16);
   }
+}
+
+#if defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+#include <immintrin.h>
+/// blendPairs eight values at a time with AVX2 gathers; the portable loop
+/// above is the path everywhere else (ARM, old x86).
+__attribute__((target("avx2"))) void blendPairsAvx2(const std::uint32_t* pairs, const int* first,
+                                                    const std::uint16_t* first_weight,
+                                                    const std::uint16_t* second_weight, std::uint8_t* out,
+                                                    int n) noexcept {
+  const __m256i low = _mm256_set1_epi32(0xFFFF), half = _mm256_set1_epi32(1 << 15);
+  int i = 0;
+  for (; i + 8 <= n; i += 8) {
+    const __m256i index = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(first + i));
+    const __m256i pair = _mm256_i32gather_epi32(reinterpret_cast<const int*>(pairs), index, 4);
+    const __m256i w0 = _mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(first_weight + i)));
+    const __m256i w1 = _mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(second_weight + i)));
+    __m256i sum = _mm256_add_epi32(_mm256_mullo_epi32(w0, _mm256_and_si256(pair, low)),
+                                   _mm256_mullo_epi32(w1, _mm256_srli_epi32(pair, 16)));
+    sum = _mm256_srli_epi32(_mm256_add_epi32(sum, half), 16);  // 0..255 per lane
+    const __m128i words = _mm_packus_epi32(_mm256_castsi256_si128(sum), _mm256_extracti128_si256(sum, 1));
+    _mm_storel_epi64(reinterpret_cast<__m128i*>(out + i), _mm_packus_epi16(words, words));
+  }
+  blendPairs(pairs, first + i, first_weight + i, second_weight + i, out + i, n - i);
+}
+const bool kHasAvx2 = __builtin_cpu_supports("avx2");
+#endif
+
+void blendColumnsFast(const std::uint32_t* pairs, const int* first, const std::uint16_t* first_weight,
+                      const std::uint16_t* second_weight, std::uint8_t* out, int n) noexcept {
+#if defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+  if (kHasAvx2) {
+    blendPairsAvx2(pairs, first, first_weight, second_weight, out, n);
+    return;
+  }
+#endif
+  blendPairs(pairs, first, first_weight, second_weight, out, n);
 }
 
 }  // namespace
@@ -79,7 +129,6 @@ void LinearExactResizer::prepare(cv::Size source, cv::Size target, int channels)
   y_ = linearExactAxis(source.height, target.height);
   const auto values = static_cast<std::size_t>(target.width) * static_cast<std::size_t>(channels);
   x_offsets_.resize(values);
-  x_offsets_second_.resize(values);
   x_weights_first_.resize(values);
   x_weights_second_.resize(values);
   for (int x = 0; x < target.width; ++x) {
@@ -87,20 +136,21 @@ void LinearExactResizer::prepare(cv::Size source, cv::Size target, int channels)
     for (int c = 0; c < channels; ++c) {
       const std::size_t v = at * static_cast<std::size_t>(channels) + static_cast<std::size_t>(c);
       x_offsets_[v] = columns.first[at] * channels + c;
-      x_offsets_second_[v] = columns.second[at] * channels + c;
       x_weights_first_[v] = columns.weight_first[at];
       x_weights_second_[v] = columns.weight_second[at];
     }
   }
   blended_.resize(static_cast<std::size_t>(source.width) * static_cast<std::size_t>(channels));
+  pairs_.resize(blended_.size());
 }
 
 void LinearExactResizer::row(const cv::Mat& source, int y, std::uint8_t* out) {
   const auto at = static_cast<std::size_t>(y);
   blendRows(source.ptr<std::uint8_t>(y_.first[at]), source.ptr<std::uint8_t>(y_.second[at]), y_.weight_first[at],
             y_.weight_second[at], blended_.data(), source_.width * channels_);
-  blendColumns(blended_.data(), x_offsets_.data(), x_offsets_second_.data(), x_weights_first_.data(),
-               x_weights_second_.data(), out, target_.width * channels_);
+  pairUp(blended_.data(), source_.width * channels_, channels_, pairs_.data());
+  blendColumnsFast(pairs_.data(), x_offsets_.data(), x_weights_first_.data(), x_weights_second_.data(), out,
+                   target_.width * channels_);
 }
 
 void resizeLinearExact(const cv::Mat& source, cv::Mat& target, cv::Size size) {

@@ -40,9 +40,9 @@ class LinearExactResizer {
   int channels_{1};
   LinearExactAxis y_;
   std::vector<int> x_offsets_;  ///< per output value: its source value index (first pixel)
-  std::vector<int> x_offsets_second_;
   std::vector<std::uint16_t> x_weights_first_, x_weights_second_;  ///< per output value
   std::vector<std::uint16_t> blended_;                             ///< the source row blend
+  std::vector<std::uint32_t> pairs_;                               ///< the blend as (value, next pixel's value)
 };
 
 /// The whole image through LinearExactResizer (what cv::resize gives).
