@@ -115,13 +115,11 @@ inline void storeVotes(cv::v_float32x4 angle, cv::v_float32x4 magnitude, int nbi
   bin = bin - (n & (bin >= n));
   cv::v_int32x4 up = bin + cv::v_setall_s32(1);
   up = up & (up < n);
-  alignas(16) int lower[4], upper[4];
-  cv::v_store_aligned(lower, bin);
-  cv::v_store_aligned(upper, up);
-  for (int l = 0; l < 4; ++l) {
-    bins[2 * l] = static_cast<std::uint8_t>(lower[l]);
-    bins[2 * l + 1] = static_cast<std::uint8_t>(upper[l]);
-  }
+  // (bin, up) per pixel as bytes: interleave, narrow twice, store eight.
+  cv::v_int32x4 first, second;
+  cv::v_zip(bin, up, first, second);
+  const cv::v_int16x8 words = cv::v_pack(first, second);
+  cv::v_store_low(bins, cv::v_pack_u(words, words));
 }
 
 struct BlockGrid {
