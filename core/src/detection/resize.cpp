@@ -52,17 +52,31 @@ void blendPairs(const std::uint32_t* __restrict pairs, const int* __restrict fir
 
 #if defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
 #include <immintrin.h>
-/// blendPairs eight values at a time with AVX2 gathers; the portable loop
-/// above is the path everywhere else (ARM, old x86).
+/// blendPairs eight values at a time with AVX2; the portable loop above is
+/// the path everywhere else (ARM, old x86). Where a group's eight taps lie
+/// within 16 pairs of its first (`span[g]`, the usual case for pyramid
+/// scales), two loads and two permutes fetch them; gathers, slow on CPUs
+/// with the Downfall mitigation, only otherwise.
 __attribute__((target("avx2"))) void blendPairsAvx2(const std::uint32_t* pairs, const int* first,
                                                     const std::uint16_t* first_weight,
-                                                    const std::uint16_t* second_weight, std::uint8_t* out,
-                                                    int n) noexcept {
+                                                    const std::uint16_t* second_weight, const std::uint8_t* near,
+                                                    const int* group_base, std::uint8_t* out, int n) noexcept {
   const __m256i low = _mm256_set1_epi32(0xFFFF), half = _mm256_set1_epi32(1 << 15);
+  const __m256i seven = _mm256_set1_epi32(7);
   int i = 0;
   for (; i + 8 <= n; i += 8) {
     const __m256i index = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(first + i));
-    const __m256i pair = _mm256_i32gather_epi32(reinterpret_cast<const int*>(pairs), index, 4);
+    __m256i pair;
+    if (near[i / 8] != 0) {
+      const std::uint32_t* base = pairs + group_base[i / 8];
+      const __m256i local = _mm256_sub_epi32(index, _mm256_set1_epi32(group_base[i / 8]));
+      const __m256i lo = _mm256_permutevar8x32_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(base)), local);
+      const __m256i hi =
+          _mm256_permutevar8x32_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(base + 8)), local);
+      pair = _mm256_blendv_epi8(lo, hi, _mm256_cmpgt_epi32(local, seven));
+    } else {
+      pair = _mm256_i32gather_epi32(reinterpret_cast<const int*>(pairs), index, 4);
+    }
     const __m256i w0 = _mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(first_weight + i)));
     const __m256i w1 = _mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(second_weight + i)));
     __m256i sum = _mm256_add_epi32(_mm256_mullo_epi32(w0, _mm256_and_si256(pair, low)),
@@ -77,10 +91,11 @@ const bool kHasAvx2 = __builtin_cpu_supports("avx2");
 #endif
 
 void blendColumnsFast(const std::uint32_t* pairs, const int* first, const std::uint16_t* first_weight,
-                      const std::uint16_t* second_weight, std::uint8_t* out, int n) noexcept {
+                      const std::uint16_t* second_weight, [[maybe_unused]] const std::uint8_t* near,
+                      [[maybe_unused]] const int* group_base, std::uint8_t* out, int n) noexcept {
 #if defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
   if (kHasAvx2) {
-    blendPairsAvx2(pairs, first, first_weight, second_weight, out, n);
+    blendPairsAvx2(pairs, first, first_weight, second_weight, near, group_base, out, n);
     return;
   }
 #endif
@@ -141,7 +156,18 @@ void LinearExactResizer::prepare(cv::Size source, cv::Size target, int channels)
     }
   }
   blended_.resize(static_cast<std::size_t>(source.width) * static_cast<std::size_t>(channels));
-  pairs_.resize(blended_.size());
+  pairs_.assign(blended_.size() + 16, 0);  // room for a group's 16-pair load at the end
+  // Per group of eight output values: the lowest tap, and whether all its
+  // taps lie within 16 pairs of it (when enlarging, a group's channels may
+  // step back to the same pixel, so the first value's tap is not the lowest).
+  near_.assign(values / 8 + 1, 0);
+  group_base_.assign(values / 8 + 1, 0);
+  for (std::size_t g = 0; g + 8 <= values; g += 8) {
+    const auto [low, high] = std::minmax_element(x_offsets_.begin() + static_cast<std::ptrdiff_t>(g),
+                                                 x_offsets_.begin() + static_cast<std::ptrdiff_t>(g + 8));
+    group_base_[g / 8] = *low;
+    near_[g / 8] = *high - *low < 16 ? 1 : 0;
+  }
 }
 
 void LinearExactResizer::row(const cv::Mat& source, int y, std::uint8_t* out) {
@@ -149,8 +175,8 @@ void LinearExactResizer::row(const cv::Mat& source, int y, std::uint8_t* out) {
   blendRows(source.ptr<std::uint8_t>(y_.first[at]), source.ptr<std::uint8_t>(y_.second[at]), y_.weight_first[at],
             y_.weight_second[at], blended_.data(), source_.width * channels_);
   pairUp(blended_.data(), source_.width * channels_, channels_, pairs_.data());
-  blendColumnsFast(pairs_.data(), x_offsets_.data(), x_weights_first_.data(), x_weights_second_.data(), out,
-                   target_.width * channels_);
+  blendColumnsFast(pairs_.data(), x_offsets_.data(), x_weights_first_.data(), x_weights_second_.data(), near_.data(),
+                   group_base_.data(), out, target_.width * channels_);
 }
 
 void resizeLinearExact(const cv::Mat& source, cv::Mat& target, cv::Size size) {

@@ -43,6 +43,8 @@ class LinearExactResizer {
   std::vector<std::uint16_t> x_weights_first_, x_weights_second_;  ///< per output value
   std::vector<std::uint16_t> blended_;                             ///< the source row blend
   std::vector<std::uint32_t> pairs_;                               ///< the blend as (value, next pixel's value)
+  std::vector<std::uint8_t> near_;  ///< per 8 output values: taps within 16 pairs of the first
+  std::vector<int> group_base_;     ///< per 8 output values: their lowest tap
 };
 
 /// The whole image through LinearExactResizer (what cv::resize gives).
