@@ -626,29 +626,6 @@ void HogDetector::computeBlocksSeparable(Level& level) const {
 
 namespace {
 
-/// L2-Hys with OpenCV's summation order: four partial sums, paired.
-void normalizeL2Hys(float* hist, int size, float threshold) noexcept {
-  const auto squares = [&](bool clip, float scale) {
-    float lane[4] = {0, 0, 0, 0};
-    int i = 0;
-    for (; i + 4 <= size; i += 4) {
-      for (int l = 0; l < 4; ++l) {
-        if (clip) hist[i + l] = std::min(hist[i + l] * scale, threshold);
-        lane[l] += hist[i + l] * hist[i + l];
-      }
-    }
-    float sum = (lane[0] + lane[1]) + (lane[2] + lane[3]);
-    for (; i < size; ++i) {
-      if (clip) hist[i] = std::min(hist[i] * scale, threshold);
-      sum += hist[i] * hist[i];
-    }
-    return sum;
-  };
-  const float first = 1.F / (std::sqrt(squares(false, 0.0F)) + static_cast<float>(size) * 0.1F);
-  const float second = 1.F / (std::sqrt(squares(true, first)) + 1e-3F);
-  for (int i = 0; i < size; ++i) hist[i] *= second;
-}
-
 // The window scores are a correlation of the block grid with the model:
 // laid out as [grid row][histogram value][grid column], kWindowChunk
 // neighbouring windows take one multiply-add per value from contiguous
@@ -662,6 +639,44 @@ constexpr int kWindowChunk = 32;
 /// block row the window columns read overlapping stretches of one grid row,
 /// from L1; each block row's sums go to double, which keeps the rounding of
 /// a 3780-term sum near OpenCV's.
+/// L2-Hys of every block of a transposed block row, many blocks at once
+/// (one per vector lane), each with OpenCV's summation order: four partial
+/// sums over the values k = m mod 4, paired. `size` is a multiple of 4.
+USARD_HOG_CLONES void normalizeTransposed(float* grid, std::size_t pitch, int columns, int size,
+                                          float threshold) noexcept {
+  constexpr int kBlocks = 64;
+  for (int first_block = 0; first_block < columns; first_block += kBlocks) {
+    const int n = std::min(kBlocks, columns - first_block);
+    float sums[4][kBlocks];
+    float scale[kBlocks];
+    const auto value = [&](int k) { return grid + static_cast<std::size_t>(k) * pitch + first_block; };
+    const auto sumSquares = [&](bool clip) {
+      for (auto& lane : sums) std::fill(lane, lane + n, 0.0F);
+      for (int k = 0; k < size; ++k) {
+        float* v = value(k);
+        float* lane = sums[k & 3];
+        for (int l = 0; l < n; ++l) {
+          if (clip) v[l] = std::min(v[l] * scale[l], threshold);
+          lane[l] += v[l] * v[l];
+        }
+      }
+    };
+    sumSquares(false);
+    for (int l = 0; l < n; ++l) {
+      scale[l] =
+          1.F / (std::sqrt((sums[0][l] + sums[1][l]) + (sums[2][l] + sums[3][l])) + static_cast<float>(size) * 0.1F);
+    }
+    sumSquares(true);
+    for (int l = 0; l < n; ++l) {
+      scale[l] = 1.F / (std::sqrt((sums[0][l] + sums[1][l]) + (sums[2][l] + sums[3][l])) + 1e-3F);
+    }
+    for (int k = 0; k < size; ++k) {
+      float* v = value(k);
+      for (int l = 0; l < n; ++l) v[l] *= scale[l];
+    }
+  }
+}
+
 /// A row's votes (its even and odd pixels' copies) into a block row's top
 /// and bottom cells, with the row's weight in each.
 USARD_HOG_CLONES void addWeightedRow(float* top, float* bottom, const float* even, const float* odd, float top_weight,
@@ -760,7 +775,6 @@ void HogDetector::scanLevelFast(Level& level, const cv::Mat& image, cv::Size lev
   const auto threshold = static_cast<float>(p.l2hys_threshold);
   const int x_end = std::min(width, (columns - 1) * cell_w + p.block.width);
   const int y_end = std::min(height, (grid_rows - 1) * cell_h + p.block.height);
-  float hist[64];
   const bool timing = stage_timing_;
   HogStageTimes& times = level.times;
   auto since = timing ? StageClock::now() : StageClock::time_point{};
@@ -817,19 +831,17 @@ void HogDetector::scanLevelFast(Level& level, const cv::Mat& image, cv::Size lev
       lap(timing, since, times.histograms_s);
       // Block row gy is complete: normalise each block, store it transposed.
       float* grid = level.transposed.data() + static_cast<std::size_t>(gy) * static_cast<std::size_t>(size) * pitch;
-      for (int gx = 0; gx < columns; ++gx) {
-        const std::size_t at = static_cast<std::size_t>(gx) * column_size;
-        for (int b = 0; b < nb; ++b) {
-          for (int cx = 0; cx < 2; ++cx) {
-            hist[(cx * 2) * nb + b] = top[at + static_cast<std::size_t>(2 * b + cx)];
-            hist[(cx * 2 + 1) * nb + b] = bottom[at + static_cast<std::size_t>(2 * b + cx)];
+      for (int cx = 0; cx < 2; ++cx) {
+        for (int cy = 0; cy < 2; ++cy) {
+          const float* cells = (cy == 0 ? top : bottom) + cx;
+          for (int b = 0; b < nb; ++b) {
+            float* value = grid + static_cast<std::size_t>((cx * 2 + cy) * nb + b) * pitch;
+            const float* from = cells + 2 * b;
+            for (int gx = 0; gx < columns; ++gx) value[gx] = from[static_cast<std::size_t>(gx) * column_size];
           }
         }
-        normalizeL2Hys(hist, size, threshold);
-        for (int k = 0; k < size; ++k) {
-          grid[static_cast<std::size_t>(k) * pitch + static_cast<std::size_t>(gx)] = hist[k];
-        }
       }
+      normalizeTransposed(grid, pitch, columns, size, threshold);
       for (int k = 0; k < size; ++k) {
         std::fill(grid + static_cast<std::size_t>(k) * pitch + static_cast<std::size_t>(columns),
                   grid + static_cast<std::size_t>(k + 1) * pitch, 0.0F);
