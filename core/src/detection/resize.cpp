@@ -4,6 +4,10 @@
 #include <cmath>
 #include <cstddef>
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 namespace usard::detection {
 namespace {
 
@@ -51,7 +55,6 @@ void blendPairs(const std::uint32_t* __restrict pairs, const int* __restrict fir
 }
 
 #if defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
-#include <immintrin.h>
 /// blendPairs eight values at a time with AVX2; the portable loop above is
 /// the path everywhere else (ARM, old x86). Where a group's eight taps lie
 /// within 16 pairs of its first (`span[g]`, the usual case for pyramid
