@@ -123,3 +123,9 @@ add_test(NAME slam_tools
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/functional/slam_tools_test.sh $<TARGET_FILE:usar-slam> $<TARGET_FILE:usar-eval>
           ${PROJECT_SOURCE_DIR}/../shared/data)
 set_tests_properties(slam_tools PROPERTIES LABELS functional TIMEOUT 120)
+
+# usar-train-hog on real PETS frames and MOTChallenge boxes.
+add_test(NAME train_hog
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/functional/train_hog_test.sh $<TARGET_FILE:usar-train-hog>
+          ${PROJECT_SOURCE_DIR}/../shared/data)
+set_tests_properties(train_hog PROPERTIES LABELS functional TIMEOUT 300)

@@ -47,6 +47,9 @@ constexpr int kExitUsage = 64;
 constexpr int kExitDataError = 65;
 constexpr int kExitNoInput = 66;
 constexpr int kExitIo = 74;
+/// Windows scoring above this enter the AP and the Platt fit: low enough that
+/// the precision-recall curve runs to its end.
+constexpr double kEvaluationThreshold = -1.0;
 
 struct Options {
   std::string video, gt, sim, out;
@@ -401,7 +404,7 @@ int main(int argc, char** argv) {
     for (std::size_t i = from; i < to; ++i) {
       const Sample& s = (*samples)[i];
       const cv::Mat frame = source.load(s);
-      detections.push_back(detectFrame(hog, frame, pool, scores != nullptr ? -1.0 : 0.0, raw));
+      detections.push_back(detectFrame(hog, frame, pool, kEvaluationThreshold, raw));
       truth.push_back(s.truth);
       if (scores != nullptr) {
         // Each detection a hit (1) or not (0), greedily by score as the AP does.

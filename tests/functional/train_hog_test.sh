@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# usar-train-hog as a user runs it: PETS 2009 frames with their MOTChallenge
+# boxes in, a calibrated model out that beats chance on held-out frames;
+# distinct exits on bad input.
+set -euo pipefail
+train=$1 data=$2
+out=$(mktemp -d)
+trap 'rm -rf "$out"' EXIT
+
+"$train" --video "$data/pets09-s2l1/vtest.avi" --gt "$data/pets09-s2l1/gt.txt" --out "$out/m.yml" \
+  --frame-step 8 --rounds 1 --threads 2 >"$out/stdout" 2>"$out/stderr" || { cat "$out/stderr"; exit 1; }
+cat "$out/stdout"
+grep -q '^%YAML:1.0' "$out/m.yml" || { echo "not an OpenCV YAML model"; exit 1; }
+grep -q 'usardPlattA' "$out/m.yml" || { echo "no calibration in the model"; exit 1; }
+# The held-out AP must be far from a detector that finds nothing.
+ap=$(awk '/^validation:/ { for (i = 1; i <= NF; ++i) if ($i == "AP") { v = $(i + 1); sub(",", "", v); print v } }' "$out/stdout")
+awk -v ap="$ap" 'BEGIN { exit !(ap > 0.3) }' || { echo "validation AP $ap"; exit 1; }
+# Platt's slope: higher scores, higher probability.
+awk '/^Platt:/ { a = $3; sub(",", "", a); exit !(a < 0) }' "$out/stdout" || { echo "Platt slope not negative"; exit 1; }
+grep -q 'hard negatives\|round 1' "$out/stderr" || { echo "no mining round reported"; exit 1; }
+
+# Bad input: usage 64, missing input 66.
+set +e
+"$train" --video "$data/pets09-s2l1/vtest.avi" --out "$out/x.yml" >/dev/null 2>&1
+[[ $? == 64 ]] || { echo "no --gt: expected exit 64"; exit 1; }
+"$train" --video "$out/none.avi" --gt "$data/pets09-s2l1/gt.txt" --out "$out/x.yml" >/dev/null 2>&1
+[[ $? == 66 ]] || { echo "missing video: expected exit 66"; exit 1; }
+"$train" --sim "$out/empty" --out "$out/x.yml" >/dev/null 2>&1
+[[ $? == 66 ]] || { echo "missing render folder: expected exit 66"; exit 1; }
+echo "usar-train-hog: ok"
