@@ -124,8 +124,9 @@ add_test(NAME slam_tools
           ${PROJECT_SOURCE_DIR}/../shared/data)
 set_tests_properties(slam_tools PROPERTIES LABELS functional TIMEOUT 120)
 
-# usar-train-hog on real PETS frames and MOTChallenge boxes.
+# usar-train-hog on real PETS frames with MOTChallenge boxes, and on a
+# usar-sim render.
 add_test(NAME train_hog
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/functional/train_hog_test.sh $<TARGET_FILE:usar-train-hog>
-          ${PROJECT_SOURCE_DIR}/../shared/data)
+          ${PROJECT_SOURCE_DIR}/../shared/data $<TARGET_FILE:usar-sim> ${PROJECT_SOURCE_DIR}/config/scenarios)
 set_tests_properties(train_hog PROPERTIES LABELS functional TIMEOUT 300)

@@ -3,7 +3,7 @@
 # boxes in, a calibrated model out that beats chance on held-out frames;
 # distinct exits on bad input.
 set -euo pipefail
-train=$1 data=$2
+train=$1 data=$2 sim=$3 scenarios=$4
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 
@@ -18,6 +18,16 @@ awk -v ap="$ap" 'BEGIN { exit !(ap > 0.3) }' || { echo "validation AP $ap"; exit
 # Platt's slope: higher scores, higher probability.
 awk '/^Platt:/ { a = $3; sub(",", "", a); exit !(a < 0) }' "$out/stdout" || { echo "Platt slope not negative"; exit 1; }
 grep -q 'hard negatives\|round 1' "$out/stderr" || { echo "no mining round reported"; exit 1; }
+
+# From usar-sim annotations: the standing victims are the positives.
+"$sim" render --scenario "$scenarios/office-loop.yaml" --every 5 --out "$out/render" >/dev/null
+"$train" --sim "$out/render" --window daimler --rounds 1 --negatives-per-frame 4 --out "$out/sim.yml" \
+  >"$out/sim-stdout" 2>"$out/sim-stderr" || { cat "$out/sim-stderr"; exit 1; }
+cat "$out/sim-stdout"
+positives=$(sed -n 's/^usar-train-hog: \([0-9]*\) positives.*/\1/p' "$out/sim-stderr")
+((positives >= 4)) || { echo "only ${positives:-no} positives from the render"; exit 1; }
+grep -q '^%YAML:1.0' "$out/sim.yml" || { echo "no model from the render"; exit 1; }
+grep -q "winSize: \[ 48, 96 \]" "$out/sim.yml" || { echo "not a 48x96 model"; exit 1; }
 
 # Bad input: usage 64, missing input 66.
 set +e

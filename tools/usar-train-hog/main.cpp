@@ -50,6 +50,9 @@ constexpr int kExitIo = 74;
 /// Windows scoring above this enter the AP and the Platt fit: low enough that
 /// the precision-recall curve runs to its end.
 constexpr double kEvaluationThreshold = -1.0;
+/// Hard negatives are the windows inside the SVM's margin (f > -1), the ones
+/// the hinge loss still counts.
+constexpr double kMarginThreshold = -1.0;
 
 struct Options {
   std::string video, gt, sim, out;
@@ -367,25 +370,40 @@ int main(int argc, char** argv) {
   std::vector<usard::detection::HogWindow> raw;
   for (int round = 1; round <= o.rounds; ++round) {
     HogDetector hog(*model);
-    std::vector<std::pair<double, std::vector<float>>> found;
+    // The highest-scoring false positives, kept in a min-heap of the round's
+    // size so that only windows that may enter it are described.
+    using Scored = std::pair<double, std::vector<float>>;
+    const auto higher = [](const Scored& a, const Scored& b) { return a.first > b.first; };
+    std::vector<Scored> kept;
+    const auto capacity = static_cast<std::size_t>(o.hard_negatives_per_round);
+    std::size_t false_positives = 0;
     usard::tools::ProgressBar progress(training_frames, fmt::format("frames (hard negatives, round {})", round));
-    for (std::size_t i = 0; i < training_frames; ++i) {
+    for (std::size_t i = 0; i < training_frames && capacity > 0; ++i) {
       const Sample& s = (*samples)[i];
       const cv::Mat frame = source.load(s);
       usard::detection::HogDetectOptions options;
+      options.hit_threshold = kMarginThreshold;
       hog.detect(frame, options, raw, &pool);
       for (const auto& w : raw) {
         const cv::Rect2d person = usard::detection::shrinkToPerson(w.box);
         if (overlapsAny(person, s.truth, 0.3)) continue;
-        found.emplace_back(w.score, describe(describer, windowCrop(frame, cv::Rect2d(w.box), window)));
+        ++false_positives;
+        if (kept.size() == capacity && w.score <= kept.front().first) continue;
+        if (kept.size() == capacity) {
+          std::pop_heap(kept.begin(), kept.end(), higher);
+          kept.pop_back();
+        }
+        kept.emplace_back(w.score, describe(describer, windowCrop(frame, cv::Rect2d(w.box), window)));
+        std::push_heap(kept.begin(), kept.end(), higher);
       }
       progress.update(i + 1);
     }
-    std::sort(found.begin(), found.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
-    const std::size_t take = std::min(found.size(), static_cast<std::size_t>(o.hard_negatives_per_round));
-    for (std::size_t k = 0; k < take; ++k) set.add(found[k].second, -1);
-    std::cerr << fmt::format("usar-train-hog: round {}: {} false positives, {} added; retraining on {} samples\n",
-                             round, found.size(), take, set.labels.size());
+    const std::size_t take = kept.size();
+    for (const auto& k : kept) set.add(k.second, -1);
+    std::cerr << fmt::format(
+        "usar-train-hog: round {}: {} windows in the margin off the people, {} added; "
+        "retraining on {} samples\n",
+        round, false_positives, take, set.labels.size());
     if (take == 0) break;
     model = trainSvm(set, base, o.c);
     if (!model) {
