@@ -10,29 +10,17 @@
 #include <string>
 #include <tuple>
 
+#include "hog_test_support.hpp"
 #include "usard/core/detection/hog_engine.hpp"
 
 namespace usard::detection {
 namespace {
 
-const char* const kVideo = USARD_SOURCE_DIR "/../shared/data/pets09-s2l1/vtest.avi";
+using testing::byBox;
+using testing::kPetsVideo;
 
 std::vector<cv::Mat> frames(int count) {
-  std::vector<cv::Mat> out;
-  cv::VideoCapture video(kVideo);
-  cv::Mat frame;
-  for (int i = 0; video.read(frame) && static_cast<int>(out.size()) < count; ++i) {
-    if (i % 150 == 0) out.push_back(frame.clone());
-  }
-  return out;
-}
-
-using BoxKey = std::tuple<int, int, int, int>;
-
-std::map<BoxKey, double> byBox(const std::vector<HogWindow>& windows) {
-  std::map<BoxKey, double> out;
-  for (const auto& w : windows) out[{w.box.x, w.box.y, w.box.width, w.box.height}] = w.score;
-  return out;
+  return testing::petsFrames(count, 150);
 }
 
 TEST(HogEngine, BackendNamesParseAndUnknownOnesDoNot) {
@@ -48,7 +36,7 @@ TEST(HogEngine, BackendNamesParseAndUnknownOnesDoNot) {
 
 TEST(HogEngine, TheCpuEngineIsTheDetectorItWraps) {
   const auto images = frames(1);
-  ASSERT_FALSE(images.empty()) << "cannot read " << kVideo;
+  ASSERT_FALSE(images.empty()) << "cannot read " << kPetsVideo;
   const HogModel model = HogModel::openCvDefaultPeople();
   HogEngineChoice choice = makeHogEngine(HogBackend::kCpu, model, nullptr);
   ASSERT_NE(choice.engine, nullptr);
@@ -110,14 +98,7 @@ TEST(HogCuda, SameWindowsAndScoresAsTheCpuOnPetsFrames) {
         const Status st = gpu.engine->detect(image, options, b);
         ASSERT_TRUE(st) << st.error().message;
         const auto expected = byBox(a), actual = byBox(b);
-        std::size_t matched = 0;
-        double worst = 0;
-        for (const auto& [box, score] : expected) {
-          const auto it = actual.find(box);
-          if (it == actual.end()) continue;
-          ++matched;
-          worst = std::max(worst, std::fabs(it->second - score));
-        }
+        const auto [matched, worst] = testing::matchWindows(expected, actual);
         EXPECT_GE(matched * 1000, expected.size() * 995) << matched << " of " << expected.size();
         EXPECT_LE(actual.size() * 1000, expected.size() * 1005);
         EXPECT_LT(worst, 1e-4);

@@ -15,6 +15,7 @@
 #include <map>
 #include <tuple>
 
+#include "hog_test_support.hpp"
 #include "usard/core/detection/evaluation.hpp"
 #include "usard/core/detection/hog.hpp"
 #include "usard/core/detection/resize.hpp"
@@ -22,19 +23,11 @@
 namespace usard::detection {
 namespace {
 
-const std::string kVideo = std::string(USARD_SOURCE_DIR) + "/../shared/data/pets09-s2l1/vtest.avi";
+using testing::kPetsVideo;
 
-/// Frames 1, 101, 201, ... of the PETS video (768x576 BGR).
+/// Frames 1, 101, 201 and 301 of the PETS video.
 const std::vector<cv::Mat>& petsFrames() {
-  static const std::vector<cv::Mat> frames = [] {
-    std::vector<cv::Mat> out;
-    cv::VideoCapture video(kVideo);
-    cv::Mat frame;
-    for (int i = 0; video.read(frame) && out.size() < 4; ++i) {
-      if (i % 100 == 0) out.push_back(frame.clone());
-    }
-    return out;
-  }();
+  static const std::vector<cv::Mat> frames = testing::petsFrames(4, 100);
   return frames;
 }
 
@@ -52,7 +45,7 @@ cv::HOGDescriptor openCvFor(const HogModel& m) {
 
 // kExact must equal OpenCV bit for bit; kFast to float rounding.
 TEST(HogDescriptor, EqualsOpenCvsComputeOnRealFrames) {
-  ASSERT_FALSE(petsFrames().empty()) << "cannot read " << kVideo;
+  ASSERT_FALSE(petsFrames().empty()) << "cannot read " << kPetsVideo;
   for (const HogNumerics numerics : {HogNumerics::kExact, HogNumerics::kFast}) {
     const bool exact = numerics == HogNumerics::kExact;
     HogDetector ours(HogModel::openCvDefaultPeople(), numerics);
@@ -83,22 +76,15 @@ TEST(HogDescriptor, EqualsOpenCvsComputeOnRealFrames) {
   }
 }
 
-using BoxKey = std::tuple<int, int, int, int>;
-
 /// Raw windows (finalThreshold 0: no grouping) down to a negative score, so
 /// that thousands of windows are compared, not only the few hits.
 constexpr double kHitThreshold = -2.0;
 
-std::map<BoxKey, double> openCvRawWindows(const cv::HOGDescriptor& hog, const cv::Mat& image, cv::Size padding) {
+testing::WindowScores openCvRawWindows(const cv::HOGDescriptor& hog, const cv::Mat& image, cv::Size padding) {
   std::vector<cv::Rect> boxes;
   std::vector<double> weights;
   hog.detectMultiScale(image, boxes, weights, kHitThreshold, cv::Size(8, 8), padding, 1.05, 0.0, false);
-  std::map<BoxKey, double> out;
-  for (std::size_t i = 0; i < boxes.size(); ++i) {
-    const cv::Rect& b = boxes[i];
-    out[{b.x, b.y, b.width, b.height}] = weights[i];
-  }
-  return out;
+  return testing::byBox(boxes, weights);
 }
 
 void expectSameWindows(const HogModel& model, const cv::Mat& image, cv::Size padding, HogNumerics numerics) {
@@ -109,21 +95,10 @@ void expectSameWindows(const HogModel& model, const cv::Mat& image, cv::Size pad
   options.hit_threshold = kHitThreshold;
   std::vector<HogWindow> windows;
   ours.detect(image, options, windows);
-  std::map<BoxKey, double> actual;
-  for (const auto& w : windows) {
-    // OpenCV clips its output to the image and drops what falls outside.
-    const cv::Rect b = w.box & cv::Rect(0, 0, image.cols, image.rows);
-    if (b.area() > 0) actual[{b.x, b.y, b.width, b.height}] = w.score;
-  }
+  const cv::Rect image_rect(0, 0, image.cols, image.rows);
+  const auto actual = testing::byBox(windows, &image_rect);
   ASSERT_GT(expected.size(), 500U);
-  std::size_t matched = 0;
-  double worst = 0.0;
-  for (const auto& [box, score] : expected) {
-    const auto it = actual.find(box);
-    if (it == actual.end()) continue;
-    ++matched;
-    worst = std::max(worst, std::fabs(it->second - score));
-  }
+  const auto [matched, worst] = testing::matchWindows(expected, actual);
   // Windows right at the threshold may fall either side of it.
   EXPECT_GE(matched, expected.size() * 99 / 100) << matched << " of " << expected.size() << " matched";
   EXPECT_LE(actual.size(), expected.size() + expected.size() / 100 + 1);
@@ -163,12 +138,7 @@ TEST(HogDetector, OpenCvGroupingGivesDetectMultiScalesDetections) {
     // in level order, which is the order OpenCV's one-thread run has.
     groupWindows(windows, frame.size(), {HogGrouping::kOpenCv, 0.5, 2, 0.2});
     ASSERT_FALSE(expected.empty());
-    std::map<BoxKey, double> theirs_by_box, ours_by_box;
-    for (std::size_t i = 0; i < expected.size(); ++i) {
-      theirs_by_box[{expected[i].x, expected[i].y, expected[i].width, expected[i].height}] = expected_scores[i];
-    }
-    for (const auto& w : windows) ours_by_box[{w.box.x, w.box.y, w.box.width, w.box.height}] = w.score;
-    EXPECT_EQ(ours_by_box, theirs_by_box) << model.parameters.window;
+    EXPECT_EQ(testing::byBox(windows), testing::byBox(expected, expected_scores)) << model.parameters.window;
   }
   // NMS keeps the best of overlapping windows, and nothing outside the image.
   std::vector<HogWindow> w{{{0, 0, 10, 10}, 1.0, 1}, {{1, 0, 10, 10}, 2.0, 1}, {{-50, 0, 10, 10}, 3.0, 1}};
@@ -180,7 +150,7 @@ TEST(HogDetector, OpenCvGroupingGivesDetectMultiScalesDetections) {
 // Our row-by-row resize is the pyramid's: it must give cv::resize's
 // INTER_LINEAR_EXACT bit for bit, at every level and at odd sizes.
 TEST(LinearExactResize, EqualsOpenCvsOnEveryPyramidLevelAndOddSizes) {
-  ASSERT_FALSE(petsFrames().empty()) << "cannot read " << kVideo;
+  ASSERT_FALSE(petsFrames().empty()) << "cannot read " << kPetsVideo;
   const auto expectSame = [](const cv::Mat& image, cv::Size size) {
     cv::Mat theirs, ours;
     cv::resize(image, theirs, size, 0, 0, cv::INTER_LINEAR_EXACT);

@@ -296,11 +296,7 @@ class CudaHogEngine final : public HogEngine {
     level_info_.assign(scales.size(), {});
     for (std::size_t index = 0; index < scales.size(); ++index) {
       const double s = scales[index];
-      const int object_height = roundToInt(p.window.height * s);
-      if ((options.min_object_height > 0 && object_height < options.min_object_height) ||
-          (options.max_object_height > 0 && object_height > options.max_object_height)) {
-        continue;
-      }
+      if (!hogLevelInObjectRange(s, p.window, options)) continue;
       const cv::Size size{roundToInt(image.cols / s), roundToInt(image.rows / s)};
       const std::uint8_t* level_image = source_.get();
       int level_step = static_cast<int>(image_bytes);

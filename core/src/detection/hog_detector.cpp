@@ -191,6 +191,12 @@ std::vector<double> hogPyramidScales(cv::Size image, cv::Size window, const HogD
   return scales;
 }
 
+bool hogLevelInObjectRange(double scale, cv::Size window, const HogDetectOptions& options) noexcept {
+  const int height = roundToInt(window.height * scale);
+  return (options.min_object_height <= 0 || height >= options.min_object_height) &&
+         (options.max_object_height <= 0 || height <= options.max_object_height);
+}
+
 cv::Size hogAlignedPadding(cv::Size window_stride, cv::Size block_stride, cv::Size padding) noexcept {
   return blockGrid(window_stride, block_stride, padding).padding;
 }
@@ -1048,11 +1054,7 @@ void HogDetector::detect(const cv::Mat& image, const HogDetectOptions& options, 
       std::vector<HogWindow>& found = level_windows_[i];
       found.clear();
       const double s = scales_[i];
-      const int height = roundToInt(p.window.height * s);
-      if ((options.min_object_height > 0 && height < options.min_object_height) ||
-          (options.max_object_height > 0 && height > options.max_object_height)) {
-        continue;
-      }
+      if (!hogLevelInObjectRange(s, p.window, options)) continue;
       const cv::Size size{roundToInt(image.cols / s), roundToInt(image.rows / s)};
       // The first level is a plain header on the input: like OpenCV's, its
       // borders reflect inside the image even when it is a region of one.

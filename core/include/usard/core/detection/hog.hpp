@@ -101,6 +101,9 @@ struct HogDetectOptions {
 
 /// The scales of cv::HOGDescriptor::detectMultiScale's pyramid for an image.
 [[nodiscard]] std::vector<double> hogPyramidScales(cv::Size image, cv::Size window, const HogDetectOptions& options);
+/// Whether the level at `scale` finds objects inside the options' min and
+/// max object height (its windows are `window.height * scale` tall).
+[[nodiscard]] bool hogLevelInObjectRange(double scale, cv::Size window, const HogDetectOptions& options) noexcept;
 /// The padding as cv::HOGDescriptor uses it: rounded up per axis to the
 /// step that the window and block strides share.
 [[nodiscard]] cv::Size hogAlignedPadding(cv::Size window_stride, cv::Size block_stride, cv::Size padding) noexcept;
