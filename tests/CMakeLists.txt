@@ -125,8 +125,14 @@ add_test(NAME slam_tools
 set_tests_properties(slam_tools PROPERTIES LABELS functional TIMEOUT 120)
 
 # usar-train-hog on real PETS frames with MOTChallenge boxes, and on a
-# usar-sim render.
+# usar-sim render; fewer frames under a sanitizer.
+if(CMAKE_CXX_FLAGS MATCHES "-fsanitize")
+  set(train_hog_mode quick)
+else()
+  set(train_hog_mode full)
+endif()
 add_test(NAME train_hog
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/functional/train_hog_test.sh $<TARGET_FILE:usar-train-hog>
-          ${PROJECT_SOURCE_DIR}/../shared/data $<TARGET_FILE:usar-sim> ${PROJECT_SOURCE_DIR}/config/scenarios)
+          ${PROJECT_SOURCE_DIR}/../shared/data $<TARGET_FILE:usar-sim> ${PROJECT_SOURCE_DIR}/config/scenarios
+          ${train_hog_mode})
 set_tests_properties(train_hog PROPERTIES LABELS functional TIMEOUT 300)

@@ -150,6 +150,10 @@ std::optional<std::vector<Sample>> motSamples(const Options& o, double min_heigh
     std::cerr << "usar-train-hog: " << o.gt << ": " << boxes.error().message << "\n";
     return std::nullopt;
   }
+  if (!std::filesystem::is_regular_file(o.video)) {
+    std::cerr << "usar-train-hog: " << o.video << ": no such file\n";
+    return std::nullopt;
+  }
   cv::VideoCapture video(o.video);
   if (!video.isOpened()) {
     std::cerr << "usar-train-hog: cannot open " << o.video << "\n";
