@@ -683,14 +683,43 @@ USARD_HOG_CLONES void normalizeTransposed(float* grid, std::size_t pitch, int co
   }
 }
 
-/// A row's votes (its even and odd pixels' copies) into a block row's top
-/// and bottom cells, with the row's weight in each.
-USARD_HOG_CLONES void addWeightedRow(float* top, float* bottom, const float* even, const float* odd, float top_weight,
-                                     float bottom_weight, std::size_t n) noexcept {
+/// A row's votes (from its pixels left and right of each block column's
+/// middle) into a block row's top and bottom cells, with the row's weight
+/// in each.
+USARD_HOG_CLONES void addWeightedRow(float* top, float* bottom, const float* left, const float* right,
+                                     float top_weight, float bottom_weight, std::size_t n) noexcept {
   for (std::size_t i = 0; i < n; ++i) {
-    const float votes = even[i] + odd[i];
+    const float votes = left[i] + right[i];
     top[i] += top_weight * votes;
     bottom[i] += bottom_weight * votes;
+  }
+}
+
+/// One row's votes into the cell sums of its block columns: pixel x adds its
+/// two bin votes, each for both cells, to its block column as a left-half
+/// pixel (into `left`) and to the previous block column as a right-half
+/// pixel (into `right`). The pixels go by their offset in the cell, then
+/// across the row: consecutive votes then land in different columns, so
+/// that no add waits for the store before it, and each column still sums
+/// its pixels left to right.
+USARD_HOG_CLONES void voteRow(const float* grad, const std::uint8_t* bins, int x_end, int cell_w, float* left_sums,
+                              float* right_sums, std::size_t column_size, const cv::v_float32x4* left_weights,
+                              const cv::v_float32x4* right_weights) noexcept {
+  const int whole = x_end / cell_w, rest = x_end - whole * cell_w;
+  for (int offset = 0; offset < cell_w; ++offset) {
+    const cv::v_float32x4 lw = left_weights[offset], rw = right_weights[offset];
+    const int segments = whole + (offset < rest ? 1 : 0);
+    std::size_t column = 0;
+    for (int segment = 0, x = offset; segment < segments; ++segment, x += cell_w, column += column_size) {
+      // (a0, a0, a1, a1): the two votes, each for both cells.
+      cv::v_float32x4 a = cv::v_load_low(grad + 2 * x), a_hi;
+      cv::v_zip(a, a, a, a_hi);
+      const std::size_t bin = 2 * static_cast<std::size_t>(bins[2 * x]);
+      float* left = left_sums + column + bin;                   // this column's left half
+      float* right = right_sums + (column - column_size) + bin;  // the previous column's right half
+      cv::v_store(left, cv::v_load(left) + a * lw);
+      cv::v_store(right, cv::v_load(right) + a * rw);
+    }
   }
 }
 
@@ -791,32 +820,11 @@ void HogDetector::scanLevelFast(Level& level, const cv::Mat& image, cv::Size lev
     gradientRow(level, image, y, level.row_grad.data(), level.row_bins.data());
     lap(timing, since, times.gradients_s);
     std::fill(level.column_sums.begin(), level.column_sums.end(), 0.0F);
-    // Even and odd pixels vote into separate copies: neighbours often share
-    // a bin, and one copy would chain every add through memory.
     float* sums = level.column_sums.data() + column_size;
-    float* odd_sums = sums + sums_size;
-    const float* grad = level.row_grad.data();
-    const std::uint8_t* bins = level.row_bins.data();
-    const auto vote = [&](float* copy, int x, int offset, std::size_t column) {
-      // (a0, a0, a1, a1): the two votes, each for both cells.
-      cv::v_float32x4 a = cv::v_load_low(grad + 2 * x), a_hi;
-      cv::v_zip(a, a, a, a_hi);
-      float* left = copy + column + 2 * static_cast<std::size_t>(bins[2 * x]);  // this column's left half
-      float* right = left - column_size;                                        // the previous column's right half
-      cv::v_store(left, cv::v_load(left) + a * left_weights[static_cast<std::size_t>(offset)]);
-      cv::v_store(right, cv::v_load(right) + a * right_weights[static_cast<std::size_t>(offset)]);
-    };
-    for (int segment = 0, x0 = 0; x0 < x_end; ++segment, x0 += cell_w) {
-      const std::size_t column = static_cast<std::size_t>(segment) * column_size;
-      const int count = std::min(cell_w, x_end - x0);
-      int offset = 0;
-      for (; offset + 2 <= count; offset += 2) {
-        vote(sums, x0 + offset, offset, column);
-        vote(odd_sums, x0 + offset + 1, offset + 1, column);
-      }
-      if (offset < count) vote(sums, x0 + offset, offset, column);
-    }
-    for (float* copy : {sums, odd_sums}) {
+    float* right_sums = sums + sums_size;
+    voteRow(level.row_grad.data(), level.row_bins.data(), x_end, cell_w, sums, right_sums, column_size,
+            left_weights.data(), right_weights.data());
+    for (float* copy : {sums, right_sums}) {
       for (int c = 0; c < columns; ++c) {
         float* r = copy + static_cast<std::size_t>(c) * column_size;
         r[0] += r[2 * nb];
@@ -832,7 +840,7 @@ void HogDetector::scanLevelFast(Level& level, const cv::Mat& image, cv::Size lev
       float* top = level.block_rows.data() + static_cast<std::size_t>(gy % 2) * 2 * open_size;
       float* bottom = top + open_size;
       const float v0 = v[2 * row_in_block], v1 = v[2 * row_in_block + 1];
-      addWeightedRow(top, bottom, sums, odd_sums, v0, v1, open_size);
+      addWeightedRow(top, bottom, sums, right_sums, v0, v1, open_size);
       if (row_in_block != p.block.height - 1) continue;
       lap(timing, since, times.histograms_s);
       // Block row gy is complete: normalise each block, store it transposed.
