@@ -25,6 +25,19 @@ detection:
     min_celsius: 28
     max_celsius: 40
     min_area_px: 4
+  # HOG+SVM people detector on the visual camera (OpenCV's 64x128 model, or
+  # a usar-train-hog model file). backend: cpu, cuda, or auto (CUDA where a
+  # device is present; the CPU, with the reason logged, where not).
+  people:
+    enabled: true
+    backend: auto
+    model: default
+    threads: 1
+    max_rate_hz: 5
+    window_stride_px: 8
+    scale_step: 1.05
+    hit_threshold: 0
+    nms_iou: 0.5
 
 fusion:
   snapshot_rate_hz: 20
@@ -75,7 +88,9 @@ devices:
     rate_hz: 15
     width: 640
     height: 480
-    queue: 3             # frames; the oldest is dropped (and counted) when full
+    queue: 4             # frames; the oldest is dropped (and counted) when full. The detection
+                         # stage takes frames in time order with the thermal camera's (8.7 Hz), and
+                         # the people detector takes ~30 ms: 4 frames (267 ms) cover both.
   thermal_camera:
     backend: sim
     id: thermal0

@@ -74,7 +74,8 @@ usard_add_test(unit_daemon LABELS unit
     unit/loop_closure_worker_test.cpp
     unit/fusion_nees_test.cpp
     unit/task_pool_test.cpp
-  LIBS usard::daemon)
+    unit/detection_stage_test.cpp
+  LIBS usard::daemon opencv_videoio)
 
 # Its own binary: it replaces the global operator new.
 usard_add_test(unit_fusion_nomalloc LABELS unit

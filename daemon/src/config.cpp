@@ -3,8 +3,10 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <set>
+#include <sstream>
 
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
@@ -95,6 +97,49 @@ void readDevices(Section& devices, DaemonConfig& c, Context& ctx) {
   devices.finish();
 }
 
+void readPeopleDetection(Section s, PeopleDetectionConfig& people, Context& ctx) {
+  s.boolean("enabled", people.enabled);
+  std::string backend(detection::hogBackendName(people.backend));
+  s.string("backend", backend, {"cpu", "cuda", "auto"});
+  people.backend = detection::parseHogBackend(backend).value_or(detection::HogBackend::kAuto);
+  s.string("model", people.model);
+  s.integer("threads", people.threads, {1, 64, "threads"});
+  s.number("max_rate_hz", people.max_rate_hz, {0, 1000, "Hz (0: every frame)"});
+  detection::HogDetectOptions& d = people.detect;
+  int stride = d.window_stride.width;
+  s.integer("window_stride_px", stride, {1, 256, "px"});
+  d.window_stride = {stride, stride};
+  s.number("scale_step", d.scale_step, {1.001, 2.0, ""});
+  s.number("hit_threshold", d.hit_threshold, {-10, 10, "(SVM margin)"});
+  s.integer("min_object_height_px", d.min_object_height, {0, 1 << 16, "px (0: no limit)"});
+  s.integer("max_object_height_px", d.max_object_height, {0, 1 << 16, "px (0: no limit)"});
+  s.number("nms_iou", people.nms_iou, {0.05, 1.0, ""});
+  if (d.max_object_height > 0 && d.min_object_height > d.max_object_height) {
+    ctx.report(s.mark(), s.path() + ".min_object_height_px", "must not exceed max_object_height_px");
+  }
+  if (people.model == "default") {
+    people.loaded = std::make_shared<const detection::HogModel>(detection::HogModel::openCvDefaultPeople());
+  } else if (people.model == "daimler") {
+    people.loaded = std::make_shared<const detection::HogModel>(detection::HogModel::openCvDaimlerPeople());
+  } else if (people.enabled) {
+    // A model file (cv::HOGDescriptor YAML, as usar-train-hog writes it),
+    // relative to the config file.
+    std::filesystem::path path(people.model);
+    if (path.is_relative()) path = std::filesystem::path(ctx.file).parent_path() / path;
+    std::ifstream in(path, std::ios::binary);
+    std::ostringstream text;
+    if (in.is_open()) text << in.rdbuf();
+    if (!in.is_open() || !in) {
+      ctx.report(s.mark(), s.path() + ".model", fmt::format("cannot read model file {}", path.string()));
+    } else if (auto model = detection::parseHogModel(text.str()); !model) {
+      ctx.report(s.mark(), s.path() + ".model", fmt::format("{}: {}", path.string(), model.error().message));
+    } else {
+      people.loaded = std::make_shared<const detection::HogModel>(std::move(*model));
+    }
+  }
+  s.finish();
+}
+
 void readDocument(const YAML::Node& root, DaemonConfig& c, Context& ctx) {
   Section top(ctx, root, "", root.Mark());
   if (!root.IsMap()) {
@@ -174,6 +219,7 @@ void readDocument(const YAML::Node& root, DaemonConfig& c, Context& ctx) {
       ctx.report(t.mark(), t.path() + ".min_celsius", "must be below max_celsius");
     }
     t.finish();
+    readPeopleDetection(s.child("people"), c.detection.people, ctx);
     s.finish();
   }
   {

@@ -118,7 +118,13 @@ struct Daemon::Parts {
         trajectory(trajectoryCapacity(c)) {
     detector_options.backend = "cpu";
     detector_options.id = "detector";
-    detector_options.rate_hz = c.thermal_camera.rate_hz;  // batches come from the thermal analyser
+    // A batch per thermal frame, and one per visual frame the people
+    // detector takes.
+    const auto& people = c.detection.people;
+    const double people_hz = !people.enabled          ? 0.0
+                             : people.max_rate_hz > 0 ? std::min(people.max_rate_hz, c.visual_camera.rate_hz)
+                                                      : c.visual_camera.rate_hz;
+    detector_options.rate_hz = c.thermal_camera.rate_hz + people_hz;
     detector_options.queue_capacity = 64;
   }
 
@@ -236,8 +242,10 @@ Expected<std::unique_ptr<Daemon>> Daemon::create(const DaemonConfig& config) {
   p.devices.push_back(
       {"detector", &p.detector_options, &p.detector_health, [&p] { return p.detection_stream.ring.stats(); }});
 
-  p.detection = std::make_unique<DetectionStage>(p.visual_exchange, p.thermal_exchange, p.detection_pub,
-                                                 config.detection, config.thermal_camera, p.detection_bell);
+  p.detection =
+      std::make_unique<DetectionStage>(p.visual_exchange, p.thermal_exchange, p.detection_pub, config.detection,
+                                       config.visual_camera, config.thermal_camera, p.detection_bell);
+  if (p.detection->peopleDetector().enabled) p.detector_options.backend = p.detection->peopleDetector().backend;
   if (config.slam.enabled && config.slam.loop_closure && !config.slam.localization_only) {
     LoopClosureWorker::Options lc;
     lc.optimize_every_n_nodes = config.slam.optimize_every_n_nodes;
@@ -377,6 +385,29 @@ const char* localizationName(FusionSnapshot::Localization l) {
 }
 }  // namespace
 
+nlohmann::json Daemon::detectionJson() const {
+  const DetectionStage& d = *parts_->detection;
+  const DetectionStage::PeopleDetectorInfo& people = d.peopleDetector();
+  nlohmann::json out = {{"visual_frames", d.visualFrames()}, {"thermal_frames", d.thermalFrames()}};
+  if (!people.enabled) {
+    out["people"] = {{"enabled", false}};
+    return out;
+  }
+  out["people"] = {
+      {"enabled", true},
+      {"model", people.model},
+      {"calibrated", people.calibrated},
+      {"backend_requested", people.requested_backend},
+      {"backend", people.backend},
+      {"fallback_reason",
+       people.fallback_reason.empty() ? nlohmann::json(nullptr) : nlohmann::json(people.fallback_reason)},
+      {"frames", d.peopleFrames()},
+      {"errors", d.peopleErrors()},
+      {"last_frame_ms", d.lastPeopleSeconds() * 1e3},
+  };
+  return out;
+}
+
 nlohmann::json Daemon::poseJson() const {
   FusionSnapshot s;
   parts_->snapshots.read(s);
@@ -488,7 +519,10 @@ nlohmann::json Daemon::statusJson() const {
          s.blocking_stream >= 0 ? nlohmann::json(kFusionInputNames[s.blocking_stream]) : nlohmann::json(nullptr)},
         {"nearest_obstacle_m", finiteOr(s.nearest_obstacle_m, -1.0)},
         {"hotspots_latest", s.latest_hotspots},
-        {"hotspots_seen", s.hotspots_seen}}},
+        {"hotspots_seen", s.hotspots_seen},
+        {"people_latest", s.latest_people},
+        {"people_seen", s.people_seen}}},
+      {"detection", detectionJson()},
       {"pose", poseJson()},
       {"distance_travelled_m", s.distance_travelled_m},
       {"map",

@@ -1,15 +1,22 @@
 #include "usard/daemon/detection_stage.hpp"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <exception>
 
 #include "usard/core/time_ordered_merge.hpp"
+#include "usard/daemon/task_pool.hpp"
 
 namespace usard::daemon {
 namespace {
 constexpr auto kIdleWait = std::chrono::milliseconds(50);
-}
+/// Detection is best effort: fusion, SLAM and the devices come first when
+/// the CPU is short.
+constexpr int kDetectionNice = 5;
+}  // namespace
 
 MergeSource DetectionStage::Input::view() noexcept {
   MergeSource v;
@@ -27,11 +34,100 @@ MergeSource DetectionStage::Input::view() noexcept {
 
 DetectionStage::DetectionStage(hal::FrameExchange& visual, hal::FrameExchange& thermal,
                                hal::SensorPublisher<hal::DetectionBatch>& out, const DetectionConfig& config,
+                               const hal::VisualCameraOptions& visual_options,
                                const hal::ThermalCameraOptions& thermal_options, hal::Doorbell& doorbell)
     : inputs_{{visual, std::nullopt}, {thermal, std::nullopt}},
       out_(out),
       thermal_detector_(thermal_options.width, thermal_options.height, config.thermal),
-      doorbell_(doorbell) {}
+      doorbell_(doorbell) {
+  const PeopleDetectionConfig& people = config.people;
+  people_info_.enabled = people.enabled && people.loaded != nullptr;
+  if (!people_info_.enabled) return;
+  people_pool_ = std::make_unique<TaskPool>(people.threads, kDetectionNice);
+  detection::HogEngineChoice choice = detection::makeHogEngine(people.backend, *people.loaded, people_pool_.get());
+  people_ = std::move(choice.engine);
+  people_info_.requested_backend = std::string(detection::hogBackendName(people.backend));
+  people_info_.backend = std::string(people_->name());
+  people_info_.fallback_reason = choice.fallback_reason;
+  people_info_.model = people.model;
+  people_info_.calibrated = people.loaded->calibration.has_value();
+  people_calibration_ = people.loaded->calibration;
+  people_options_ = people.detect;
+  people_nms_iou_ = people.nms_iou;
+  if (people.max_rate_hz > 0) people_period_ = durationFromSeconds(1.0 / people.max_rate_hz);
+  windows_.reserve(4096);
+  // Warm up: the detector's level buffers grow on their first frame.
+  const cv::Mat blank(std::max(1, visual_options.height), std::max(1, visual_options.width), CV_8UC3,
+                      cv::Scalar::all(0));
+  if (const Status st = people_->detect(blank, people_options_, windows_); !st) {
+    spdlog::warn("people detector: warm-up frame failed: {}", st.error().message);
+  }
+  windows_.clear();
+  if (!choice.fallback_reason.empty()) {
+    spdlog::warn("people detector: backend '{}' asked for, running on '{}': {}", people_info_.requested_backend,
+                 people_info_.backend, choice.fallback_reason);
+  } else {
+    spdlog::info("people detector: model {} on the {} backend, {} thread(s)", people.model, people_info_.backend,
+                 people.threads);
+  }
+}
+
+DetectionStage::~DetectionStage() = default;
+
+void DetectionStage::analyseVisual(const hal::FrameRef& frame, const std::stop_token& stop) noexcept {
+  if (!people_ || frame.format != hal::PixelFormat::kRgb8) return;
+  // Rate limit by sample time, so that a simulated run skips the same frames
+  // every time.
+  // (A millisecond of slack: frames a period apart may stamp a hair early.)
+  if (last_people_frame_ &&
+      frame.header.sample_time + std::chrono::milliseconds(1) < *last_people_frame_ + people_period_) {
+    return;
+  }
+  last_people_frame_ = frame.header.sample_time;
+  const auto started = std::chrono::steady_clock::now();
+  // The camera's RGB order as it comes: HOG takes each pixel's strongest
+  // channel gradient, which does not depend on the channel order.
+  // A read-only view: the detector only reads its input.
+  const cv::Mat image(frame.height, frame.width, CV_8UC3,
+                      const_cast<std::byte*>(inputs_[0].exchange.pixels(frame.buffer)),  // NOLINT: read-only use
+                      static_cast<std::size_t>(frame.stride_bytes));
+  bool failed = false;
+  try {
+    if (const Status st = people_->detect(image, people_options_, windows_); !st) {
+      failed = true;
+      if (people_errors_.load(std::memory_order_relaxed) == 0) {
+        spdlog::error("people detector ({}): {}", people_info_.backend, st.error().message);
+      }
+    }
+    detection::groupWindows(windows_, image.size(), {detection::HogGrouping::kNms, people_nms_iou_, 0, 0.0});
+  } catch (const std::exception& e) {
+    failed = true;
+    windows_.clear();
+    if (people_errors_.load(std::memory_order_relaxed) == 0) spdlog::error("people detector: {}", e.what());
+  }
+  if (failed) people_errors_.fetch_add(1, std::memory_order_relaxed);
+  std::sort(windows_.begin(), windows_.end(),
+            [](const detection::HogWindow& a, const detection::HogWindow& b) { return a.score > b.score; });
+  hal::DetectionBatch& batch = out_.draft();
+  batch.source = hal::DetectionBatch::Source::kVisual;
+  batch.hotspot_count = 0;
+  batch.person_count = static_cast<std::uint32_t>(windows_.size());
+  const std::size_t kept = std::min(windows_.size(), batch.people.size());
+  for (std::size_t i = 0; i < kept; ++i) {
+    const detection::HogWindow& w = windows_[i];
+    batch.people[i] = {static_cast<float>(w.box.x),
+                       static_cast<float>(w.box.y),
+                       static_cast<float>(w.box.width),
+                       static_cast<float>(w.box.height),
+                       static_cast<float>(w.score),
+                       people_calibration_ ? static_cast<float>(people_calibration_->probability(w.score)) : -1.0F};
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  batch.processing_time_s = static_cast<float>(seconds);
+  last_people_s_.store(seconds, std::memory_order_relaxed);
+  people_frames_.fetch_add(1, std::memory_order_relaxed);
+  (void)out_.publish(frame.header.sample_time, frame.header.device_time_ns, stop);
+}
 
 void DetectionStage::analyseThermal(const hal::FrameRef& frame, const std::stop_token& stop) noexcept {
   const auto started = std::chrono::steady_clock::now();
@@ -42,6 +138,7 @@ void DetectionStage::analyseThermal(const hal::FrameRef& frame, const std::stop_
       thermal_detector_.detect({pixels, frame.width, frame.height, frame.stride_bytes / 2}, blobs);
   hal::DetectionBatch& batch = out_.draft();
   batch.source = hal::DetectionBatch::Source::kThermal;
+  batch.person_count = 0;
   batch.hotspot_count = static_cast<std::uint32_t>(found);
   const std::size_t kept = std::min(found, blobs.size());
   for (std::size_t i = 0; i < kept; ++i) {
@@ -56,6 +153,7 @@ void DetectionStage::analyseThermal(const hal::FrameRef& frame, const std::stop_
 }
 
 void DetectionStage::run(const std::stop_token& stop) noexcept {
+  if (!lowerThisThreadsPriority(kDetectionNice)) spdlog::warn("detection: cannot lower the thread's priority");
   out_.core().setState(hal::DeviceState::kStreaming);
   while (!stop.stop_requested()) {
     const std::uint32_t ticket = doorbell_.ticket();
@@ -64,12 +162,15 @@ void DetectionStage::run(const std::stop_token& stop) noexcept {
       Input& input = inputs_[*next];
       const hal::FrameRef frame = *input.pending;
       input.pending.reset();
+      // Every batch before this frame is out: fusion need not wait for the
+      // analysis (the people detector's tens of ms) to go on up to it.
+      out_.advanceWatermark(frame.header.sample_time);
       if (*next == 1) {
         analyseThermal(frame, stop);
         thermal_frames_.fetch_add(1, std::memory_order_relaxed);
       } else {
-        // No visual analyser is configured in this build; the frame is
-        // accounted for and its buffer goes straight back.
+        // Without the people detector the frame is only counted.
+        analyseVisual(frame, stop);
         visual_frames_.fetch_add(1, std::memory_order_relaxed);
       }
       input.exchange.release(frame.buffer);

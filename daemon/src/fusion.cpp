@@ -341,6 +341,9 @@ void Fusion::fuse(const hal::DetectionBatch& s) noexcept {
   if (s.source == hal::DetectionBatch::Source::kThermal) {
     state_.latest_hotspots = s.hotspot_count;
     state_.hotspots_seen += s.hotspot_count;
+  } else {
+    state_.latest_people = s.person_count;
+    state_.people_seen += s.person_count;
   }
   ++state_.detection_batches;
   noteTime(s.header.sample_time);

@@ -1,4 +1,5 @@
 #include "usard/daemon/status_server.hpp"
+#include "usard/daemon/task_pool.hpp"
 
 #include <sys/socket.h>
 #include <sys/stat.h>
@@ -233,9 +234,16 @@ Expected<std::unique_ptr<StatusServer>> StatusServer::create(const std::string& 
   return server;
 }
 
+namespace {
+constexpr int kStatusNice = 10;
+}  // namespace
+
 void StatusServer::start() {
   impl_->accept();
   thread_ = std::thread([this] {
+    // Clients (however many, however greedy) come after fusion, the devices
+    // and detection when the CPU is short.
+    if (!lowerThisThreadsPriority(kStatusNice)) spdlog::warn("status server: cannot lower the thread's priority");
     try {
       impl_->io.run();
     } catch (const std::exception& e) {

@@ -1,13 +1,29 @@
 #include "usard/daemon/task_pool.hpp"
 
+#include <sys/resource.h>
+
 #include <algorithm>
+#include <cerrno>
 
 namespace usard::daemon {
 
-TaskPool::TaskPool(int threads) {
+TaskPool::TaskPool(int threads, int nice) {
   const int extra = std::max(0, threads - 1);
   workers_.reserve(static_cast<std::size_t>(extra));
-  for (int i = 0; i < extra; ++i) workers_.emplace_back([this, i] { work(static_cast<std::size_t>(i)); });
+  for (int i = 0; i < extra; ++i) {
+    workers_.emplace_back([this, i, nice] {
+      if (nice != 0) lowerThisThreadsPriority(nice);
+      work(static_cast<std::size_t>(i));
+    });
+  }
+}
+
+bool lowerThisThreadsPriority(int nice) noexcept {
+  // PRIO_PROCESS with thread id 0 is the calling thread on Linux.
+  errno = 0;
+  const int current = getpriority(PRIO_PROCESS, 0);
+  if (current == -1 && errno != 0) return false;
+  return setpriority(PRIO_PROCESS, 0, std::min(19, current + nice)) == 0;
 }
 
 TaskPool::~TaskPool() {

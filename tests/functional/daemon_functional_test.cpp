@@ -183,6 +183,23 @@ TEST(DaemonFunctional, MissionEndStopsTheDaemonByItself) {
   EXPECT_EQ(status.at("fusion").at("imu_samples"), 500);
   EXPECT_EQ(status.at("fusion").at("wheel_samples"), 250);
   EXPECT_EQ(status.at("overflows_total"), 0);
+  // The people detector ran on the visual camera at its 5 Hz cap (by sample
+  // time: the same frames every run), on the backend that auto found.
+  const auto& detection = status.at("detection");
+  EXPECT_EQ(detection.at("visual_frames"), 76);  // 15 Hz x 5 s, and the frame at 0
+  const auto& people = detection.at("people");
+  // (Off under a sanitizer: see DaemonProcess.)
+  ASSERT_EQ(people.at("enabled").get<bool>(), !kSanitizedBuild);
+  if (kSanitizedBuild) return;
+  EXPECT_EQ(people.at("frames"), 26);
+  EXPECT_EQ(people.at("errors"), 0);
+  EXPECT_EQ(people.at("backend_requested"), "auto");
+  if (people.at("backend") == "cpu") {
+    EXPECT_TRUE(people.at("fallback_reason").is_string()) << "auto fell back to the CPU: the status says why";
+  } else {
+    EXPECT_EQ(people.at("backend"), "cuda");
+    EXPECT_TRUE(people.at("fallback_reason").is_null());
+  }
 }
 
 /// RMSE of the daemon's trajectory.csv against the simulator's truth.json

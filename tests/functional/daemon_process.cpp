@@ -96,8 +96,33 @@ CommandResult runCommand(const std::vector<std::string>& argv, std::chrono::mill
   return r;
 }
 
+namespace {
+/// Under a sanitizer the people detector takes about 0.8 s a frame (ASan,
+/// -O1, no vector clones), which would make every mission here several
+/// times slower than its timeout; these tests run without it there. The
+/// detection stage itself runs under the sanitizers in unit_daemon.
+std::string configForThisBuild(const std::string& config, const std::string& dir) {
+  if (!kSanitizedBuild) return config;
+  std::string text = slurp(config);
+  const std::string enabled = "  people:\n    enabled: true";
+  const auto at = text.find(enabled);
+  if (at == std::string::npos) return config;
+  text.replace(at, enabled.size(), "  people:\n    enabled: false");
+  // The copy lives elsewhere: its scenario path must not be relative.
+  const std::string key = "scenario: ";
+  const auto s = text.find(key);
+  if (s != std::string::npos && text.compare(s + key.size(), 8, "builtin:") != 0 && text[s + key.size()] != '/') {
+    text.insert(s + key.size(), std::filesystem::path(config).parent_path().string() + "/");
+  }
+  const std::string copy = dir + "/config-without-people.yaml";
+  std::ofstream(copy) << text;
+  return copy;
+}
+}  // namespace
+
 DaemonProcess::DaemonProcess(Options options) {
-  std::vector<std::string> argv{USARD_BIN, "--config", options.config, "--outputs", dir_.path()};
+  const std::string config = configForThisBuild(options.config, dir_.path());
+  std::vector<std::string> argv{USARD_BIN, "--config", config, "--outputs", dir_.path()};
   argv.insert(argv.end(), options.extra_args.begin(), options.extra_args.end());
   pid_ = spawn(argv, options.env, dir_.path() + "/stdout.log", dir_.path() + "/stderr.log");
 }

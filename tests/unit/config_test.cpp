@@ -257,5 +257,49 @@ TEST(Config, LocalizationLoadsTheSavedMapAndStartPose) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(Config, PeopleDetectorLoadsItsModelAndRejectsBadOnes) {
+  // The shipped sim.yaml: OpenCV's 64x128 model on the auto backend.
+  auto c = loadConfigText(simYaml(), std::string(USARD_SOURCE_DIR) + "/config/test.yaml");
+  ASSERT_TRUE(c.has_value()) << (c ? "" : c.error()[0].message);
+  const PeopleDetectionConfig& people = c->detection.people;
+  EXPECT_TRUE(people.enabled);
+  EXPECT_EQ(people.backend, detection::HogBackend::kAuto);
+  ASSERT_NE(people.loaded, nullptr);
+  EXPECT_EQ(people.loaded->parameters.window, cv::Size(64, 128));
+  EXPECT_DOUBLE_EQ(people.max_rate_hz, 5.0);
+
+  auto issues = issuesOf(editLine(simYaml(), "backend: auto", "backend: gpu"));
+  ASSERT_EQ(issues.size(), 1U);
+  EXPECT_EQ(issues[0].key, "detection.people.backend");
+
+  issues = issuesOf(editLine(simYaml(), "model: default", "model: /nonexistent/person.yml"));
+  ASSERT_EQ(issues.size(), 1U);
+  EXPECT_EQ(issues[0].key, "detection.people.model");
+  EXPECT_NE(issues[0].message.find("/nonexistent/person.yml"), std::string::npos);
+
+  // A model file that is not a model: the parser's reason, with the path.
+  const auto dir = std::filesystem::temp_directory_path() / ("usard-config-hog-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "bad.yml") << "%YAML:1.0\n---\nwinSize: [ 64, 128 ]\nSVMDetector: [ 1.0, .nan ]\n";
+  issues = issuesOf(editLine(simYaml(), "model: default", "model: " + (dir / "bad.yml").string()));
+  ASSERT_EQ(issues.size(), 1U);
+  EXPECT_EQ(issues[0].key, "detection.people.model");
+  EXPECT_NE(issues[0].message.find("bad.yml"), std::string::npos);
+
+  // A model usar-train-hog wrote (here: OpenCV's, with a calibration) loads
+  // with its calibration.
+  detection::HogModel trained = detection::HogModel::openCvDaimlerPeople();
+  trained.calibration = detection::PlattCalibration{-2.0, 0.5};
+  std::ofstream(dir / "trained.yml") << detection::serializeHogModel(trained);
+  c = loadConfigText(editLine(simYaml(), "model: default", "model: " + (dir / "trained.yml").string()),
+                     std::string(USARD_SOURCE_DIR) + "/config/test.yaml");
+  ASSERT_TRUE(c.has_value()) << (c ? "" : c.error()[0].message);
+  ASSERT_NE(c->detection.people.loaded, nullptr);
+  EXPECT_EQ(c->detection.people.loaded->parameters.window, cv::Size(48, 96));
+  ASSERT_TRUE(c->detection.people.loaded->calibration.has_value());
+  EXPECT_DOUBLE_EQ(c->detection.people.loaded->calibration->a, -2.0);
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace usard::daemon

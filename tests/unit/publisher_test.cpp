@@ -1,21 +1,12 @@
 #include <gtest/gtest.h>
 
+#include "manual_clock.hpp"
 #include "usard/hal/publisher.hpp"
 
 namespace usard::hal {
 namespace {
 
-/// A clock the test sets by hand.
-class ManualClock final : public Clock {
- public:
-  TimePoint now() const noexcept override { return now_; }
-  bool sleepUntil(TimePoint, const std::stop_token& stop) const noexcept override { return !stop.stop_requested(); }
-  bool isSimulated() const noexcept override { return true; }
-  void set(TimePoint t) { now_ = t; }
-
- private:
-  TimePoint now_{};
-};
+using testing::ManualClock;
 
 TEST(SensorPublisher, StampsHeadersAndCountsOverflows) {
   ManualClock clock;

@@ -5,6 +5,9 @@
 // threshold 0, raw windows without grouping), on 1 and 2 threads.
 //   build/release/tools/bench/hog_bench [--benchmark_filter=...]
 // The ratio is OpenCV's time over ours for the same detector and threads.
+// BM_Paired measures both on every frame, alternating which goes first, so
+// that the machine's drifting speed (shared and noisy) cancels out of its
+// speedup counter; BM_OpenCv and BM_Usard time each alone.
 
 #include <benchmark/benchmark.h>
 
@@ -96,6 +99,60 @@ void BM_Usard(benchmark::State& state, bool daimler) {
   state.counters["frames_per_s"] =
       benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
   state.counters["windows_per_frame"] = static_cast<double>(found) / static_cast<double>(state.iterations());
+}
+
+/// OpenCV and ours on the same frames, one after the other (the order
+/// alternating), each timed on its own: the speedup is their ratio under the
+/// same conditions.
+void BM_Paired(benchmark::State& state, bool daimler) {
+  const int threads = static_cast<int>(state.range(0));
+  const HogModel m = model(daimler);
+  cv::HOGDescriptor hog;
+  hog.winSize = m.parameters.window;
+  std::vector<float> detector = m.weights;
+  detector.push_back(static_cast<float>(m.bias));
+  hog.setSVMDetector(detector);
+  usard::detection::HogDetector ours(m);
+  usard::daemon::TaskPool pool(threads);
+  // OpenCV's pool is idle while ours runs: our pass calls nothing of
+  // OpenCV's that runs in parallel.
+  const int before = cv::getNumThreads();
+  cv::setNumThreads(threads);
+  usard::detection::HogDetectOptions options;
+  std::vector<usard::detection::HogWindow> windows;
+  std::vector<cv::Rect> boxes;
+  std::vector<double> weights;
+  using Clock = std::chrono::steady_clock;
+  double opencv_s = 0, ours_s = 0;
+  std::size_t i = 0;
+  for (auto _ : state) {
+    const cv::Mat& frame = frames()[i % frames().size()];
+    const auto runOpenCv = [&] {
+      const auto t0 = Clock::now();
+      hog.detectMultiScale(frame, boxes, weights, 0.0, cv::Size(8, 8), cv::Size(0, 0), 1.05, 0.0, false);
+      opencv_s += std::chrono::duration<double>(Clock::now() - t0).count();
+    };
+    const auto runOurs = [&] {
+      const auto t0 = Clock::now();
+      ours.detect(frame, options, windows, &pool);
+      ours_s += std::chrono::duration<double>(Clock::now() - t0).count();
+    };
+    const auto start = Clock::now();
+    if (i % 2 == 0) {
+      runOpenCv();
+      runOurs();
+    } else {
+      runOurs();
+      runOpenCv();
+    }
+    ++i;
+    state.SetIterationTime(std::chrono::duration<double>(Clock::now() - start).count());
+  }
+  cv::setNumThreads(before);
+  const auto n = static_cast<double>(state.iterations());
+  state.counters["opencv_ms"] = 1e3 * opencv_s / n;
+  state.counters["usard_ms"] = 1e3 * ours_s / n;
+  state.counters["speedup"] = opencv_s / ours_s;
 }
 
 /// The CUDA engine on the same frames (where this build has it and a device
@@ -229,6 +286,18 @@ BENCHMARK_CAPTURE(BM_Usard, daimler_48x96, true)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->MinTime(3.0);
+BENCHMARK_CAPTURE(BM_Paired, default_64x128, false)
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseManualTime()
+    ->MinTime(6.0);
+BENCHMARK_CAPTURE(BM_Paired, daimler_48x96, true)
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseManualTime()
+    ->MinTime(6.0);
 BENCHMARK_CAPTURE(BM_UsardCuda, default_64x128, false)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3.0);
 BENCHMARK_CAPTURE(BM_UsardCuda, daimler_48x96, true)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3.0);
 BENCHMARK_CAPTURE(BM_UsardStages, default_64x128, false)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3.0);

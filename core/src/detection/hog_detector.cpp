@@ -3,6 +3,7 @@
 // depends on the order of float operations as much as on the formulas.
 
 #include <opencv2/core.hpp>
+#include <opencv2/core/hal/hal.hpp>
 #include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -383,11 +384,24 @@ const float* HogDetector::convertedRow(Level& level, const cv::Mat& image, int s
   scalar(-1, level.direct_begin);
   int x = level.direct_begin;
   if (channels == 3) {
-    // 16 pixels at a time: de-interleave, widen to 32 bits, convert; gamma
-    // is the square root, correctly rounded like the table's std::sqrt.
+    // Without gamma, 16 pixels at a time: de-interleave, widen to 32 bits,
+    // convert.
     const bool gamma = model_.parameters.gamma_correction;
     const std::uint8_t* base = src - static_cast<std::ptrdiff_t>(level.padding.width) * 3;
     float* planes[3] = {out, out + plane, out + 2 * plane};
+    if (gamma) {
+      // The table (std::sqrt, as the square-root instruction rounds): three
+      // loads and stores per pixel cost less than a square root per value.
+      float* __restrict p0 = planes[0] + 1;
+      float* __restrict p1 = planes[1] + 1;
+      float* __restrict p2 = planes[2] + 1;
+      for (; x < level.direct_end; ++x) {
+        const std::uint8_t* px = base + static_cast<std::ptrdiff_t>(x) * 3;
+        p0[x] = lut[px[0]];
+        p1[x] = lut[px[1]];
+        p2[x] = lut[px[2]];
+      }
+    }
     for (; x + 16 <= level.direct_end; x += 16) {
       cv::v_uint8x16 c8[3];
       cv::v_load_deinterleave(base + static_cast<std::ptrdiff_t>(x) * 3, c8[0], c8[1], c8[2]);
@@ -398,9 +412,7 @@ const float* HogDetector::convertedRow(Level& level, const cv::Mat& image, int s
         cv::v_expand(lo16, q[0], q[1]);
         cv::v_expand(hi16, q[2], q[3]);
         for (int k = 0; k < 4; ++k) {
-          cv::v_float32x4 f = cv::v_cvt_f32(cv::v_reinterpret_as_s32(q[k]));
-          if (gamma) f = cv::v_sqrt(f);
-          cv::v_store(planes[c] + x + 1 + 4 * k, f);
+          cv::v_store(planes[c] + x + 1 + 4 * k, cv::v_cvt_f32(cv::v_reinterpret_as_s32(q[k])));
         }
       }
     }
@@ -473,9 +485,16 @@ void HogDetector::gradientRow(Level& level, const cv::Mat& image, int y, float* 
   const float angle_scale = p.signed_gradient ? static_cast<float>(p.bins / (2.0 * std::numbers::pi))
                                               : static_cast<float>(p.bins / std::numbers::pi);
   differenceRow(level, image, y);
-  cv::Mat dx(1, width, CV_32F, level.dx.data()), dy(1, width, CV_32F, level.dy.data());
-  cv::Mat mag(1, width, CV_32F, level.magnitude.data()), ang(1, width, CV_32F, level.angle.data());
-  cv::cartToPolar(dx, dy, mag, ang, false);
+  // What cv::cartToPolar runs on a row (in its blocks of 1024 values),
+  // without its per-call set-up.
+  constexpr int kCartToPolarBlock = 1024;
+  for (int from = 0; from < width; from += kCartToPolarBlock) {
+    const int n = std::min(kCartToPolarBlock, width - from);
+    const float* gx = level.dx.data() + from;
+    const float* gy = level.dy.data() + from;
+    cv::hal::magnitude32f(gx, gy, level.magnitude.data() + from, n);
+    cv::hal::fastAtan32f(gy, gx, level.angle.data() + from, n, false);
+  }
   const float* m = level.magnitude.data();
   const float* an = level.angle.data();
   const int nbins = p.bins;
@@ -686,8 +705,8 @@ USARD_HOG_CLONES void normalizeTransposed(float* grid, std::size_t pitch, int co
 /// A row's votes (from its pixels left and right of each block column's
 /// middle) into a block row's top and bottom cells, with the row's weight
 /// in each.
-USARD_HOG_CLONES void addWeightedRow(float* top, float* bottom, const float* left, const float* right,
-                                     float top_weight, float bottom_weight, std::size_t n) noexcept {
+USARD_HOG_CLONES void addWeightedRow(float* top, float* bottom, const float* left, const float* right, float top_weight,
+                                     float bottom_weight, std::size_t n) noexcept {
   for (std::size_t i = 0; i < n; ++i) {
     const float votes = left[i] + right[i];
     top[i] += top_weight * votes;
@@ -715,7 +734,7 @@ USARD_HOG_CLONES void voteRow(const float* grad, const std::uint8_t* bins, int x
       cv::v_float32x4 a = cv::v_load_low(grad + 2 * x), a_hi;
       cv::v_zip(a, a, a, a_hi);
       const std::size_t bin = 2 * static_cast<std::size_t>(bins[2 * x]);
-      float* left = left_sums + column + bin;                   // this column's left half
+      float* left = left_sums + column + bin;                    // this column's left half
       float* right = right_sums + (column - column_size) + bin;  // the previous column's right half
       cv::v_store(left, cv::v_load(left) + a * lw);
       cv::v_store(right, cv::v_load(right) + a * rw);
@@ -723,36 +742,56 @@ USARD_HOG_CLONES void voteRow(const float* grad, const std::uint8_t* bins, int x
   }
 }
 
-template <int kStride>
-[[gnu::always_inline]] inline void correlateWindows(const float* grid, std::size_t pitch, int columns, int rows,
+template <int kStride, int kColumns>
+[[gnu::always_inline]] inline void correlateWindows(const float* grid, std::size_t pitch, int runtime_columns, int rows,
                                                     int size, const float* weights, std::size_t column_weights,
                                                     int stride, double* scores) noexcept {
   const int step = kStride > 0 ? kStride : stride;
+  // A known width unrolls the block columns: no loop overhead for 5 or 7.
+  const int columns = kColumns > 0 ? kColumns : runtime_columns;
   for (int i = 0; i < rows; ++i) {
-    float acc[kWindowChunk] = {};
+    // Even and odd block columns add into separate sums: two chains of adds.
+    float even[kWindowChunk] = {}, odd[kWindowChunk] = {};
     for (int k = 0; k < size; ++k) {
       const float* b =
           grid + (static_cast<std::size_t>(i) * static_cast<std::size_t>(size) + static_cast<std::size_t>(k)) * pitch;
       const float* w =
           weights + static_cast<std::size_t>(i) * static_cast<std::size_t>(size) + static_cast<std::size_t>(k);
-      for (int j = 0; j < columns; ++j, w += column_weights) {
-        const float wk = *w;
-        for (int l = 0; l < kWindowChunk; ++l) acc[l] += b[j + l * step] * wk;
+      int j = 0;
+#pragma GCC unroll 4
+      for (; j + 2 <= columns; j += 2) {
+        const float w0 = w[static_cast<std::size_t>(j) * column_weights];
+        const float w1 = w[static_cast<std::size_t>(j + 1) * column_weights];
+        for (int l = 0; l < kWindowChunk; ++l) {
+          even[l] += b[j + l * step] * w0;
+          odd[l] += b[j + 1 + l * step] * w1;
+        }
+      }
+      if (j < columns) {
+        const float w0 = w[static_cast<std::size_t>(j) * column_weights];
+        for (int l = 0; l < kWindowChunk; ++l) even[l] += b[j + l * step] * w0;
       }
     }
-    for (int l = 0; l < kWindowChunk; ++l) scores[l] += static_cast<double>(acc[l]);
+    for (int l = 0; l < kWindowChunk; ++l) scores[l] += static_cast<double>(even[l] + odd[l]);
   }
 }
 
 USARD_HOG_CLONES void correlateAdjacentWindows(const float* grid, std::size_t pitch, int columns, int rows, int size,
                                                const float* weights, std::size_t column_weights,
                                                double* scores) noexcept {
-  correlateWindows<1>(grid, pitch, columns, rows, size, weights, column_weights, 1, scores);
+  // The built-in detectors' windows are 7 (64x128) and 5 (48x96) blocks wide.
+  if (columns == 7) {
+    correlateWindows<1, 7>(grid, pitch, columns, rows, size, weights, column_weights, 1, scores);
+  } else if (columns == 5) {
+    correlateWindows<1, 5>(grid, pitch, columns, rows, size, weights, column_weights, 1, scores);
+  } else {
+    correlateWindows<1, 0>(grid, pitch, columns, rows, size, weights, column_weights, 1, scores);
+  }
 }
 
 void correlateStridedWindows(const float* grid, std::size_t pitch, int columns, int rows, int size,
                              const float* weights, std::size_t column_weights, int stride, double* scores) noexcept {
-  correlateWindows<0>(grid, pitch, columns, rows, size, weights, column_weights, stride, scores);
+  correlateWindows<0, 0>(grid, pitch, columns, rows, size, weights, column_weights, stride, scores);
 }
 
 }  // namespace

@@ -76,6 +76,16 @@ std::string formatStatus(const nlohmann::json& s, bool color) {
     }
   }
   out << fmt::format("{:>12} {} victims, {} hazmats\n", "World:", count(s, "victims"), count(s, "hazmats"));
+  const auto people = s.value("detection", nlohmann::json::object()).value("people", nlohmann::json::object());
+  if (people.value("enabled", false)) {
+    const std::string reason = people.value("fallback_reason", nlohmann::json()).is_string()
+                                   ? " (" + str(people, "backend_requested") + " unavailable)"
+                                   : "";
+    out << fmt::format("{:>12} people ({} model{}) on {}{}, {} frames, last {:.1f} ms, {} errors; {} seen\n",
+                       "Detection:", str(people, "model"), people.value("calibrated", false) ? ", calibrated" : "",
+                       str(people, "backend"), reason, count(people, "frames"), num(people, "last_frame_ms"),
+                       count(people, "errors"), count(s.value("fusion", nlohmann::json::object()), "people_seen"));
+  }
   out << fmt::format("{:>12} {:.0f}%\n", "CPU:", 100.0 * num(s, "cpu_load"));
   const auto fusion = s.value("fusion", nlohmann::json::object());
   out << fmt::format("{:>12} fused until {:.2f} s, {} scans, {} IMU, {} wheel, {} detection batches\n",

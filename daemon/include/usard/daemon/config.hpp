@@ -7,6 +7,7 @@
 
 #include <tl/expected.hpp>
 
+#include "usard/core/detection/hog_engine.hpp"
 #include "usard/core/diff_drive_odometry.hpp"
 #include "usard/core/slam/log_odds_grid.hpp"
 #include "usard/core/thermal_blobs.hpp"
@@ -49,8 +50,23 @@ struct StatusConfig {
   std::size_t max_pending_reply_bytes{1 << 20};
 };
 
+/// The visual camera's HOG people detector.
+struct PeopleDetectionConfig {
+  bool enabled{false};
+  detection::HogBackend backend{detection::HogBackend::kAuto};
+  std::string model{"default"};                       ///< default (64x128), daimler (48x96), or a model file
+  std::shared_ptr<const detection::HogModel> loaded;  ///< `model`, read when the config loads
+  int threads{1};
+  /// At most this many frames a second by their sample time (0: every
+  /// frame): the camera's rate may be more than a detection needs.
+  double max_rate_hz{0};
+  detection::HogDetectOptions detect;  ///< window step, scale step, hit threshold, object heights
+  double nms_iou{0.5};
+};
+
 struct DetectionConfig {
   ThermalBlobOptions thermal;
+  PeopleDetectionConfig people;
 };
 
 struct FusionConfig {

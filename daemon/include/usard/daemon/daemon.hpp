@@ -43,6 +43,7 @@ class Daemon {
 
   nlohmann::json statusJson() const;
   nlohmann::json poseJson() const;
+  nlohmann::json detectionJson() const;
   nlohmann::json victimsJson() const;
   nlohmann::json hazmatsJson() const;
   /// One line for systemd's STATUS=.

@@ -48,6 +48,8 @@ struct FusionSnapshot {
   std::uint32_t latest_scan_valid_beams{0};
   std::uint32_t latest_hotspots{0};
   std::uint64_t hotspots_seen{0};
+  std::uint32_t latest_people{0};  ///< people in the latest visual frame (after NMS)
+  std::uint64_t people_seen{0};
 
   std::uint32_t victim_count{0};
   std::uint32_t hazmat_count{0};

@@ -11,12 +11,18 @@
 
 namespace usard::daemon {
 
+/// Raises the calling thread's niceness by `nice` (capped at 19); false if
+/// the system refuses.
+bool lowerThisThreadsPriority(int nice) noexcept;
+
 /// A fixed set of worker threads for detection::TaskRunner: the caller runs
 /// task 0 itself and threads-1 workers take the others. Started once; run()
 /// allocates nothing. Not for the real-time threads (it blocks until done).
 class TaskPool final : public detection::TaskRunner {
  public:
-  explicit TaskPool(int threads);
+  /// `nice`: added to each worker's scheduling niceness (Linux threads have
+  /// their own), so that best-effort work yields to the rest.
+  explicit TaskPool(int threads, int nice = 0);
   ~TaskPool() override;
 
   [[nodiscard]] int concurrency() const noexcept override { return static_cast<int>(workers_.size()) + 1; }

@@ -105,14 +105,30 @@ struct ThermalHotspot {
   float max_celsius{0};
 };
 
+/// A person (upper body or whole) found by the visual camera's HOG detector:
+/// its window in image pixels, after non-maximum suppression.
+struct PersonDetection {
+  float x_px{0};
+  float y_px{0};
+  float width_px{0};
+  float height_px{0};
+  float score{0};  ///< the SVM's margin
+  /// The model's Platt-calibrated probability, or -1 for an uncalibrated
+  /// model (OpenCV's built-in ones).
+  float probability{-1};
+};
+
 /// What the detection stage found in one frame.
 struct DetectionBatch {
   static constexpr std::size_t kMaxHotspots = 16;
+  static constexpr std::size_t kMaxPeople = 16;
   SampleHeader header;  ///< the analysed frame's header; sample_time orders the batch
   enum class Source : std::uint8_t { kVisual, kThermal } source{Source::kVisual};
   float processing_time_s{0};
   std::uint32_t hotspot_count{0};  ///< total found; the first kMaxHotspots are below
   std::array<ThermalHotspot, kMaxHotspots> hotspots{};
+  std::uint32_t person_count{0};  ///< total found; the best kMaxPeople by score are below
+  std::array<PersonDetection, kMaxPeople> people{};
 };
 
 }  // namespace usard::hal
