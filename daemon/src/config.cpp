@@ -3,10 +3,8 @@
 
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <limits>
 #include <set>
-#include <sstream>
 
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
@@ -126,12 +124,11 @@ void readPeopleDetection(Section s, PeopleDetectionConfig& people, Context& ctx)
     // relative to the config file.
     std::filesystem::path path(people.model);
     if (path.is_relative()) path = std::filesystem::path(ctx.file).parent_path() / path;
-    std::ifstream in(path, std::ios::binary);
-    std::ostringstream text;
-    if (in.is_open()) text << in.rdbuf();
-    if (!in.is_open() || !in) {
-      ctx.report(s.mark(), s.path() + ".model", fmt::format("cannot read model file {}", path.string()));
-    } else if (auto model = detection::parseHogModel(text.str()); !model) {
+    std::string text;
+    std::vector<schema::Issue> unreadable;
+    if (!schema::readTextFile(path.string(), "model file", text, unreadable)) {
+      ctx.report(s.mark(), s.path() + ".model", fmt::format("{}: {}", path.string(), unreadable.front().message));
+    } else if (auto model = detection::parseHogModel(text); !model) {
       ctx.report(s.mark(), s.path() + ".model", fmt::format("{}: {}", path.string(), model.error().message));
     } else {
       people.loaded = std::make_shared<const detection::HogModel>(std::move(*model));

@@ -306,6 +306,10 @@ TEST(DetectionEvaluation, NmsAndTheVocApAreHandComputedCases) {
   EXPECT_DOUBLE_EQ(r.recall, 2.0 / 3.0);
   // Envelope: precision 1 up to recall 1/3, then 1/2 up to 2/3.
   EXPECT_NEAR(r.average_precision, 1.0 / 3.0 * 1.0 + 1.0 / 3.0 * 0.5, 1e-12);
+  // Each detection's outcome, as the AP counted it.
+  using Outcome = PrecisionRecall::Outcome;
+  EXPECT_EQ(r.outcomes[0], (std::vector<Outcome>{Outcome::kHit, Outcome::kFalsePositive, Outcome::kFalsePositive}));
+  EXPECT_EQ(r.outcomes[1], (std::vector<Outcome>{Outcome::kIgnored, Outcome::kHit}));
   // The ignore rule: conf 0, too short, or mostly outside the image.
   const ImageTruth t = truthForImage({{1, 1, {10, 10, 20, 80}, 1},
                                       {1, 2, {10, 10, 20, 80}, 0},

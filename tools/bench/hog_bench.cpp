@@ -56,14 +56,20 @@ HogModel model(bool daimler) {
   return daimler ? HogModel::openCvDaimlerPeople() : HogModel::openCvDefaultPeople();
 }
 
-void BM_OpenCv(benchmark::State& state, bool daimler) {
-  const int threads = static_cast<int>(state.range(0));
-  const HogModel m = model(daimler);
+/// OpenCV's detector with the model's window and weights.
+cv::HOGDescriptor openCvFor(const HogModel& m) {
   cv::HOGDescriptor hog;
   hog.winSize = m.parameters.window;
   std::vector<float> detector = m.weights;
   detector.push_back(static_cast<float>(m.bias));
   hog.setSVMDetector(detector);
+  return hog;
+}
+
+void BM_OpenCv(benchmark::State& state, bool daimler) {
+  const int threads = static_cast<int>(state.range(0));
+  const HogModel m = model(daimler);
+  cv::HOGDescriptor hog = openCvFor(m);
   const int before = cv::getNumThreads();
   cv::setNumThreads(threads);
   std::vector<cv::Rect> boxes;
@@ -107,11 +113,7 @@ void BM_Usard(benchmark::State& state, bool daimler) {
 void BM_Paired(benchmark::State& state, bool daimler) {
   const int threads = static_cast<int>(state.range(0));
   const HogModel m = model(daimler);
-  cv::HOGDescriptor hog;
-  hog.winSize = m.parameters.window;
-  std::vector<float> detector = m.weights;
-  detector.push_back(static_cast<float>(m.bias));
-  hog.setSVMDetector(detector);
+  cv::HOGDescriptor hog = openCvFor(m);
   usard::detection::HogDetector ours(m);
   usard::daemon::TaskPool pool(threads);
   // OpenCV's pool is idle while ours runs: our pass calls nothing of

@@ -22,6 +22,7 @@
 #include "usard/core/detection/hog.hpp"
 #include "usard/daemon/task_pool.hpp"
 #include "usard/tools/progress_bar.hpp"
+#include "usard/tools/read_file.hpp"
 
 namespace usard::tools {
 namespace {
@@ -33,14 +34,6 @@ constexpr int kExitUsage = 64;
 constexpr int kExitDataError = 65;
 constexpr int kExitNoInput = 66;
 constexpr int kExitIo = 74;
-
-std::optional<std::string> slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return std::nullopt;
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 struct Engine {
   std::string name;
@@ -105,7 +98,7 @@ int runDetect(const DetectArgs& args) {
     std::cerr << "usar-eval detect: --detector is default or daimler\n";
     return kExitUsage;
   }
-  const auto gt_text = slurp(args.ground_truth);
+  const auto gt_text = readWholeFile(args.ground_truth);
   if (!gt_text) {
     std::cerr << "usar-eval detect: cannot read " << args.ground_truth << '\n';
     return kExitNoInput;
@@ -119,7 +112,7 @@ int runDetect(const DetectArgs& args) {
   for (const auto& b : *gt) gt_by_frame[b.frame].push_back(b);
   std::map<int, std::vector<ScoredBox>> file_detections;
   if (!args.detections.empty()) {
-    const auto text = slurp(args.detections);
+    const auto text = readWholeFile(args.detections);
     if (!text) {
       std::cerr << "usar-eval detect: cannot read " << args.detections << '\n';
       return kExitNoInput;

@@ -35,6 +35,7 @@
 #include "usard/core/detection/platt.hpp"
 #include "usard/daemon/task_pool.hpp"
 #include "usard/tools/progress_bar.hpp"
+#include "usard/tools/read_file.hpp"
 
 namespace {
 
@@ -74,14 +75,6 @@ struct Sample {
   int video_index{-1};
   ImageTruth truth;
 };
-
-std::optional<std::string> slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return std::nullopt;
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 /// The window whose person box (OpenCV's peopledetect shrink) is `person`.
 cv::Rect2d windowAround(const cv::Rect2d& person) {
@@ -140,7 +133,7 @@ class FrameSource {
 
 /// Frames and truth from a MOTChallenge video.
 std::optional<std::vector<Sample>> motSamples(const Options& o, double min_height) {
-  const auto text = slurp(o.gt);
+  const auto text = usard::tools::readWholeFile(o.gt);
   if (!text) {
     std::cerr << "usar-train-hog: cannot read " << o.gt << "\n";
     return std::nullopt;
@@ -418,46 +411,35 @@ int main(int argc, char** argv) {
 
   // AP on both parts, and Platt on the held-out one.
   HogDetector hog(*model);
-  const auto evaluate = [&](std::size_t from, std::size_t to, const char* what, std::vector<double>* scores,
-                            std::vector<std::uint8_t>* labels) {
-    std::vector<std::vector<ScoredBox>> detections;
+  const auto evaluate = [&](std::size_t from, std::size_t to, const char* what,
+                            std::vector<std::vector<ScoredBox>>& detections) {
     std::vector<ImageTruth> truth;
+    detections.clear();
     usard::tools::ProgressBar progress(to - from, fmt::format("frames ({} AP)", what));
     for (std::size_t i = from; i < to; ++i) {
       const Sample& s = (*samples)[i];
-      const cv::Mat frame = source.load(s);
-      detections.push_back(detectFrame(hog, frame, pool, kEvaluationThreshold, raw));
+      detections.push_back(detectFrame(hog, source.load(s), pool, kEvaluationThreshold, raw));
       truth.push_back(s.truth);
-      if (scores != nullptr) {
-        // Each detection a hit (1) or not (0), greedily by score as the AP does.
-        std::vector<bool> used(s.truth.positives.size(), false);
-        for (const auto& d : detections.back()) {
-          int best = -1;
-          double best_iou = 0.5;
-          for (std::size_t t = 0; t < s.truth.positives.size(); ++t) {
-            const double iou = usard::detection::intersectionOverUnion(d.box, s.truth.positives[t]);
-            if (!used[t] && iou >= best_iou) {
-              best = static_cast<int>(t);
-              best_iou = iou;
-            }
-          }
-          bool on_ignored = false;
-          for (const auto& g : s.truth.ignored)
-            on_ignored = on_ignored || usard::detection::intersectionOverUnion(d.box, g) >= 0.5;
-          if (best < 0 && on_ignored) continue;
-          if (best >= 0) used[static_cast<std::size_t>(best)] = true;
-          scores->push_back(d.score);
-          labels->push_back(best >= 0 ? 1 : 0);
-        }
-      }
       progress.update(i - from + 1);
     }
     return usard::detection::evaluateDetections(detections, truth);
   };
-  const auto training = evaluate(0, training_frames, "training", nullptr, nullptr);
+  std::vector<std::vector<ScoredBox>> detections;
+  const auto training = evaluate(0, training_frames, "training", detections);
+  const auto validation = evaluate(training_frames, samples->size(), "validation", detections);
+  // Platt's labels: each held-out detection a hit or not, as the AP counted
+  // it (those on ignored boxes left out).
   std::vector<double> scores;
   std::vector<std::uint8_t> labels;
-  const auto validation = evaluate(training_frames, samples->size(), "validation", &scores, &labels);
+  using Outcome = usard::detection::PrecisionRecall::Outcome;
+  for (std::size_t i = 0; i < detections.size(); ++i) {
+    for (std::size_t k = 0; k < detections[i].size(); ++k) {
+      const Outcome outcome = validation.outcomes[i][k];
+      if (outcome == Outcome::kIgnored) continue;
+      scores.push_back(detections[i][k].score);
+      labels.push_back(outcome == Outcome::kHit ? 1 : 0);
+    }
+  }
   const auto platt = usard::detection::fitPlatt(scores, labels);
   if (platt) {
     model->calibration = platt->calibration;

@@ -87,6 +87,10 @@ PrecisionRecall evaluateDetections(const std::vector<std::vector<ScoredBox>>& de
     for (std::size_t k = 0; k < detections[i].size(); ++k) all.push_back({i, k, detections[i][k].score});
   }
   std::stable_sort(all.begin(), all.end(), [](const Ref& a, const Ref& b) { return a.score > b.score; });
+  out.outcomes.resize(detections.size());
+  for (std::size_t i = 0; i < detections.size(); ++i) {
+    out.outcomes[i].assign(detections[i].size(), PrecisionRecall::Outcome::kFalsePositive);
+  }
   std::vector<std::vector<bool>> matched(truth.size());
   for (std::size_t i = 0; i < truth.size(); ++i) {
     matched[i].assign(truth[i].positives.size(), false);
@@ -117,9 +121,13 @@ PrecisionRecall evaluateDetections(const std::vector<std::vector<ScoredBox>>& de
         }
       }
     }
-    if (best >= iou && best_ignored) continue;  // on a box that does not count
+    if (best >= iou && best_ignored) {  // on a box that does not count
+      out.outcomes[r.image][r.index] = PrecisionRecall::Outcome::kIgnored;
+      continue;
+    }
     if (best >= iou && best_positive >= 0 && !matched[r.image][static_cast<std::size_t>(best_positive)]) {
       matched[r.image][static_cast<std::size_t>(best_positive)] = true;
+      out.outcomes[r.image][r.index] = PrecisionRecall::Outcome::kHit;
       ++tp;
     } else {
       ++fp;

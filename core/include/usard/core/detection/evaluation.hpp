@@ -3,6 +3,7 @@
 #include <opencv2/core/types.hpp>
 
 #include <algorithm>
+#include <cstdint>
 #include <string_view>
 #include <vector>
 
@@ -71,6 +72,10 @@ struct PrecisionRecall {
   std::size_t detections{0};  ///< counted ones (not on ignored boxes)
   std::size_t true_positives{0};
   std::vector<cv::Point2d> curve;  ///< (recall, precision), by falling score
+  /// Per image, per detection: a hit, a false positive, or dropped (on an
+  /// ignored box). What a score calibration is fitted to.
+  enum class Outcome : std::uint8_t { kFalsePositive, kHit, kIgnored };
+  std::vector<std::vector<Outcome>> outcomes;
 };
 
 /// VOC devkit matching over all images: detections in score order each take
