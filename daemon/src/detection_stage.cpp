@@ -106,11 +106,10 @@ void DetectionStage::analyseVisual(const hal::FrameRef& frame, const std::stop_t
     if (people_errors_.load(std::memory_order_relaxed) == 0) spdlog::error("people detector: {}", e.what());
   }
   if (failed) people_errors_.fetch_add(1, std::memory_order_relaxed);
-  std::sort(windows_.begin(), windows_.end(),
-            [](const detection::HogWindow& a, const detection::HogWindow& b) { return a.score > b.score; });
   hal::DetectionBatch& batch = out_.draft();
   batch.source = hal::DetectionBatch::Source::kVisual;
   batch.hotspot_count = 0;
+  // NMS leaves the windows best first: the batch keeps the best ones.
   batch.person_count = static_cast<std::uint32_t>(windows_.size());
   const std::size_t kept = std::min(windows_.size(), batch.people.size());
   for (std::size_t i = 0; i < kept; ++i) {
