@@ -1,6 +1,7 @@
 # core: algorithms only. No I/O, no threads.
 usard_add_library(core
   SOURCES
+    src/device_clock.cpp
     src/diff_drive_odometry.cpp
     src/fault_schedule.cpp
     src/pose.cpp

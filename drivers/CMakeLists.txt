@@ -12,7 +12,10 @@ target_include_directories(usard_canopen_codec PUBLIC $<BUILD_INTERFACE:${CMAKE_
 target_link_libraries(usard_canopen_codec PUBLIC usard::hal)
 usard_target_warnings(usard_canopen_codec)
 
-add_library(usard_drivers src/driver_backends.cpp)
+add_library(usard_drivers
+  src/driver_backends.cpp
+  src/hokuyo/scip_codec.cpp
+  src/transport.cpp)
 add_library(usard::drivers ALIAS usard_drivers)
 target_include_directories(usard_drivers PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(usard_drivers PUBLIC usard::hal usard::canopen_codec)

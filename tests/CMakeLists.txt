@@ -34,6 +34,7 @@ usard_add_test(unit_core LABELS unit
     unit/thermal_blobs_test.cpp
     unit/pure_pursuit_test.cpp
     unit/fault_schedule_test.cpp
+    unit/device_clock_test.cpp
   LIBS usard::core)
 
 usard_add_test(unit_slam LABELS unit
@@ -57,8 +58,8 @@ usard_add_test(unit_hal LABELS unit
   LIBS usard::hal usard::hal_sim)
 
 usard_add_test(unit_drivers LABELS unit
-  SOURCES unit/canopen_codec_test.cpp
-  LIBS usard::canopen_codec)
+  SOURCES unit/canopen_codec_test.cpp unit/scip_codec_test.cpp
+  LIBS usard::canopen_codec usard::drivers)
 
 usard_add_test(unit_detection LABELS unit
   SOURCES unit/hog_test.cpp unit/platt_test.cpp unit/hog_engine_test.cpp

@@ -1,4 +1,5 @@
 add_subdirectory(common)
+add_subdirectory(emulators)
 add_subdirectory(slam)
 add_subdirectory(usarctl)
 add_subdirectory(usar-sim)
