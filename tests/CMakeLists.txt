@@ -58,8 +58,8 @@ usard_add_test(unit_hal LABELS unit
   LIBS usard::hal usard::hal_sim)
 
 usard_add_test(unit_drivers LABELS unit
-  SOURCES unit/canopen_codec_test.cpp unit/scip_codec_test.cpp
-  LIBS usard::canopen_codec usard::drivers)
+  SOURCES unit/canopen_codec_test.cpp unit/scip_codec_test.cpp unit/hokuyo_driver_test.cpp
+  LIBS usard::canopen_codec usard::drivers usard::emulators)
 
 usard_add_test(unit_detection LABELS unit
   SOURCES unit/hog_test.cpp unit/platt_test.cpp unit/hog_engine_test.cpp
@@ -99,8 +99,9 @@ usard_target_warnings(usard_test_process)
 usard_add_test(functional_daemon LABELS functional TIMEOUT 300 RUN_SERIAL
   SOURCES
     functional/daemon_functional_test.cpp
+    functional/driver_functional_test.cpp
     functional/status_socket_test.cpp
-  LIBS usard_test_process usard::slam)
+  LIBS usard_test_process usard::slam usard::emulators)
 
 # The systemd unit must pass systemd-analyze verify.
 add_test(NAME systemd_unit_verify

@@ -22,9 +22,10 @@
 namespace usard::daemon {
 namespace {
 
-constexpr int kExitSoftware = 70;  // EX_SOFTWARE
-constexpr int kExitIo = 74;        // EX_IOERR
-constexpr int kExitUsage = 64;     // EX_USAGE
+constexpr int kExitSoftware = 70;     // EX_SOFTWARE
+constexpr int kExitIo = 74;           // EX_IOERR
+constexpr int kExitUnavailable = 69;  // EX_UNAVAILABLE: a required device is missing
+constexpr int kExitUsage = 64;        // EX_USAGE
 constexpr auto kReadyTimeout = std::chrono::seconds(10);
 
 void setUpLogging(const std::string& level) {
@@ -157,6 +158,13 @@ int runUsard(int argc, char** argv) {
   const auto ready_deadline = std::chrono::steady_clock::now() + kReadyTimeout;
   while (!daemon.devicesUp() && std::chrono::steady_clock::now() < ready_deadline) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  if (const auto missing = daemon.missingRequiredDevices(); !missing.empty()) {
+    for (const auto& m : missing) spdlog::error("required device missing: {}", m);
+    spdlog::error("cannot start: {} required device(s) missing (devices.<name>.required in {})", missing.size(),
+                  config.source_file);
+    daemon.stop();
+    return kExitUnavailable;
   }
   notifier.ready();
   spdlog::info("ready{}", daemon.devicesUp() ? "" : " (some devices have not answered yet)");

@@ -29,6 +29,7 @@ void readCommonDevice(Section& s, hal::DeviceOptions& d, const std::vector<std::
   s.string("endpoint", d.endpoint);
   s.number("rate_hz", d.rate_hz, rate, true);
   s.integer("queue", d.queue_capacity, queue);
+  s.boolean("required", d.required);
   if (d.id.size() > hal::DeviceId::kMaxLength) {
     ctx.report(s.mark(), s.path() + ".id", fmt::format("longer than {} characters", hal::DeviceId::kMaxLength));
   }
@@ -56,6 +57,21 @@ void readDevices(Section& devices, DaemonConfig& c, Context& ctx) {
     s.number("range_noise_m", c.laser.range_noise_m, {0, 1, "m"});
     if (c.laser.range_min_m >= c.laser.range_max_m) {
       ctx.report(s.mark(), s.path() + ".range_min_m", "must be below range_max_m");
+    }
+    if (s.has("scip")) {
+      Section scip = s.child("scip", false);
+      hal::LaserOptions::Scip& o = c.laser.scip;
+      scip.string("measurement", o.measurement, {"MD", "ME", "MS"});
+      scip.integer("first_step", o.first_step, {-1, 1440, "step (-1: AMIN)"});
+      scip.integer("last_step", o.last_step, {-1, 1440, "step (-1: AMAX)"});
+      scip.integer("cluster", o.cluster, {1, 99, "steps"});
+      scip.integer("interval", o.interval, {0, 9, "scans"});
+      scip.integer("time_sync_round_trips", o.time_sync_round_trips, {0, 100, "round trips"});
+      scip.integer("baud", o.baud, {9600, 921600, "bit/s"});
+      if (o.first_step >= 0 && o.last_step >= 0 && o.first_step > o.last_step) {
+        ctx.report(scip.mark(), scip.path() + ".first_step", "must not exceed last_step");
+      }
+      scip.finish();
     }
     s.finish();
   }

@@ -319,6 +319,24 @@ bool Daemon::devicesUp() const {
   return true;
 }
 
+std::vector<std::string> Daemon::missingRequiredDevices() const {
+  std::vector<std::string> missing;
+  const Parts& p = *parts_;
+  for (std::size_t i = 0; i < p.runners.size(); ++i) {
+    const DeviceRunner& r = *p.runners[i];
+    const DeviceEntry& d = p.devices[i];
+    if (!d.options->required) continue;
+    if (!r.firstOpenAttempted()) {
+      missing.push_back(
+          fmt::format("{} ({} at {}): no answer to the first open", d.name, d.options->backend, d.options->endpoint));
+    } else if (r.firstOpenFailed()) {
+      missing.push_back(
+          fmt::format("{} ({} at {}): {}", d.name, d.options->backend, d.options->endpoint, d.health->lastError()));
+    }
+  }
+  return missing;
+}
+
 bool Daemon::missionComplete() const {
   return parts_->fusion->missionComplete();
 }
@@ -348,6 +366,19 @@ void Daemon::sampleCpuLoad() {
 }
 
 namespace {
+
+// A real device's clock mapping; null for devices that have none.
+nlohmann::json clockStatus(const hal::DeviceHealth& h) {
+  const hal::ClockSource source = h.clock_source.load(std::memory_order_relaxed);
+  if (source == hal::ClockSource::kNone) return nullptr;
+  const double drift = h.clock_drift_ppm.load(std::memory_order_relaxed);
+  return {{"source", std::string(hal::toString(source))},
+          {"drift_ppm", std::isfinite(drift) ? nlohmann::json(drift) : nlohmann::json(nullptr)},
+          {"jitter_ms", h.clock_jitter_ms.load(std::memory_order_relaxed)},
+          {"latency_ms", h.clock_latency_ms.load(std::memory_order_relaxed)},
+          {"jumps", h.clock_jumps.load(std::memory_order_relaxed)}};
+}
+
 template <typename PartsT>
 nlohmann::json loopClosureJson(const PartsT& p, const FusionSnapshot& s) {
   if (!p.loop_closure) return {{"enabled", false}};
@@ -489,6 +520,8 @@ nlohmann::json Daemon::statusJson() const {
         {"overflows", overflows},
         {"reconnects", h.reconnects.load(std::memory_order_relaxed)},
         {"last_error", h.lastError()},
+        {"device_info", h.deviceInfo()},
+        {"clock", clockStatus(h)},
         {"queue", {{"capacity", q.capacity}, {"size", q.size}, {"overflows", q.overflows}}},
     };
   }

@@ -7,6 +7,7 @@
 
 namespace usard::daemon {
 namespace {
+constexpr auto kBackoffResetAfter = std::chrono::seconds(10);
 // Backoff sleeps are on the steady clock: a retry is about real hardware,
 // whatever the simulated time does.
 bool sleepFor(std::chrono::milliseconds d, const std::stop_token& stop) {
@@ -37,9 +38,14 @@ void DeviceRunner::run(const std::stop_token& stop) noexcept {
         return fail(Error::internal(std::string("open threw: ") + e.what()));
       }
     }();
-    first_open_done_.store(true, std::memory_order_release);
+    if (!opened) health_.noteError(opened.error().message);
+    if (!first_open_done_.load(std::memory_order_relaxed)) {
+      // release: the error note and the failed flag are visible before the
+      // done flag.
+      first_open_failed_.store(!opened, std::memory_order_release);
+      first_open_done_.store(true, std::memory_order_release);
+    }
     if (!opened) {
-      health_.noteError(opened.error().message);
       health_.state.store(hal::DeviceState::kError, std::memory_order_relaxed);
       spdlog::warn("{}: cannot open {} backend: {}; retrying in {} ms", name_, device_->backendName(),
                    opened.error().message, delay.count());
@@ -51,7 +57,11 @@ void DeviceRunner::run(const std::stop_token& stop) noexcept {
     opened_before = true;
     spdlog::info("{}: {} backend open", name_, device_->backendName());
     hal::StepResult result = hal::StepResult::kOk;
+    const auto streaming_since = std::chrono::steady_clock::now();
     while (!stop.stop_requested() && result == hal::StepResult::kOk) result = device_->step(stop);
+    // A device that ran a good while before failing starts its backoff
+    // afresh (rare errors must not add up to the longest delay).
+    if (std::chrono::steady_clock::now() - streaming_since > kBackoffResetAfter) delay = backoff_.initial;
     device_->close();
     if (result == hal::StepResult::kFinished) {
       health_.state.store(hal::DeviceState::kFinished, std::memory_order_relaxed);

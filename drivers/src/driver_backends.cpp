@@ -1,11 +1,47 @@
 #include "usard/drivers/driver_backends.hpp"
 
-namespace usard::drivers {
+#include "usard/drivers/hokuyo/hokuyo_laser.hpp"
+#include "usard/drivers/transport.hpp"
 
-void registerDriverBackends(hal::BackendRegistry& /*registry*/) {
-  // No real-device driver is compiled in yet: configs that name one load and
-  // validate, and the daemon refuses to start them with a message naming the
-  // missing backend (BackendRegistry::create).
+namespace usard::drivers {
+namespace {
+
+hokuyo::ScipSessionOptions scipOptions(const hal::LaserOptions& o) {
+  hokuyo::ScipSessionOptions s;
+  s.measurement = o.scip.measurement;
+  if (o.scip.first_step >= 0) s.first_step = static_cast<std::uint32_t>(o.scip.first_step);
+  if (o.scip.last_step >= 0) s.last_step = static_cast<std::uint32_t>(o.scip.last_step);
+  s.cluster = static_cast<std::uint32_t>(o.scip.cluster);
+  s.interval = static_cast<std::uint32_t>(o.scip.interval);
+  s.time_sync_round_trips = o.scip.time_sync_round_trips;
+  return s;
+}
+
+}  // namespace
+
+void registerDriverBackends(hal::BackendRegistry& registry) {
+  using Laser = hal::LaserScanner;
+  registry.add<Laser>(
+      "hokuyo-serial", [](const hal::LaserOptions& o, Laser::Publisher& p) -> Expected<std::unique_ptr<Laser>> {
+        const std::string path = o.endpoint;
+        const int baud = o.scip.baud;
+        hokuyo::TransportFactory open = [path, baud]() -> Expected<std::unique_ptr<ByteTransport>> {
+          auto t = openSerialPort(path, baud);
+          if (!t) return fail(t.error());
+          return std::unique_ptr<ByteTransport>(std::move(*t));
+        };
+        return std::make_unique<hokuyo::HokuyoLaser>("hokuyo-serial", std::move(open), scipOptions(o), p);
+      });
+  registry.add<Laser>("hokuyo-tcp",
+                      [](const hal::LaserOptions& o, Laser::Publisher& p) -> Expected<std::unique_ptr<Laser>> {
+                        const std::string endpoint = o.endpoint;
+                        hokuyo::TransportFactory open = [endpoint]() -> Expected<std::unique_ptr<ByteTransport>> {
+                          auto t = connectTcp(endpoint, std::chrono::seconds(1));
+                          if (!t) return fail(t.error());
+                          return std::unique_ptr<ByteTransport>(std::move(*t));
+                        };
+                        return std::make_unique<hokuyo::HokuyoLaser>("hokuyo-tcp", std::move(open), scipOptions(o), p);
+                      });
 }
 
 const KnownBackendNames& knownBackendNames() {

@@ -17,6 +17,27 @@ std::string_view toString(DeviceState s) noexcept {
   return "unknown";
 }
 
+std::string_view toString(ClockSource s) noexcept {
+  switch (s) {
+    case ClockSource::kNone: return "none";
+    case ClockSource::kStream: return "stream";
+    case ClockSource::kRoundTrips: return "round-trips";
+  }
+  return "unknown";
+}
+
+void DeviceHealth::setDeviceInfo(std::string_view info) noexcept {
+  std::lock_guard lock(error_mutex_);
+  const std::size_t n = std::min(info.size(), device_info_.size() - 1);
+  std::memcpy(device_info_.data(), info.data(), n);
+  device_info_[n] = '\0';
+}
+
+std::string DeviceHealth::deviceInfo() const {
+  std::lock_guard lock(error_mutex_);
+  return std::string(device_info_.data());
+}
+
 void DeviceHealth::noteError(std::string_view message) noexcept {
   errors.fetch_add(1, std::memory_order_relaxed);
   std::unique_lock lock(error_mutex_, std::try_to_lock);

@@ -381,7 +381,7 @@ TEST(DaemonFunctional, ABackendMissingFromTheBuildIsAConfigError) {
                                         "--outputs", dir.path(), "--socket", dir.path() + "/usard.sock"},
                                        10s);
   EXPECT_EQ(run.exit_code, 78);
-  EXPECT_NE(run.err.find("hokuyo-serial"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("backend 'v4l2'"), std::string::npos) << run.err;
 }
 
 TEST(DaemonFunctional, RealModeRunsSimulatedDevicesOnTheMonotonicClock) {

@@ -85,6 +85,17 @@ TEST(ScipCodec, KeyValueLinesAcceptTheSumWithAndWithoutTheSemicolon) {
   EXPECT_TRUE(kv[0].sum_ok);
   EXPECT_EQ(kv[1].value, "SCIP 2.0");
   EXPECT_FALSE(kv[1].sum_ok);
+
+  // A sum character that is itself ';' does not end the value early.
+  ASSERT_EQ(scipSum("SERI:H0000042"), ';');
+  assembler.feed(bytesOf("VV\n00P\nSERI:H0000042;;\n\n"), [&](const ReplyAssembler::Block& block) {
+    ScipReply reply;
+    ASSERT_FALSE(parseReply(block, reply).has_value());
+    kv = parseKeyValues(reply);
+  });
+  ASSERT_EQ(kv.size(), 1U);
+  EXPECT_EQ(kv[0].value, "H0000042");
+  EXPECT_TRUE(kv[0].sum_ok);
 }
 
 TEST(ScipCodec, ParametersOfAnUrg04lxAndTheirFaults) {

@@ -167,7 +167,10 @@ std::vector<KeyValue> parseKeyValues(const ScipReply& reply) {
   for (std::size_t i = 2; i < reply.lines.size(); ++i) {
     const std::string_view line = reply.lines[i];
     const auto colon = line.find(':');
-    const auto semicolon = line.rfind(';');
+    // "KEY:value;S": the sum character S may itself be ';'.
+    const auto semicolon = line.size() >= 2 && line[line.size() - 2] == ';'
+                               ? line.size() - 2
+                               : line.substr(0, line.empty() ? 0 : line.size() - 1).rfind(';');
     if (colon == std::string_view::npos || semicolon == std::string_view::npos || semicolon < colon) continue;
     KeyValue kv;
     kv.key = std::string(line.substr(0, colon));

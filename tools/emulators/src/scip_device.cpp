@@ -27,6 +27,8 @@ ScipModel ust10lx() {
 
 ScipDevice::ScipDevice(ScipDeviceOptions options) : options_(std::move(options)), rng_(options_.seed) {
   scip2_ = !options_.model.scip11_at_boot;
+  // The motor's phase against the clock's millisecond ticks is arbitrary.
+  motor_phase_ = Duration(std::uniform_int_distribution<std::int64_t>(100'000, 24'900'000)(rng_));
 }
 
 void ScipDevice::powerCycle(TimePoint now) {
@@ -59,7 +61,7 @@ std::uint32_t ScipDevice::stampAt(TimePoint t) const {
 TimePoint ScipDevice::scanStep0(std::uint64_t index) const {
   // The motor turns at the nominal rate of the sensor's own clock.
   const double period_s = 60.0 / options_.model.rpm / (1 + options_.clock_drift_ppm * 1e-6);
-  return clock_epoch_ + durationFromSeconds(period_s * static_cast<double>(index));
+  return clock_epoch_ + motor_phase_ + durationFromSeconds(period_s * static_cast<double>(index));
 }
 
 std::uint32_t ScipDevice::rangeAt(std::uint32_t step, const ScipModel& model) {
@@ -273,7 +275,8 @@ void ScipDevice::handleLine(const std::string& line, TimePoint now) {
     scans_seen_ = 0;
     // The first scan to send is the first whose step 0 comes after now.
     const double period_s = 60.0 / options_.model.rpm / (1 + options_.clock_drift_ppm * 1e-6);
-    next_scan_index_ = static_cast<std::uint64_t>(std::max(0.0, std::ceil(toSeconds(now - clock_epoch_) / period_s)));
+    next_scan_index_ =
+        static_cast<std::uint64_t>(std::max(0.0, std::ceil(toSeconds(now - clock_epoch_ - motor_phase_) / period_s)));
   } else {
     queue(due, encodeReply(line, "0E"));
   }

@@ -33,6 +33,9 @@ class Daemon {
 
   /// Every device has made its first open attempt.
   bool devicesUp() const;
+  /// Devices the config marks required that could not be opened (or have
+  /// not answered the first open yet), each with the reason.
+  std::vector<std::string> missingRequiredDevices() const;
   bool missionComplete() const;
   std::uint64_t fusionIterations() const;
   bool shutdownRequested() const noexcept { return shutdown_requested_.load(std::memory_order_acquire); }

@@ -27,6 +27,8 @@ class DeviceRunner {
   void run(const std::stop_token& stop) noexcept;
   /// Any thread: the first open attempt has been made (successful or not).
   bool firstOpenAttempted() const noexcept { return first_open_done_.load(std::memory_order_acquire); }
+  /// Any thread: the first open attempt failed (the device is missing).
+  bool firstOpenFailed() const noexcept { return first_open_failed_.load(std::memory_order_acquire); }
   const std::string& name() const noexcept { return name_; }
   std::string_view backendName() const noexcept { return device_->backendName(); }
 
@@ -36,6 +38,7 @@ class DeviceRunner {
   hal::DeviceHealth& health_;
   Backoff backoff_;
   std::atomic<bool> first_open_done_{false};
+  std::atomic<bool> first_open_failed_{false};
 };
 
 }  // namespace usard::daemon

@@ -22,6 +22,10 @@ struct DeviceOptions {
   std::string endpoint;  ///< driver-specific: a device path, host:port or CAN interface
   double rate_hz{0};     ///< nominal sample rate
   std::size_t queue_capacity{32};
+  /// A required device that cannot be opened at start stops the daemon
+  /// from starting; any other one is retried with backoff while the rest
+  /// runs without it (degraded, and reported in the status).
+  bool required{false};
 };
 
 struct LaserOptions : DeviceOptions {
@@ -30,6 +34,16 @@ struct LaserOptions : DeviceOptions {
   double range_min_m{0.1};
   double range_max_m{30.0};
   double range_noise_m{0.01};
+  /// Hokuyo SCIP 2.0 drivers (hokuyo-serial, hokuyo-tcp).
+  struct Scip {
+    std::string measurement{"MD"};  ///< MD, ME (with intensity) or MS
+    int first_step{-1};             ///< -1: the sensor's AMIN
+    int last_step{-1};              ///< -1: AMAX
+    int cluster{1};
+    int interval{0};
+    int time_sync_round_trips{10};  ///< 0: no TM round trips
+    int baud{115200};               ///< serial only
+  } scip;
 };
 
 struct VisualCameraOptions : DeviceOptions {

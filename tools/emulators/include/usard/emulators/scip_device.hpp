@@ -97,6 +97,7 @@ class ScipDevice final : public ByteDevice {
   ScipDeviceOptions options_;
   std::mt19937 rng_;
   TimePoint clock_epoch_{};  ///< true time at which the sensor clock read clock_start_ms
+  Duration motor_phase_{};   ///< step 0 of scan 0 after the epoch: not on a clock tick
   bool scip2_{true};
   bool laser_on_{false};
   bool time_adjust_{false};
