@@ -18,6 +18,7 @@ add_library(usard_drivers
   src/hokuyo/scip_session.cpp
   src/hokuyo/hokuyo_laser.cpp
   src/xsens/xbus_codec.cpp
+  src/xsens/xsens_imu.cpp
   src/transport.cpp)
 add_library(usard::drivers ALIAS usard_drivers)
 target_include_directories(usard_drivers PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)

@@ -97,6 +97,12 @@ void readDevices(Section& devices, DaemonConfig& c, Context& ctx) {
     s.number("accel_noise_m_s2", c.imu.accel_noise_m_s2, {0, 10, "m/s^2"});
     s.number("attitude_noise_rad", c.imu.attitude_noise_rad, {0, 1, "rad"});
     s.number("magnetic_noise_ut", c.imu.magnetic_noise_ut, {0, 100, "uT"});
+    if (s.has("xsens")) {
+      Section xsens = s.child("xsens", false);
+      xsens.integer("baud", c.imu.xsens.baud, {9600, 4'000'000, "bit/s"});
+      xsens.number("magnetic_field_ut_per_unit", c.imu.xsens.magnetic_field_ut_per_unit, {1, 1000, "uT"});
+      xsens.finish();
+    }
     s.finish();
   }
   {

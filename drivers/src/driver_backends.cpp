@@ -1,7 +1,10 @@
 #include "usard/drivers/driver_backends.hpp"
 
+#include <cmath>
+
 #include "usard/drivers/hokuyo/hokuyo_laser.hpp"
 #include "usard/drivers/transport.hpp"
+#include "usard/drivers/xsens/xsens_imu.hpp"
 
 namespace usard::drivers {
 namespace {
@@ -42,6 +45,21 @@ void registerDriverBackends(hal::BackendRegistry& registry) {
                         };
                         return std::make_unique<hokuyo::HokuyoLaser>("hokuyo-tcp", std::move(open), scipOptions(o), p);
                       });
+  using Imu = hal::Imu;
+  registry.add<Imu>("xsens-mti", [](const hal::ImuOptions& o, Imu::Publisher& p) -> Expected<std::unique_ptr<Imu>> {
+    xsens::XsensOptions options;
+    options.rate_hz = static_cast<int>(std::lround(o.rate_hz));
+    options.baud = o.xsens.baud;
+    options.magnetic_field_ut_per_unit = o.xsens.magnetic_field_ut_per_unit;
+    const std::string path = o.endpoint;
+    const int baud = o.xsens.baud;
+    xsens::TransportFactory open = [path, baud]() -> Expected<std::unique_ptr<ByteTransport>> {
+      auto t = openSerialPort(path, baud);
+      if (!t) return fail(t.error());
+      return std::unique_ptr<ByteTransport>(std::move(*t));
+    };
+    return std::make_unique<xsens::XsensImu>(std::move(open), options, p);
+  });
 }
 
 const KnownBackendNames& knownBackendNames() {

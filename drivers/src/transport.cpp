@@ -1,6 +1,7 @@
 #include "usard/drivers/transport.hpp"
 
 #include <fcntl.h>
+#include <linux/serial.h>
 #include <netdb.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
@@ -115,6 +116,9 @@ speed_t speedFor(int baud) {
     case 460800: return B460800;
     case 500000: return B500000;
     case 921600: return B921600;
+    case 1000000: return B1000000;
+    case 2000000: return B2000000;
+    case 4000000: return B4000000;
     default: return B0;
   }
 }
@@ -153,6 +157,13 @@ Expected<std::unique_ptr<FdTransport>> openSerialPort(const std::string& path, i
   ::cfsetispeed(&tio, speed);
   ::cfsetospeed(&tio, speed);
   if (::tcsetattr(fd, TCSANOW, &tio) != 0) return fail(Error::io(path + ": tcsetattr: " + errnoText(errno)));
+  // USB-serial adapters (FTDI) hold bytes for their latency timer, 16 ms by
+  // default; low-latency mode sets it to 1 ms where the driver allows.
+  serial_struct serial{};
+  if (::ioctl(fd, TIOCGSERIAL, &serial) == 0) {
+    serial.flags |= ASYNC_LOW_LATENCY;
+    (void)::ioctl(fd, TIOCSSERIAL, &serial);
+  }
   ::tcflush(fd, TCIOFLUSH);
   return transport;
 }

@@ -3,7 +3,8 @@
 # one in real time on a pseudo-terminal or a loopback TCP port.
 add_library(usard_emulators
   src/emulator_host.cpp
-  src/scip_device.cpp)
+  src/scip_device.cpp
+  src/xsens_device.cpp)
 add_library(usard::emulators ALIAS usard_emulators)
 target_include_directories(usard_emulators PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(usard_emulators PUBLIC usard::hal usard::drivers PRIVATE util)

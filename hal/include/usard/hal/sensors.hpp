@@ -62,6 +62,11 @@ struct ImuOptions : DeviceOptions {
   double accel_noise_m_s2{0.02};
   double attitude_noise_rad{0.002};
   double magnetic_noise_ut{0.5};
+  /// Xsens MTi driver (xsens-mti).
+  struct Xsens {
+    int baud{921600};
+    double magnetic_field_ut_per_unit{50.0};  ///< the MTi normalises the field to its calibration
+  } xsens;
 };
 
 struct WheelEncoderOptions : DeviceOptions {
