@@ -9,3 +9,7 @@ add_library(usard::emulators ALIAS usard_emulators)
 target_include_directories(usard_emulators PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(usard_emulators PUBLIC usard::hal usard::drivers PRIVATE util)
 usard_target_warnings(usard_emulators)
+
+add_executable(usar-emulate usar_emulate.cpp)
+target_link_libraries(usar-emulate PRIVATE usard::emulators)
+usard_target_warnings(usar-emulate)

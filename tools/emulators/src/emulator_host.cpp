@@ -84,7 +84,11 @@ Status EmulatorHost::openLink() {
   }
   // TCP: the same port on every replug, as a sensor keeps its address.
   std::uint16_t port = 0;
-  if (!endpoint_.empty()) port = static_cast<std::uint16_t>(std::stoi(endpoint_.substr(endpoint_.rfind(':') + 1)));
+  if (!endpoint_.empty()) {
+    port = static_cast<std::uint16_t>(std::stoi(endpoint_.substr(endpoint_.rfind(':') + 1)));
+  } else if (!link_path_.empty()) {
+    port = static_cast<std::uint16_t>(std::stoi(link_path_));  // a port asked for
+  }
   const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
   if (fd < 0) return fail(Error::io(std::string("socket: ") + std::strerror(errno)));
   const int one = 1;

@@ -24,7 +24,8 @@ class EmulatorHost {
 
   /// Starts serving `device`. For kPty, `link_path` is the symlink to the
   /// pty's slave that the driver opens (as /dev/serial/by-id/...); for kTcp
-  /// the endpoint is "127.0.0.1:<port>".
+  /// it is the port to listen on (empty: any free one), and the endpoint is
+  /// "127.0.0.1:<port>".
   static Expected<std::unique_ptr<EmulatorHost>> start(Link link, std::unique_ptr<ByteDevice> device,
                                                        const std::string& link_path = {});
   ~EmulatorHost();
