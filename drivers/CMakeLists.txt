@@ -19,7 +19,9 @@ add_library(usard_drivers
   src/hokuyo/hokuyo_laser.cpp
   src/xsens/xbus_codec.cpp
   src/xsens/xsens_imu.cpp
-  src/transport.cpp)
+  src/transport.cpp
+  src/can/can_channel.cpp
+  src/canopen/canopen_wheels.cpp)
 add_library(usard::drivers ALIAS usard_drivers)
 target_include_directories(usard_drivers PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(usard_drivers PUBLIC usard::hal usard::canopen_codec)

@@ -112,6 +112,18 @@ void readDevices(Section& devices, DaemonConfig& c, Context& ctx) {
     s.number("track_width_m", c.wheel_encoders.track_width_m, {0.05, 5, "m"});
     s.integer("ticks_per_revolution", c.wheel_encoders.ticks_per_revolution, {1, 1 << 24, "ticks"});
     s.number("slip_noise", c.wheel_encoders.slip_noise, {0, 0.5, "(relative)"});
+    if (s.has("canopen")) {
+      Section co = s.child("canopen", false);
+      hal::WheelEncoderOptions::Canopen& o = c.wheel_encoders.canopen;
+      co.integer("left_node", o.left_node, {1, 127, "node id"});
+      co.integer("right_node", o.right_node, {1, 127, "node id"});
+      co.integer("heartbeat_ms", o.heartbeat_ms, {10, 10000, "ms"});
+      co.integer("left_sign", o.left_sign, {-1, 1, "(+1 or -1)"});
+      co.integer("right_sign", o.right_sign, {-1, 1, "(+1 or -1)"});
+      if (o.left_node == o.right_node) ctx.report(co.mark(), co.path() + ".right_node", "must differ from left_node");
+      if (o.left_sign == 0 || o.right_sign == 0) ctx.report(co.mark(), co.path(), "signs must be +1 or -1");
+      co.finish();
+    }
     s.finish();
   }
   devices.finish();

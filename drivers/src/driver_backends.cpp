@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "usard/drivers/can/can_channel.hpp"
+#include "usard/drivers/canopen/canopen_wheels.hpp"
 #include "usard/drivers/hokuyo/hokuyo_laser.hpp"
 #include "usard/drivers/transport.hpp"
 #include "usard/drivers/xsens/xsens_imu.hpp"
@@ -60,6 +62,24 @@ void registerDriverBackends(hal::BackendRegistry& registry) {
     };
     return std::make_unique<xsens::XsensImu>(std::move(open), options, p);
   });
+  using Wheels = hal::WheelEncoders;
+  registry.add<Wheels>(
+      "canopen", [](const hal::WheelEncoderOptions& o, Wheels::Publisher& p) -> Expected<std::unique_ptr<Wheels>> {
+        canopen::CanopenWheelOptions options;
+        options.left_node = static_cast<std::uint8_t>(o.canopen.left_node);
+        options.right_node = static_cast<std::uint8_t>(o.canopen.right_node);
+        options.heartbeat_ms = static_cast<std::uint16_t>(o.canopen.heartbeat_ms);
+        options.left_sign = o.canopen.left_sign;
+        options.right_sign = o.canopen.right_sign;
+        options.sync_rate_hz = o.rate_hz;
+        const std::string interface = o.endpoint;
+        canopen::CanChannelFactory open = [interface]() -> Expected<std::unique_ptr<CanChannel>> {
+          auto c = openSocketCan(interface);
+          if (!c) return fail(c.error());
+          return std::unique_ptr<CanChannel>(std::move(*c));
+        };
+        return std::make_unique<canopen::CanopenWheels>(std::move(open), options, p);
+      });
 }
 
 const KnownBackendNames& knownBackendNames() {

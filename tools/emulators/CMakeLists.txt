@@ -3,6 +3,7 @@
 # one in real time on a pseudo-terminal or a loopback TCP port.
 add_library(usard_emulators
   src/emulator_host.cpp
+  src/canopen_node.cpp
   src/scip_device.cpp
   src/xsens_device.cpp)
 add_library(usard::emulators ALIAS usard_emulators)

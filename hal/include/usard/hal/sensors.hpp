@@ -74,6 +74,14 @@ struct WheelEncoderOptions : DeviceOptions {
   double track_width_m{0.5};
   int ticks_per_revolution{4096};
   double slip_noise{0.01};  ///< simulated: relative standard deviation of each wheel's travel per sample
+  /// CANopen drives (canopen); rate_hz is the SYNC rate.
+  struct Canopen {
+    int left_node{1};
+    int right_node{2};
+    int heartbeat_ms{100};
+    int left_sign{1};    ///< -1 for a drive that counts backwards when the robot drives forwards
+    int right_sign{-1};  ///< mirrored mounting
+  } canopen;
 };
 
 /// What one step() of a device did.

@@ -70,6 +70,55 @@ hal::CanFrame encode(const Heartbeat& m) noexcept;
 hal::CanFrame encode(const Emergency& m) noexcept;
 hal::CanFrame encodeSync() noexcept;
 
+/// NMT commands (COB-ID 0x000, [command, node]; node 0 addresses all).
+enum class NmtCommand : std::uint8_t {
+  kStart = 0x01,
+  kStop = 0x02,
+  kEnterPreOperational = 0x80,
+  kResetNode = 0x81,
+  kResetCommunication = 0x82,
+};
+hal::CanFrame encodeNmt(NmtCommand command, std::uint8_t node) noexcept;
+
+/// Expedited SDO requests to node `node`: a download of `size` (1, 2 or 4)
+/// bytes of `value`, or an upload.
+hal::CanFrame encodeSdoDownload(std::uint8_t node, std::uint16_t index, std::uint8_t sub, std::uint32_t value,
+                                int size) noexcept;
+hal::CanFrame encodeSdoUpload(std::uint8_t node, std::uint16_t index, std::uint8_t sub) noexcept;
+
+/// A server's answer to an expedited SDO request (COB-ID 0x580 + node).
+struct SdoResponse {
+  enum class Kind : std::uint8_t { kDownloadDone, kUploadData, kAbort } kind{Kind::kAbort};
+  std::uint8_t node{0};
+  std::uint16_t index{0};
+  std::uint8_t sub{0};
+  std::uint32_t value{0};       ///< upload data, little endian
+  int size{0};                  ///< upload data bytes (0: not indicated)
+  std::uint32_t abort_code{0};  ///< for kAbort
+};
+/// Empty if the frame is not an SDO response.
+std::optional<SdoResponse> decodeSdoResponse(const hal::CanFrame& frame) noexcept;
+/// The server side, for emulators: a request as a server sees it.
+struct SdoRequest {
+  bool download{false};
+  std::uint8_t node{0};
+  std::uint16_t index{0};
+  std::uint8_t sub{0};
+  std::uint32_t value{0};
+  int size{0};
+};
+std::optional<SdoRequest> decodeSdoRequest(const hal::CanFrame& frame) noexcept;
+hal::CanFrame encodeSdoDownloadDone(std::uint8_t node, std::uint16_t index, std::uint8_t sub) noexcept;
+hal::CanFrame encodeSdoUploadData(std::uint8_t node, std::uint16_t index, std::uint8_t sub, std::uint32_t value,
+                                  int size) noexcept;
+hal::CanFrame encodeSdoAbort(std::uint8_t node, std::uint16_t index, std::uint8_t sub, std::uint32_t code,
+                             bool from_server = true) noexcept;
+
+/// An SDO abort code by name (CiA 301).
+std::string_view describeSdoAbort(std::uint32_t code) noexcept;
+/// An EMCY error code by name (CiA 301 and the common device codes).
+std::string_view describeEmergency(std::uint16_t code) noexcept;
+
 /// Turns a wrapping 32-bit position register into a continuous 64-bit count.
 class PositionUnwrapper {
  public:
