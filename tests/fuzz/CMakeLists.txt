@@ -1,7 +1,9 @@
 # Fuzz targets for the parsers that take outside input. Each target is built
 # twice: always as a replay test that runs its seed corpus (plain CTest, any
 # compiler), and with USARD_BUILD_FUZZERS=ON (the fuzz preset, clang 14) as a
-# libFuzzer binary.
+# libFuzzer binary. The fuzz preset compiles everything with
+# -fsanitize=fuzzer-no-link, so the libraries a target calls give coverage
+# feedback too, not only the target's own file.
 function(usard_add_fuzz_target name)
   cmake_parse_arguments(ARG "" "" "LIBS" ${ARGN})
   add_executable(replay_${name} ${name}.cpp replay_main.cpp)

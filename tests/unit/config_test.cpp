@@ -192,6 +192,49 @@ TEST(Config, HardwareBackendNeedsRealModeAndAnEndpoint) {
   EXPECT_NE(issues[1].message.find("mode 'real'"), std::string::npos);
 }
 
+TEST(Config, DriverOptionsAndRequiredDevicesAreReadAndChecked) {
+  std::string text = editLine(simYaml(), "mode: sim", "mode: real");
+  text = editLine(text, "speed:", "speed: 1");
+  text = editLine(text, "backend: sim", "backend: hokuyo-serial");
+  text = editLine(text, "id: laser0",
+                  "id: laser0\n    endpoint: /dev/serial/by-id/usb-Hokuyo\n    required: true\n    scip:\n"
+                  "      measurement: ME\n      first_step: 100\n      last_step: 900\n      cluster: 2\n"
+                  "      time_sync_round_trips: 0");
+  text = editLine(text, "id: wheels0",
+                  "id: wheels0\n    canopen:\n      left_node: 5\n      right_node: 6\n      left_sign: -1\n"
+                  "      right_sign: 1\n      heartbeat_ms: 50");
+  text = editLine(text, "id: imu0", "id: imu0\n    xsens:\n      baud: 115200\n      magnetic_field_ut_per_unit: 48");
+  auto r = loadConfigText(text, std::string(USARD_SOURCE_DIR) + "/config/test.yaml");
+  ASSERT_TRUE(r.has_value()) << (r ? "" : r.error().front().key + ": " + r.error().front().message);
+  EXPECT_TRUE(r->laser.required);
+  EXPECT_FALSE(r->imu.required);
+  EXPECT_EQ(r->laser.scip.measurement, "ME");
+  EXPECT_EQ(r->laser.scip.first_step, 100);
+  EXPECT_EQ(r->laser.scip.last_step, 900);
+  EXPECT_EQ(r->laser.scip.cluster, 2);
+  EXPECT_EQ(r->laser.scip.time_sync_round_trips, 0);
+  EXPECT_EQ(r->wheel_encoders.canopen.left_node, 5);
+  EXPECT_EQ(r->wheel_encoders.canopen.left_sign, -1);
+  EXPECT_EQ(r->wheel_encoders.canopen.heartbeat_ms, 50);
+  EXPECT_EQ(r->imu.xsens.baud, 115200);
+  EXPECT_DOUBLE_EQ(r->imu.xsens.magnetic_field_ut_per_unit, 48);
+
+  auto issues = issuesOf(editLine(text, "measurement: ME", "measurement: GD"));
+  ASSERT_EQ(issues.size(), 1U);
+  EXPECT_EQ(issues[0].key, "devices.laser.scip.measurement");
+  issues = issuesOf(editLine(text, "first_step: 100", "first_step: 950"));
+  ASSERT_EQ(issues.size(), 1U);
+  EXPECT_EQ(issues[0].key, "devices.laser.scip.first_step");
+  issues = issuesOf(editLine(text, "right_node: 6", "right_node: 5"));
+  ASSERT_EQ(issues.size(), 1U);
+  EXPECT_EQ(issues[0].key, "devices.wheel_encoders.canopen.right_node");
+  issues = issuesOf(editLine(text, "left_sign: -1", "left_sign: 0"));
+  ASSERT_EQ(issues.size(), 1U);
+  issues = issuesOf(editLine(text, "cluster: 2", "clusters: 2"));
+  ASSERT_EQ(issues.size(), 1U);
+  EXPECT_NE(issues[0].message.find("clusters"), std::string::npos);
+}
+
 TEST(Config, SimulatedBackendTakesNoEndpoint) {
   const auto issues = issuesOf(editLine(simYaml(), "id: laser0", "id: laser0\n    endpoint: /dev/ttyACM0"));
   ASSERT_EQ(issues.size(), 1U);
