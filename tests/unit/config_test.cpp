@@ -195,6 +195,7 @@ TEST(Config, HardwareBackendNeedsRealModeAndAnEndpoint) {
 TEST(Config, DriverOptionsAndRequiredDevicesAreReadAndChecked) {
   std::string text = editLine(simYaml(), "mode: sim", "mode: real");
   text = editLine(text, "speed:", "speed: 1");
+  text = editLine(text, "duration_s:", "duration_s: 0");
   text = editLine(text, "backend: sim", "backend: hokuyo-serial");
   text = editLine(text, "id: laser0",
                   "id: laser0\n    endpoint: /dev/serial/by-id/usb-Hokuyo\n    required: true\n    scip:\n"
@@ -232,7 +233,7 @@ TEST(Config, DriverOptionsAndRequiredDevicesAreReadAndChecked) {
   ASSERT_EQ(issues.size(), 1U);
   issues = issuesOf(editLine(text, "cluster: 2", "clusters: 2"));
   ASSERT_EQ(issues.size(), 1U);
-  EXPECT_NE(issues[0].message.find("clusters"), std::string::npos);
+  EXPECT_EQ(issues[0].key, "devices.laser.scip.clusters");
 }
 
 TEST(Config, SimulatedBackendTakesNoEndpoint) {
