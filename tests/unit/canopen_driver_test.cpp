@@ -96,10 +96,9 @@ struct WheelRig {
     return r;
   }
 
-  CanopenNode& node(std::size_t i) {
-    CanopenNode* n = nullptr;
-    host->withNode(i, [&](emulators::CanBusDevice& d, TimePoint) { n = static_cast<CanopenNode*>(&d); });
-    return *n;
+  /// Runs `f` on node i with the bus paused (the host's thread owns the nodes).
+  void withNode(std::size_t i, const std::function<void(CanopenNode&, TimePoint)>& f) {
+    host->withNode(i, [&](emulators::CanBusDevice& d, TimePoint now) { f(static_cast<CanopenNode&>(d), now); });
   }
 
   hal::MonotonicClock clock;
@@ -192,7 +191,7 @@ TEST(CanopenWheels, ALostHeartbeatFailsTheSession) {
   WheelRig rig;
   ASSERT_TRUE(rig.wheels.open());
   ASSERT_EQ(rig.runFor(std::chrono::milliseconds(500)), hal::StepResult::kOk) << rig.health.lastError();
-  rig.node(1).setSilent(true);
+  rig.withNode(1, [](CanopenNode& n, TimePoint) { n.setSilent(true); });
   EXPECT_EQ(rig.runFor(std::chrono::seconds(1)), hal::StepResult::kFailed);
   EXPECT_NE(rig.health.lastError().find("node 2: heartbeat lost"), std::string::npos) << rig.health.lastError();
   EXPECT_GT(rig.wheels.missedTpdos(), 0U) << "its TPDOs went missing first";
