@@ -81,7 +81,7 @@ devices:
     range_min_m: 0.1
     range_max_m: 30
     range_noise_m: 0.01
-    queue: 16
+    queue: 32            # scans: 0.8 s of laser while fusion starts (it waits for the first detections)
   visual_camera:
     backend: sim
     id: camera0

@@ -83,6 +83,8 @@ TEST(DriverFunctional, AHokuyoOverTcpStreamsIntoTheDaemonWithItsClockMapped) {
   const CommandResult ctl = d.usarctl({"status"});
   EXPECT_EQ(ctl.exit_code, 0) << ctl.err;
   EXPECT_NE(ctl.out.find("hokuyo-tcp"), std::string::npos) << ctl.out;
+  EXPECT_NE(ctl.out.find("device: UTM-30LX, serial H0000042"), std::string::npos) << ctl.out;
+  EXPECT_NE(ctl.out.find("ms latency (round-trips), 0 jumps"), std::string::npos) << ctl.out;
 
   // The sensor's connection drops: the laser reconnects, the rest carries on.
   (*host)->resetConnection();

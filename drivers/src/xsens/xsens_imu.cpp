@@ -254,7 +254,8 @@ hal::StepResult XsensImu::step(const std::stop_token& stop) noexcept {
     if (now - last_sample_ > limit)
       return failed(Error::unavailable("no IMU data for " + std::to_string((now - last_sample_).count() / 1'000'000) +
                                        " ms: the device stalled"));
-    publisher_.advanceWatermark(now - limit);
+    // A sample can still arrive up to a USB-serial latency burst late.
+    publisher_.advanceWatermark(now - std::max<Duration>(3 * period, std::chrono::milliseconds(50)));
     return hal::StepResult::kOk;
   }
   if (state_ == State::kEnteringConfig) {

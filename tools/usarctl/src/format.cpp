@@ -103,6 +103,18 @@ std::string formatStatus(const nlohmann::json& s, bool color) {
                        str(d, "id"), str(d, "backend"), c, st, reset, num(d, "rate_hz"), num(d, "configured_rate_hz"),
                        age != d.end() && age->is_number() ? fmt::format("{:.3f}", age->get<double>()) : "-",
                        count(d, "errors"), count(d, "drops"), count(d, "overflows"));
+    const std::string info = str(d, "device_info");
+    if (!info.empty()) out << "      device: " << info << "\n";
+    if (const auto device_clock = d.find("clock"); device_clock != d.end() && device_clock->is_object()) {
+      const auto drift = device_clock->find("drift_ppm");
+      out << fmt::format("      clock: {} drift, {:.2f} ms jitter, {:.2f} ms latency ({}), {} jumps\n",
+                         drift != device_clock->end() && drift->is_number()
+                             ? fmt::format("{:+.1f} ppm", drift->get<double>())
+                             : std::string("no"),
+                         num(*device_clock, "jitter_ms"), num(*device_clock, "latency_ms"),
+                         str(*device_clock, "source"), count(*device_clock, "jumps"));
+    }
+    if (count(d, "reconnects") > 0) out << "      reconnects: " << count(d, "reconnects") << "\n";
     const std::string err = str(d, "last_error");
     if (!err.empty()) out << "      last error: " << err << "\n";
   }
