@@ -189,13 +189,17 @@ TEST_F(StatusSocket, SixtyFourClientsAtOnceAndTheNextOneIsTurnedAway) {
 }
 
 TEST_F(StatusSocket, AClientThatNeverReadsDoesNotSlowTheDaemon) {
+  // A status reply's size, to know how many requests fill the 1 MiB the
+  // server queues per client.
+  const std::size_t reply_bytes = status().dump().size();
   RawClient greedy(daemon_->socketPath());
   ASSERT_TRUE(greedy.connected());
   // Ask for far more replies than any buffer holds, and read none of them.
-  const std::size_t sent = greedy.flood(std::string(200, ' ') + "{\"cmd\":\"status\"}\n", 1500ms);
+  const std::string request = std::string(200, ' ') + "{\"cmd\":\"status\"}\n";
+  const std::size_t sent = greedy.flood(request, 1500ms);
   // More requests than the server answers before it stops reading: their
-  // replies (about 4 kB each) exceed the 1 MiB it queues per client.
-  EXPECT_GT(sent, 300U * 217U);
+  // replies exceed the 1 MiB it queues per client.
+  EXPECT_GT(sent, (std::size_t{1} << 20) / reply_bytes * request.size()) << "replies of " << reply_bytes << " bytes";
   const auto before = status();
   std::this_thread::sleep_for(3s);
   const auto after = status();
