@@ -196,7 +196,8 @@ TEST_F(StatusSocket, AClientThatNeverReadsDoesNotSlowTheDaemon) {
   ASSERT_TRUE(greedy.connected());
   // Ask for far more replies than any buffer holds, and read none of them.
   const std::string request = std::string(200, ' ') + "{\"cmd\":\"status\"}\n";
-  const std::size_t sent = greedy.flood(request, 1500ms);
+  // A sanitized server answers a few times slower: flood it for longer.
+  const std::size_t sent = greedy.flood(request, kSanitizedBuild ? 5000ms : 1500ms);
   // More requests than the server answers before it stops reading: their
   // replies exceed the 1 MiB it queues per client.
   EXPECT_GT(sent, (std::size_t{1} << 20) / reply_bytes * request.size()) << "replies of " << reply_bytes << " bytes";
