@@ -81,9 +81,10 @@ Expected<std::unique_ptr<FdCanChannel>> openSocketCan(const std::string& interfa
   if (fd < 0) {
     const int e = errno;
     if (e == EAFNOSUPPORT || e == EPROTONOSUPPORT)
-      return fail(Error::unavailable("this kernel has no SocketCAN (AF_CAN): load it with 'modprobe can_raw' "
-                                     "(and the adapter's driver), then 'ip link set " +
-                                     interface + " up type can bitrate 500000'"));
+      return fail(
+          Error::unavailable("this kernel has no SocketCAN (AF_CAN): load it with 'modprobe can_raw' "
+                             "(and the adapter's driver), then 'ip link set " +
+                             interface + " up type can bitrate 500000'"));
     return fail(Error::unavailable("CAN socket: " + std::string(std::strerror(e))));
   }
   auto channel = std::make_unique<FdCanChannel>(fd, interface);
