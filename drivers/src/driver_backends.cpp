@@ -30,7 +30,7 @@ void registerDriverBackends(hal::BackendRegistry& registry) {
       "hokuyo-serial", [](const hal::LaserOptions& o, Laser::Publisher& p) -> Expected<std::unique_ptr<Laser>> {
         const std::string path = o.endpoint;
         const int baud = o.scip.baud;
-        hokuyo::TransportFactory open = [path, baud]() -> Expected<std::unique_ptr<ByteTransport>> {
+        TransportFactory open = [path, baud]() -> Expected<std::unique_ptr<ByteTransport>> {
           auto t = openSerialPort(path, baud);
           if (!t) return fail(t.error());
           return std::unique_ptr<ByteTransport>(std::move(*t));
@@ -40,7 +40,7 @@ void registerDriverBackends(hal::BackendRegistry& registry) {
   registry.add<Laser>("hokuyo-tcp",
                       [](const hal::LaserOptions& o, Laser::Publisher& p) -> Expected<std::unique_ptr<Laser>> {
                         const std::string endpoint = o.endpoint;
-                        hokuyo::TransportFactory open = [endpoint]() -> Expected<std::unique_ptr<ByteTransport>> {
+                        TransportFactory open = [endpoint]() -> Expected<std::unique_ptr<ByteTransport>> {
                           auto t = connectTcp(endpoint, std::chrono::seconds(1));
                           if (!t) return fail(t.error());
                           return std::unique_ptr<ByteTransport>(std::move(*t));
@@ -55,7 +55,7 @@ void registerDriverBackends(hal::BackendRegistry& registry) {
     options.magnetic_field_ut_per_unit = o.xsens.magnetic_field_ut_per_unit;
     const std::string path = o.endpoint;
     const int baud = o.xsens.baud;
-    xsens::TransportFactory open = [path, baud]() -> Expected<std::unique_ptr<ByteTransport>> {
+    TransportFactory open = [path, baud]() -> Expected<std::unique_ptr<ByteTransport>> {
       auto t = openSerialPort(path, baud);
       if (!t) return fail(t.error());
       return std::unique_ptr<ByteTransport>(std::move(*t));

@@ -8,6 +8,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <span>
 #include <string>
@@ -52,6 +53,9 @@ class FdTransport final : public ByteTransport {
   int fd_;
   std::string description_;
 };
+
+/// How a device opens its transport, again after each failure.
+using TransportFactory = std::function<Expected<std::unique_ptr<ByteTransport>>()>;
 
 /// Opens a serial port raw (8N1, no flow control, non-blocking), takes it
 /// exclusively (TIOCEXCL and an flock that root cannot bypass either), and

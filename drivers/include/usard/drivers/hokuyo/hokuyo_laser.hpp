@@ -14,8 +14,6 @@
 
 namespace usard::drivers::hokuyo {
 
-using TransportFactory = std::function<Expected<std::unique_ptr<ByteTransport>>()>;
-
 class HokuyoLaser final : public hal::LaserScanner {
  public:
   /// `backend` names it in messages ("hokuyo-serial", "hokuyo-tcp").

@@ -35,8 +35,6 @@ struct XsensOptions {
   double magnetic_field_ut_per_unit{50.0};
 };
 
-using TransportFactory = std::function<Expected<std::unique_ptr<ByteTransport>>()>;
-
 class XsensImu final : public hal::Imu {
  public:
   enum class State : std::uint8_t {
