@@ -1,7 +1,7 @@
 # FHS install: binaries in bin, default configs in /etc/usard, the systemd
 # unit and udev rules in the system directories. Components let packagers
 # split them.
-install(TARGETS usard usarctl usar-sim usar-slam usar-eval RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)
+install(TARGETS usard usarctl usar-sim usar-slam usar-eval usar-bag RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)
 
 # A system daemon reads its config from /etc whatever the prefix (usard --config defaults to it).
 if(NOT DEFINED USARD_SYSCONF_DIR)

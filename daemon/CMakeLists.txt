@@ -11,10 +11,11 @@ usard_add_library(daemon
     src/map_export.cpp
     src/notifier.cpp
     src/persistence.cpp
+    src/recorder.cpp
     src/status_protocol.cpp
     src/status_server.cpp
     src/task_pool.cpp
-  PUBLIC_DEPS usard::hal usard::hal_sim usard::drivers usard::slam usard::detection usard::yaml_schema
+  PUBLIC_DEPS usard::hal usard::hal_sim usard::hal_replay usard::drivers usard::slam usard::detection usard::yaml_schema
               nlohmann_json::nlohmann_json
   PRIVATE_DEPS yaml-cpp spdlog::spdlog fmt::fmt CLI11::CLI11 Boost::headers PkgConfig::SYSTEMD
                opencv_core opencv_imgproc opencv_imgcodecs ${GEOTIFF_LIBRARY} TIFF::TIFF)

@@ -10,3 +10,4 @@ usard_add_library(hal
   PUBLIC_DEPS usard::core Threads::Threads)
 
 add_subdirectory(sim)
+add_subdirectory(replay)

@@ -6,6 +6,7 @@ include(GoogleTest)
 set(USARD_TEST_DEFINITIONS
   USARD_BIN="$<TARGET_FILE:usard>"
   USARCTL_BIN="$<TARGET_FILE:usarctl>"
+  USAR_BAG_BIN="$<TARGET_FILE:usar-bag>"
   USARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 function(usard_add_test name)
@@ -55,7 +56,9 @@ usard_add_test(unit_hal LABELS unit
     unit/clock_test.cpp
     unit/scenario_test.cpp
     unit/sim_scene_test.cpp
-  LIBS usard::hal usard::hal_sim)
+    unit/bag_file_test.cpp
+    unit/replay_backend_test.cpp
+  LIBS usard::hal usard::hal_sim usard::hal_replay)
 
 usard_add_test(unit_drivers LABELS unit
   SOURCES unit/canopen_codec_test.cpp unit/scip_codec_test.cpp unit/hokuyo_driver_test.cpp
@@ -102,6 +105,7 @@ usard_add_test(functional_daemon LABELS functional TIMEOUT 300 RUN_SERIAL
     functional/daemon_functional_test.cpp
     functional/driver_functional_test.cpp
     functional/status_socket_test.cpp
+    functional/record_replay_test.cpp
   LIBS usard_test_process usard::slam usard::emulators)
 
 # The systemd unit must pass systemd-analyze verify.

@@ -51,6 +51,8 @@ struct Overrides {
   std::optional<std::uint64_t> seed;
   std::optional<std::string> outputs;
   std::optional<std::string> socket;
+  std::optional<std::string> record;
+  std::optional<std::string> replay;
   std::optional<std::string> log_level;
 };
 
@@ -80,6 +82,15 @@ std::vector<ConfigIssue> applyOverrides(DaemonConfig& c, const Overrides& o) {
   if (o.seed) c.simulation.seed = *o.seed;
   if (o.outputs) c.outputs.directory = *o.outputs;
   if (o.socket) c.status.socket = *o.socket;
+  if (o.record) c.outputs.record_path = *o.record;
+  if (o.replay) {
+    for (hal::DeviceOptions* d : std::initializer_list<hal::DeviceOptions*>{
+             &c.laser, &c.visual_camera, &c.thermal_camera, &c.imu, &c.wheel_encoders}) {
+      d->backend = "replay";
+      d->endpoint = *o.replay;
+      d->required = true;  // a recording that cannot be read is no mission to run
+    }
+  }
   if (o.log_level) c.log_level = *o.log_level;
   return issues;
 }
@@ -98,6 +109,9 @@ int runUsard(int argc, char** argv) {
   cli.add_option("--seed", o.seed, "simulated mode: random seed");
   cli.add_option("--outputs", o.outputs, "output directory");
   cli.add_option("--socket", o.socket, "status socket path");
+  cli.add_option("--record", o.record, "record every raw device sample into FILE (a ROS1 bag)");
+  cli.add_option("--replay", o.replay,
+                 "every device replays FILE (a usard recording or another ROS1 bag) instead of its backend");
   cli.add_option("--log-level", o.log_level, "trace, debug, info, warn or error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   cli.set_version_flag("--version", std::string("usard ") + USARD_VERSION);
@@ -135,9 +149,9 @@ int runUsard(int argc, char** argv) {
   auto created = Daemon::create(config);
   if (!created) {
     spdlog::error("{}", created.error().message);
-    return created.error().code == Error::Code::kConfig || created.error().code == Error::Code::kNotSupported
-               ? kExitConfigError
-               : kExitSoftware;
+    const Error::Code code = created.error().code;
+    if (code == Error::Code::kConfig || code == Error::Code::kNotSupported) return kExitConfigError;
+    return code == Error::Code::kIo ? kExitIo : kExitSoftware;  // kIo: e.g. --record cannot create its file
   }
   Daemon& daemon = **created;
   if (auto started = daemon.start(); !started) {

@@ -35,13 +35,22 @@ void readCommonDevice(Section& s, hal::DeviceOptions& d, const std::vector<std::
   }
   if (!d.backend.empty()) {
     const bool hardware = drivers::isHardwareBackend(d.backend);
+    const bool replay = d.backend == "replay";
     if (hardware && d.endpoint.empty()) {
       ctx.report(s.mark(), s.path() + ".endpoint",
                  fmt::format("backend '{}' needs an endpoint (device path, host:port or CAN interface)", d.backend));
     }
-    if (!hardware && !d.endpoint.empty()) {
+    if (replay && d.endpoint.empty()) {
+      ctx.report(s.mark(), s.path() + ".endpoint", "backend 'replay' needs an endpoint: the recording (a ROS1 bag)");
+    }
+    if (!hardware && !replay && !d.endpoint.empty()) {
       ctx.report(s.mark(), s.path() + ".endpoint", fmt::format("backend '{}' takes no endpoint", d.backend));
     }
+  }
+  if (s.has("replay")) {
+    Section replay = s.child("replay", false);
+    replay.string("topic", d.replay.topic);
+    replay.finish();
   }
 }
 

@@ -18,6 +18,7 @@
 #include "usard/daemon/fusion.hpp"
 #include "usard/daemon/map_export.hpp"
 #include "usard/daemon/persistence.hpp"
+#include "usard/daemon/recorder.hpp"
 #include "usard/daemon/snapshot.hpp"
 #include "usard/daemon/status_protocol.hpp"
 #include "usard/daemon/status_server.hpp"
@@ -25,6 +26,7 @@
 #include "usard/drivers/driver_backends.hpp"
 #include "usard/hal/backend_registry.hpp"
 #include "usard/hal/clock.hpp"
+#include "usard/hal/replay/replay_backends.hpp"
 #include "usard/hal/sim/sim_backends.hpp"
 #include "usard/hal/sim/truth.hpp"
 
@@ -159,6 +161,8 @@ struct Daemon::Parts {
   std::unique_ptr<LoopClosureWorker> loop_closure;
   std::unique_ptr<Fusion> fusion;
   std::unique_ptr<StatusServer> server;
+  std::unique_ptr<Recorder> recorder;
+  std::jthread recorder_thread;
   std::vector<std::jthread> device_threads;
   std::jthread detection_thread;
   std::jthread fusion_thread;
@@ -205,13 +209,18 @@ Expected<std::unique_ptr<Daemon>> Daemon::create(const DaemonConfig& config) {
   if (config.mode == RunMode::kSimulated && config.simulation.duration_s > 0) {
     sim.mission_end = TimePoint{} + durationFromSeconds(config.simulation.duration_s);
   }
-  if (config.mode == RunMode::kSimulated) {
+  // A run whose devices all replay recordings has no ground truth to write.
+  const bool any_sim_device = config.laser.backend == "sim" || config.visual_camera.backend == "sim" ||
+                              config.thermal_camera.backend == "sim" || config.imu.backend == "sim" ||
+                              config.wheel_encoders.backend == "sim";
+  if (config.mode == RunMode::kSimulated && any_sim_device) {
     p.sim_world = sim.world;
     p.truth_horizon = config.simulation.duration_s > 0 ? durationFromSeconds(config.simulation.duration_s)
                                                        : Duration(std::chrono::hours(1));
   }
   hal::sim::registerSimBackends(p.registry, sim);
   drivers::registerDriverBackends(p.registry);
+  hal::replay::registerReplayBackends(p.registry, hal::replay::makeReplayContext());
 
   auto add = [&](const std::string& name, auto created, const hal::DeviceOptions& options, hal::DeviceHealth& health,
                  std::function<RingStats()> queue) -> Status {
@@ -239,6 +248,24 @@ Expected<std::unique_ptr<Daemon>> Daemon::create(const DaemonConfig& config) {
              config.wheel_encoders, p.wheel_health, [&p] { return p.wheel_stream.ring.stats(); });
   }
   if (!ok) return fail(ok.error());
+  if (!config.outputs.record_path.empty()) {
+    Recorder::Options ro;
+    ro.path = config.outputs.record_path;
+    ro.description = fmt::format("usard {} config {} mode {} scenario {} seed {}", USARD_VERSION, config.source_file,
+                                 config.mode == RunMode::kSimulated ? "sim" : "real", config.simulation.scenario,
+                                 config.simulation.seed);
+    ro.ticks_per_revolution = config.wheel_encoders.ticks_per_revolution;
+    ro.visual_frame_bytes = p.visual_pub.frameBytes();
+    ro.thermal_frame_bytes = p.thermal_pub.frameBytes();
+    auto recorder = Recorder::create(ro, *p.clock);
+    if (!recorder) return fail(recorder.error());
+    p.recorder = std::move(*recorder);
+    p.laser_pub.setTap(&p.recorder->laserTap());
+    p.imu_pub.setTap(&p.recorder->imuTap());
+    p.wheel_pub.setTap(&p.recorder->wheelTap());
+    p.visual_pub.setTap(&p.recorder->visualTap());
+    p.thermal_pub.setTap(&p.recorder->thermalTap());
+  }
   p.devices.push_back(
       {"detector", &p.detector_options, &p.detector_health, [&p] { return p.detection_stream.ring.stats(); }});
 
@@ -276,6 +303,7 @@ Status Daemon::start() {
   if (p.loop_closure) {
     p.loop_closure_thread = std::jthread([&p](const std::stop_token& st) { p.loop_closure->run(st); });
   }
+  if (p.recorder) p.recorder_thread = std::jthread([&p](const std::stop_token& st) { p.recorder->run(st); });
   p.fusion_thread = std::jthread([&p](const std::stop_token& st) { p.fusion->run(st); });
   p.detection_thread = std::jthread([&p](const std::stop_token& st) { p.detection->run(st); });
   for (auto& runner : p.runners) {
@@ -306,6 +334,12 @@ void Daemon::stop() {
     p.loop_closure_thread.join();
   }
   p.device_threads.clear();
+  // The recorder after every producer: it writes what is still queued, then
+  // closes the bag.
+  if (p.recorder_thread.joinable()) {
+    p.recorder_thread.request_stop();
+    p.recorder_thread.join();
+  }
   if (p.server) {
     p.server->stop();
     p.server.reset();
@@ -539,6 +573,7 @@ nlohmann::json Daemon::statusJson() const {
       {"outputs", p.output_dir},
       {"cpu_load", p.cpu_load.load(std::memory_order_relaxed)},
       {"devices", devices},
+      {"recording", p.recorder ? p.recorder->status() : nlohmann::json(nullptr)},
       {"overflows_total", total_overflows},
       {"fusion",
        {{"fused_until_s", toSeconds(s.fused_until)},

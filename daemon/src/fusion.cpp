@@ -237,6 +237,9 @@ void Fusion::fuse(const hal::LaserScan& s) noexcept {
   }
   state_.nearest_obstacle_m = nearest;
   state_.latest_scan_valid_beams = valid;
+  // A robot with a laser alone (a scan-only recording) starts its filter on
+  // the first scan; with wheels or an IMU, their first sample comes first.
+  initialiseFilter(s.header.sample_time);
   if (front_end_ && filter_started_) {
     const auto start = std::chrono::steady_clock::now();
     slam::rangesToPoints({s.ranges.data(), s.beam_count}, s.angle_min_rad, s.angle_increment_rad,
@@ -248,6 +251,14 @@ void Fusion::fuse(const hal::LaserScan& s) noexcept {
     state_.match_score = r.score;
     if (front_end_->localizationOnly()) {
       applyLocalization(r, toSeconds(s.header.sample_time));
+    } else if (r.matched && r.score >= slam_config_.min_match_score && state_.wheel_samples == 0 &&
+               state_.imu_samples == 0) {
+      // Scan-only (a laser alone, as in many public bags): nothing predicts
+      // the motion, so the filter cannot carry the yaw between scans and
+      // would gate every turn out. The match is the pose, and the next
+      // scan is matched from it (hector_slam's scan-only mode).
+      ekf_->reset(toSeconds(s.header.sample_time), r.pose.pose.x, r.pose.pose.y, r.pose.pose.yaw);
+      state_.localization = FusionSnapshot::Localization::kTracking;
     } else if (r.matched && r.score >= slam_config_.min_match_score) {
       // The match's covariance, with a floor: neighbouring scans share map
       // cells, so the residuals are not independent and sigma^2 H^-1 is

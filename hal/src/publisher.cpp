@@ -82,6 +82,7 @@ bool FramePublisher::publish(TimePoint sample_time, std::int64_t device_time_ns,
   }
   core_.stamp(draft_.header, sample_time, device_time_ns);
   draft_.buffer = *current_;
+  if (tap_ != nullptr) tap_->offer(draft_, exchange_.writablePixels(*current_), stop);
   current_.reset();
   const bool dropped_oldest = exchange_.publish(draft_);
   core_.recordArrival();

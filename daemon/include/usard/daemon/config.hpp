@@ -41,6 +41,8 @@ struct OutputConfig {
   std::string directory{"usard-out"};
   double trajectory_rate_hz{10.0};
   double max_mission_hours{8.0};  ///< sizes the trajectory log once, at start
+  /// usard --record FILE: every raw device sample goes to this ROS1 bag.
+  std::string record_path;
 };
 
 struct StatusConfig {

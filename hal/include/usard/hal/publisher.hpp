@@ -69,6 +69,25 @@ class ProgressNotifier {
   Doorbell& doorbell_;
 };
 
+/// Sees every sample a publisher stamps, before the sample enters its queue
+/// (the recorder). Called on the device thread: it must not allocate, throw
+/// or block, except to wait for room in a free-running simulation, which
+/// must lose nothing.
+template <typename Msg>
+class SampleTap {
+ public:
+  virtual ~SampleTap() = default;
+  virtual void offer(const Msg& sample, const std::stop_token& stop) noexcept = 0;
+};
+
+/// The same for camera frames; `pixels` holds frame.height rows of
+/// frame.stride_bytes and is valid only during the call.
+class FrameTap {
+ public:
+  virtual ~FrameTap() = default;
+  virtual void offer(const FrameRef& frame, const std::byte* pixels, const std::stop_token& stop) noexcept = 0;
+};
+
 /// How long a free-running simulation waits between checks for room.
 inline constexpr auto kBackpressurePoll = std::chrono::microseconds(50);
 
@@ -97,6 +116,7 @@ class SensorPublisher : public ProgressNotifier {
       }
     }
     core_.stamp(draft_.header, sample_time, device_time_ns);
+    if (tap_ != nullptr) tap_->offer(draft_, stop);
     const bool pushed = stream_.ring.tryPush(draft_);
     // The device delivered either way: its rate and liveness are the
     // device's, and a consumer that falls behind shows as overflows instead
@@ -108,11 +128,14 @@ class SensorPublisher : public ProgressNotifier {
   }
 
   PublisherCore& core() noexcept { return core_; }
+  /// Before the device thread starts; null for none.
+  void setTap(SampleTap<Msg>* tap) noexcept { tap_ = tap; }
 
  private:
   PublisherCore core_;
   SensorStream<Msg>& stream_;
   Msg draft_{};
+  SampleTap<Msg>* tap_{nullptr};
 };
 
 /// Publisher for camera frames into a keep-newest FrameExchange. When the
@@ -133,8 +156,11 @@ class FramePublisher : public ProgressNotifier {
 
   PublisherCore& core() noexcept { return core_; }
   std::size_t frameBytes() const noexcept { return frame_bytes_; }
+  /// Before the device thread starts; null for none.
+  void setTap(FrameTap* tap) noexcept { tap_ = tap; }
 
  private:
+  FrameTap* tap_{nullptr};
   PublisherCore core_;
   FrameExchange& exchange_;
   FrameRef draft_{};

@@ -26,6 +26,12 @@ struct DeviceOptions {
   /// from starting; any other one is retried with backoff while the rest
   /// runs without it (degraded, and reported in the status).
   bool required{false};
+  /// The replay backend: endpoint is the recording (a ROS1 bag).
+  struct Replay {
+    /// Empty: the device's own topic in a usard recording, else the bag's
+    /// only topic of the class's sensor_msgs type.
+    std::string topic;
+  } replay;
 };
 
 struct LaserOptions : DeviceOptions {
