@@ -21,8 +21,16 @@ add_library(usard_drivers
   src/xsens/xsens_imu.cpp
   src/transport.cpp
   src/can/can_channel.cpp
-  src/canopen/canopen_wheels.cpp)
+  src/canopen/canopen_wheels.cpp
+  src/frame_source.cpp
+  src/opencv_capture.cpp
+  src/lepton/lepton_codec.cpp
+  src/lepton/lepton_camera.cpp
+  src/lepton/lepton_sources.cpp
+  src/v4l2/v4l2_camera.cpp)
 add_library(usard::drivers ALIAS usard_drivers)
 target_include_directories(usard_drivers PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
-target_link_libraries(usard_drivers PUBLIC usard::hal usard::canopen_codec)
+pkg_check_modules(LIBUVC REQUIRED IMPORTED_TARGET libuvc libusb-1.0)
+target_link_libraries(usard_drivers PUBLIC usard::hal usard::canopen_codec
+  PRIVATE PkgConfig::LIBUVC opencv_core opencv_imgproc opencv_videoio fmt::fmt)
 usard_target_warnings(usard_drivers)

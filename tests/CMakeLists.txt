@@ -62,8 +62,8 @@ usard_add_test(unit_hal LABELS unit
 
 usard_add_test(unit_drivers LABELS unit
   SOURCES unit/canopen_codec_test.cpp unit/scip_codec_test.cpp unit/hokuyo_driver_test.cpp
-    unit/xbus_codec_test.cpp unit/xsens_driver_test.cpp unit/canopen_driver_test.cpp
-  LIBS usard::canopen_codec usard::drivers usard::emulators)
+    unit/xbus_codec_test.cpp unit/xsens_driver_test.cpp unit/canopen_driver_test.cpp unit/camera_driver_test.cpp
+  LIBS usard::canopen_codec usard::drivers usard::emulators opencv_core opencv_imgproc opencv_videoio)
 
 usard_add_test(unit_detection LABELS unit
   SOURCES unit/hog_test.cpp unit/platt_test.cpp unit/hog_engine_test.cpp

@@ -1,11 +1,16 @@
 #include "usard/drivers/driver_backends.hpp"
 
 #include <cmath>
+#include <cstdlib>
 
 #include "usard/drivers/can/can_channel.hpp"
 #include "usard/drivers/canopen/canopen_wheels.hpp"
 #include "usard/drivers/hokuyo/hokuyo_laser.hpp"
+#include "usard/drivers/lepton/lepton_camera.hpp"
+#include "usard/drivers/lepton/lepton_sources.hpp"
+#include "usard/drivers/opencv_capture.hpp"
 #include "usard/drivers/transport.hpp"
+#include "usard/drivers/v4l2/v4l2_camera.hpp"
 #include "usard/drivers/xsens/xsens_imu.hpp"
 
 namespace usard::drivers {
@@ -22,9 +27,66 @@ hokuyo::ScipSessionOptions scipOptions(const hal::LaserOptions& o) {
   return s;
 }
 
+lepton::LeptonOptions leptonOptions(const hal::ThermalCameraOptions& o) {
+  lepton::LeptonOptions l;
+  l.rate_hz = o.rate_hz;
+  return l;
+}
+
+/// lepton-uvc's endpoint: "usb:any" (the first PureThermal board) or
+/// "usb:SERIAL".
+std::string usbSerial(const std::string& endpoint) {
+  const std::string rest = endpoint.rfind("usb:", 0) == 0 ? endpoint.substr(4) : endpoint;
+  return rest == "any" ? std::string() : rest;
+}
+
 }  // namespace
 
 void registerDriverBackends(hal::BackendRegistry& registry) {
+  // OpenCV's V4L2 backend waits up to this many seconds in select() for a
+  // frame (default 10): a camera that is gone must not hold a capture
+  // thread, and a stop, that long.
+  ::setenv("OPENCV_VIDEOIO_V4L_SELECT_TIMEOUT", "2", 0);
+  using Visual = hal::VisualCamera;
+  registry.add<Visual>(
+      "v4l2", [](const hal::VisualCameraOptions& o, Visual::Publisher& p) -> Expected<std::unique_ptr<Visual>> {
+        v4l2::V4l2CameraOptions options;
+        options.rate_hz = o.rate_hz;
+        options.width = o.width;
+        options.height = o.height;
+        const std::string path = o.endpoint;
+        const hal::Clock* clock = &p.core().clock();
+        CaptureSettings settings;
+        settings.fourcc = "MJPG";  // several YUYV cameras on one bus run out of USB bandwidth
+        settings.sizes = {{o.width, o.height}};
+        settings.fps = o.rate_hz;
+        settings.buffer_size = 2;
+        v4l2::FrameSourceFactory make = [path, settings, clock]() -> Expected<std::unique_ptr<FrameSource>> {
+          return std::unique_ptr<FrameSource>(std::make_unique<OpenCvCaptureSource>(path, settings, *clock));
+        };
+        return std::make_unique<v4l2::V4l2Camera>(std::move(make), options, p);
+      });
+  using Thermal = hal::ThermalCamera;
+  registry.add<Thermal>(
+      "lepton-uvc",
+      [](const hal::ThermalCameraOptions& o, Thermal::Publisher& p) -> Expected<std::unique_ptr<Thermal>> {
+        const std::string serial = usbSerial(o.endpoint);
+        const hal::Clock* clock = &p.core().clock();
+        lepton::LeptonSourceFactory make = [serial, clock]() -> Expected<std::unique_ptr<lepton::LeptonSource>> {
+          return lepton::makeLibuvcSource(serial, *clock);
+        };
+        return std::make_unique<lepton::LeptonCamera>("lepton-uvc", std::move(make), leptonOptions(o), p);
+      });
+  registry.add<Thermal>(
+      "lepton-v4l2",
+      [](const hal::ThermalCameraOptions& o, Thermal::Publisher& p) -> Expected<std::unique_ptr<Thermal>> {
+        const std::string device = o.endpoint;
+        const hal::Clock* clock = &p.core().clock();
+        lepton::LeptonSourceFactory make = [device, clock]() -> Expected<std::unique_ptr<lepton::LeptonSource>> {
+          return lepton::makeV4l2Source(device, *clock);
+        };
+        return std::make_unique<lepton::LeptonCamera>("lepton-v4l2", std::move(make), leptonOptions(o), p);
+      });
   using Laser = hal::LaserScanner;
   registry.add<Laser>(
       "hokuyo-serial", [](const hal::LaserOptions& o, Laser::Publisher& p) -> Expected<std::unique_ptr<Laser>> {
