@@ -31,12 +31,12 @@ devices:
       cluster: 1
       time_sync_round_trips: 10  # TM1 round trips before streaming: where the scan latency comes from
   visual_camera:
-    backend: sim
+    backend: sim                 # v4l2, endpoint /dev/v4l/by-id/usb-...-video-index0 (MJPG, 640x480)
     id: camera0
     rate_hz: 15
   thermal_camera:
-    backend: sim
-    id: thermal0
+    backend: sim                 # lepton-uvc, endpoint 1e4e:0100 (or 1e4e:0100:SERIAL); the kernel's
+    id: thermal0                 # uvcvideo path instead: lepton-v4l2, endpoint /dev/usard/thermal-0
     rate_hz: 8.7
   imu:
     backend: xsens-mti

@@ -33,10 +33,11 @@ lepton::LeptonOptions leptonOptions(const hal::ThermalCameraOptions& o) {
   return l;
 }
 
-/// lepton-uvc's endpoint: "usb:any" (the first PureThermal board) or
-/// "usb:SERIAL".
+/// lepton-uvc's endpoint: "1e4e:0100" or "usb:any" (the first PureThermal
+/// board), "1e4e:0100:SERIAL" or "usb:SERIAL" (that board).
 std::string usbSerial(const std::string& endpoint) {
-  const std::string rest = endpoint.rfind("usb:", 0) == 0 ? endpoint.substr(4) : endpoint;
+  std::string rest = endpoint.rfind("usb:", 0) == 0 ? endpoint.substr(4) : endpoint;
+  if (rest.rfind("1e4e:0100", 0) == 0) rest = rest.size() > 10 ? rest.substr(10) : std::string();
   return rest == "any" ? std::string() : rest;
 }
 

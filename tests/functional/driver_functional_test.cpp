@@ -130,5 +130,37 @@ TEST(DriverFunctional, ARequiredDeviceThatIsMissingStopsTheStartAnOptionalOneDeg
   EXPECT_EQ(d.waitExit(10s), 0) << d.stderrText();
 }
 
+TEST(DriverFunctional, CamerasThatAreNotThereAreReportedByName) {
+  TempDir dir;
+  const std::string laser = "  laser:\n    backend: sim\n    id: laser0\n    rate_hz: 40\n";
+  std::string config = benchConfig(laser);
+  const auto replace = [&](const std::string& from, const std::string& to) {
+    const auto pos = config.find(from);
+    ASSERT_NE(pos, std::string::npos) << from;
+    config.replace(pos, from.size(), to);
+  };
+  replace("  visual_camera:\n    backend: sim\n",
+          "  visual_camera:\n    backend: v4l2\n    endpoint: /dev/v4l/by-id/usb-none-video-index0\n"
+          "    required: true\n");
+  replace("  thermal_camera:\n    backend: sim\n",
+          "  thermal_camera:\n    backend: lepton-uvc\n    endpoint: usb:any\n    required: true\n");
+  TempDir out;
+  const CommandResult run =
+      runCommand({USARD_BIN, "--config", writeConfig(dir, config), "--outputs", out.path(), "--socket",
+                  out.path() + "/usard.sock"},
+                 30s);
+  EXPECT_EQ(run.exit_code, 69) << run.err;
+  EXPECT_NE(run.err.find("required device missing: visual_camera (v4l2 at /dev/v4l/by-id/usb-none-video-index0)"),
+            std::string::npos)
+      << run.err;
+  EXPECT_NE(run.err.find("unplugged?"), std::string::npos) << run.err;
+  // libuvc finds no PureThermal board (or, with no USB at all, cannot start).
+  EXPECT_NE(run.err.find("required device missing: thermal_camera (lepton-uvc at usb:any)"), std::string::npos)
+      << run.err;
+  EXPECT_TRUE(run.err.find("no PureThermal board") != std::string::npos ||
+              run.err.find("uvc_init") != std::string::npos)
+      << run.err;
+}
+
 }  // namespace
 }  // namespace usard::testing
