@@ -375,13 +375,34 @@ TEST(DaemonFunctional, BadConfigExits78NamingKeyAndLine) {
   EXPECT_NE(good.out.find("valid"), std::string::npos);
 }
 
-TEST(DaemonFunctional, ABackendMissingFromTheBuildIsAConfigError) {
-  TempDir dir;
-  const CommandResult run = runCommand({USARD_BIN, "--config", std::string(USARD_SOURCE_DIR) + "/config/robot.yaml",
-                                        "--outputs", dir.path(), "--socket", dir.path() + "/usard.sock"},
-                                       10s);
-  EXPECT_EQ(run.exit_code, 78);
-  EXPECT_NE(run.err.find("backend 'v4l2'"), std::string::npos) << run.err;
+TEST(DaemonFunctional, TheRobotConfigWithNoDeviceAttachedRunsDegradedAndSaysWhy) {
+  // config/robot.yaml drives every device for real and marks none required:
+  // on a machine without them each is retried with backoff and reported.
+  DaemonProcess::Options options;
+  options.config = std::string(USARD_SOURCE_DIR) + "/config/robot.yaml";
+  DaemonProcess d(options);
+  ASSERT_TRUE(d.waitForSocket(10s)) << d.stderrText();
+  std::this_thread::sleep_for(1500ms);
+  const auto reply = d.request({{"cmd", "status"}});
+  ASSERT_TRUE(reply.has_value());
+  const auto& devices = reply->at("result").at("devices");
+  const std::vector<std::pair<std::string, std::string>> expected{
+      {"laser", "/dev/usard/hokuyo-0"},
+      {"visual_camera", "/dev/v4l/by-id/usb-camera-video-index0"},
+      {"thermal_camera", ""},  // libuvc: no board, or no USB at all
+      {"imu", "/dev/usard/xsens-0"},
+      {"wheel_encoders", "can0"}};
+  for (const auto& [name, endpoint] : expected) {
+    const auto& dev = devices.at(name);
+    EXPECT_EQ(dev.at("state"), "error") << name << ": " << dev.dump();
+    const std::string why = dev.at("last_error").get<std::string>();
+    EXPECT_FALSE(why.empty()) << name;
+    if (!endpoint.empty()) {
+      EXPECT_NE(why.find(endpoint), std::string::npos) << name << ": " << why;
+    }
+  }
+  d.sendSignal(SIGTERM);
+  EXPECT_EQ(d.waitExit(10s), 0) << d.stderrText();
 }
 
 TEST(DaemonFunctional, RealModeRunsSimulatedDevicesOnTheMonotonicClock) {

@@ -145,10 +145,9 @@ TEST(DriverFunctional, CamerasThatAreNotThereAreReportedByName) {
   replace("  thermal_camera:\n    backend: sim\n",
           "  thermal_camera:\n    backend: lepton-uvc\n    endpoint: usb:any\n    required: true\n");
   TempDir out;
-  const CommandResult run =
-      runCommand({USARD_BIN, "--config", writeConfig(dir, config), "--outputs", out.path(), "--socket",
-                  out.path() + "/usard.sock"},
-                 30s);
+  const CommandResult run = runCommand({USARD_BIN, "--config", writeConfig(dir, config), "--outputs", out.path(),
+                                        "--socket", out.path() + "/usard.sock"},
+                                       30s);
   EXPECT_EQ(run.exit_code, 69) << run.err;
   EXPECT_NE(run.err.find("required device missing: visual_camera (v4l2 at /dev/v4l/by-id/usb-none-video-index0)"),
             std::string::npos)

@@ -80,6 +80,66 @@ Status guarded(const std::string& what, F&& f) {
   }
 }
 
+/// Walks the bag's top-level records (header length, header fields, data
+/// length) and checks that each lies inside the file, before rosbag, which
+/// trusts the lengths it reads, sees it.
+Status checkRecordStructure(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  f.seekg(0, std::ios::end);
+  const auto size = static_cast<std::uint64_t>(f.tellg());
+  constexpr std::uint64_t kMagic = 13;  // "#ROSBAG V2.0\n"
+  std::uint64_t pos = kMagic;
+  auto u32At = [&](std::uint64_t at, std::uint32_t& v) {
+    unsigned char b[4];
+    f.seekg(static_cast<std::streamoff>(at));
+    if (!f.read(reinterpret_cast<char*>(b), 4)) return false;
+    v = static_cast<std::uint32_t>(b[0] | (b[1] << 8U) | (b[2] << 16U) | (static_cast<std::uint32_t>(b[3]) << 24U));
+    return true;
+  };
+  auto damaged = [&](const std::string& what) {
+    return fail(Error::protocol(path + " is cut short or damaged: " + what + " at byte " + std::to_string(pos) +
+                                " of " + std::to_string(size) + "; if the recording was cut short, `rosbag reindex " +
+                                path + "` restores what it holds"));
+  };
+  std::uint64_t records = 0;
+  while (pos < size) {
+    std::uint32_t header_len = 0, data_len = 0;
+    if (size - pos < 4 || !u32At(pos, header_len)) return damaged("a record header length past the end");
+    if (header_len > size - pos - 4) return damaged("a record header of " + std::to_string(header_len) + " bytes");
+    // The header's fields: each a length and "name=value" inside the header.
+    std::uint64_t field = pos + 4;
+    const std::uint64_t header_end = pos + 4 + header_len;
+    bool index_record = false;
+    std::uint32_t index_count = 0;
+    while (field < header_end) {
+      std::uint32_t field_len = 0;
+      if (header_end - field < 4 || !u32At(field, field_len) || field_len > header_end - field - 4) {
+        return damaged("a record header field that overruns its header");
+      }
+      std::string name_value(std::min<std::uint32_t>(field_len, 16), '\0');
+      f.seekg(static_cast<std::streamoff>(field + 4));
+      f.read(name_value.data(), static_cast<std::streamsize>(std::min<std::uint32_t>(field_len, 16)));
+      if (name_value.rfind("op=", 0) == 0 && field_len == 4) index_record = name_value[3] == '\x04';
+      if (name_value.rfind("count=", 0) == 0 && field_len == 10) {
+        index_count = static_cast<std::uint32_t>(
+            static_cast<unsigned char>(name_value[6]) | (static_cast<unsigned char>(name_value[7]) << 8U) |
+            (static_cast<unsigned char>(name_value[8]) << 16U) |
+            (static_cast<std::uint32_t>(static_cast<unsigned char>(name_value[9])) << 24U));
+      }
+      field += 4 + field_len;
+    }
+    if (size - header_end < 4 || !u32At(header_end, data_len)) return damaged("a record data length past the end");
+    // rosbag reads an index record's 12-byte entries by its count; some old
+    // writers stated a larger data length (20 bytes an entry) than they wrote.
+    if (index_record && static_cast<std::uint64_t>(index_count) * 12 <= data_len) data_len = index_count * 12;
+    if (data_len > size - header_end - 4) return damaged("a record of " + std::to_string(data_len) + " data bytes");
+    pos = header_end + 4 + data_len;
+    ++records;
+  }
+  if (records == 0) return damaged("no records");
+  return {};
+}
+
 Status openBag(rosbag::Bag& bag, const std::string& path, rosbag::bagmode::BagMode mode) {
   const bool reading = mode == rosbag::bagmode::Read;
   std::error_code ec;
@@ -90,8 +150,16 @@ Status openBag(rosbag::Bag& bag, const std::string& path, rosbag::bagmode::BagMo
     std::ifstream f(path, std::ios::binary);
     std::string magic(9, '\0');
     f.read(magic.data(), static_cast<std::streamsize>(magic.size()));
-    if (!f || magic != "#ROSBAG V")
+    if (!f || magic != "#ROSBAG V") {
       return fail(Error::protocol(path + " is not a readable ROS1 bag (no #ROSBAG line)"));
+    }
+    std::string version(4, '\0');
+    f.read(version.data(), 4);
+    if (!f || version != "2.0\n") {
+      return fail(Error::protocol(path + " is a ROS bag of a version other than 2.0, which usard does not read"));
+    }
+    f.close();
+    if (auto ok = checkRecordStructure(path); !ok) return ok;
   }
   try {
     bag.open(path, mode);
