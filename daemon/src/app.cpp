@@ -3,6 +3,7 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <iostream>
 #include <optional>
 #include <thread>
@@ -83,6 +84,10 @@ std::vector<ConfigIssue> applyOverrides(DaemonConfig& c, const Overrides& o) {
   if (o.outputs) c.outputs.directory = *o.outputs;
   if (o.socket) c.status.socket = *o.socket;
   if (o.record) c.outputs.record_path = *o.record;
+  if (o.replay && o.record &&
+      std::filesystem::weakly_canonical(*o.replay) == std::filesystem::weakly_canonical(*o.record)) {
+    bad("--record", "must not be the file --replay reads");
+  }
   if (o.replay) {
     for (hal::DeviceOptions* d : std::initializer_list<hal::DeviceOptions*>{
              &c.laser, &c.visual_camera, &c.thermal_camera, &c.imu, &c.wheel_encoders}) {

@@ -76,6 +76,7 @@ void readDevices(Section& devices, DaemonConfig& c, Context& ctx) {
       scip.integer("cluster", o.cluster, {1, 99, "steps"});
       scip.integer("interval", o.interval, {0, 9, "scans"});
       scip.integer("time_sync_round_trips", o.time_sync_round_trips, {0, 100, "round trips"});
+      scip.boolean("reset_on_start", o.reset_on_start);
       scip.integer("baud", o.baud, {9600, 921600, "bit/s"});
       if (o.first_step >= 0 && o.last_step >= 0 && o.first_step > o.last_step) {
         ctx.report(scip.mark(), scip.path() + ".first_step", "must not exceed last_step");

@@ -24,6 +24,7 @@ hokuyo::ScipSessionOptions scipOptions(const hal::LaserOptions& o) {
   s.cluster = static_cast<std::uint32_t>(o.scip.cluster);
   s.interval = static_cast<std::uint32_t>(o.scip.interval);
   s.time_sync_round_trips = o.scip.time_sync_round_trips;
+  s.reset_on_start = o.scip.reset_on_start;
   return s;
 }
 

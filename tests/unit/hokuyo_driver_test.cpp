@@ -77,12 +77,16 @@ TEST(HokuyoDriver, HandshakeThenStreamsAUtmScanWithItsGeometry) {
   EXPECT_NE(rig.health.deviceInfo().find("serial H0000042,"), std::string::npos) << rig.health.deviceInfo();
   // The start-up order of the reference drivers, and no query after MD.
   const auto commands = rig.transport->commands();
-  ASSERT_GE(commands.size(), 6U);
+  ASSERT_GE(commands.size(), 9U);
   EXPECT_EQ(commands[0], "QT\n");
-  EXPECT_EQ(commands[1], "VV\n");
-  EXPECT_EQ(commands[2], "PP\n");
-  EXPECT_EQ(commands[3], "TM0\n");
+  EXPECT_EQ(commands[1], "RS\n");
+  EXPECT_EQ(commands[2], "VV\n");
+  EXPECT_EQ(commands[3], "PP\n");
+  EXPECT_EQ(commands[4], "II\n");
+  EXPECT_EQ(commands[5], "TM0\n");
+  EXPECT_EQ(commands[commands.size() - 2], "BM\n");
   EXPECT_EQ(commands.back(), "MD0000108001000\n");
+  EXPECT_NE(session->identity().find("status: "), std::string::npos) << "II's sensor status: " << session->identity();
   EXPECT_EQ(std::count(commands.begin(), commands.end(), "TM1\n"), 10);
 
   ASSERT_GE(rig.scans.size(), 70U);  // 40 Hz
@@ -162,7 +166,9 @@ TEST(HokuyoDriver, AnOldUrgInScip11IsSwitchedToScip20) {
 TEST(HokuyoDriver, ScansKeepTheirOrderAcrossThe24BitWrap) {
   ScipDeviceOptions options;
   options.clock_start_ms = (1U << 24) - 3000;
-  VirtualRig rig(options);
+  ScipSessionOptions session;
+  session.reset_on_start = false;  // RS would restart the sensor clock at 0, far from the wrap
+  VirtualRig rig(options, session);
   ASSERT_TRUE(rig.laser.open());
   ASSERT_EQ(rig.runFor(std::chrono::seconds(8)), hal::StepResult::kOk);
   ASSERT_GT(rig.scans.size(), 250U);

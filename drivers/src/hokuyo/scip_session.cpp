@@ -71,6 +71,11 @@ Status ScipSession::sendNext(std::string_view command) {
 }
 
 Status ScipSession::startStream() {
+  state_ = State::kLaserOn;
+  return sendNext("BM\n");
+}
+
+Status ScipSession::startMeasurement() {
   measurement_echo_ =
       measurementCommand(options_.measurement, first_step_, last_step_, options_.cluster, options_.interval, 0);
   // Until the round trips say better: the scan leaves when its last step
@@ -101,6 +106,21 @@ Status ScipSession::handle(const ReplyAssembler::Block& /*block*/, const ScipRep
         return sendNext("SCIP2.0\n");
       }
       if (!ok) return refused("QT");
+      // RS: back to the power-on settings (motor speed, bit rate) that a
+      // previous client may have changed.
+      if (!options_.reset_on_start) {
+        state_ = State::kVersion;
+        return sendNext("VV\n");
+      }
+      state_ = State::kResetting;
+      return sendNext("RS\n");
+
+    case State::kResetting:
+      if (command != "RS") {
+        ++ignored_replies_;
+        return {};
+      }
+      if (!ok) warn("RS: " + describeStatus("RS", reply.status) + "; keeping the sensor's current settings");
       state_ = State::kVersion;
       return sendNext("VV\n");
 
@@ -153,6 +173,22 @@ Status ScipSession::handle(const ReplyAssembler::Block& /*block*/, const ScipRep
       if (beams > hal::LaserScan::kMaxBeams)
         return fail(Error::config(std::to_string(beams) + " beams per scan; at most " +
                                   std::to_string(hal::LaserScan::kMaxBeams) + " fit a LaserScan"));
+      state_ = State::kStatus;
+      return sendNext("II\n");
+    }
+
+    case State::kStatus: {
+      if (command != "II") {
+        ++ignored_replies_;
+        return {};
+      }
+      if (ok) {
+        for (const KeyValue& kv : parseKeyValues(reply)) {
+          if (kv.key == "STAT") identity_ += ", status: " + kv.value;
+        }
+      } else {
+        warn("II: " + describeStatus("II", reply.status));
+      }
       if (options_.time_sync_round_trips <= 0) return startStream();
       state_ = State::kTimeAdjustOn;
       return sendNext("TM0\n");
@@ -194,6 +230,16 @@ Status ScipSession::handle(const ReplyAssembler::Block& /*block*/, const ScipRep
       tm_offset_ = estimateOffset(round_trips_.data(), round_trips_.size(), std::chrono::milliseconds(1));
       if (tm_offset_) tm_device_ns_ = round_trips_.back().device_ns;
       return startStream();
+
+    case State::kLaserOn:
+      if (command != "BM") {
+        ++ignored_replies_;
+        return {};
+      }
+      // 02: the laser was on already. 01: it cannot be switched on.
+      if (reply.has_status && reply.status.is("01")) return refused("BM (laser malfunction)");
+      if (!ok && !(reply.has_status && reply.status.is("02"))) warn("BM: " + describeStatus("BM", reply.status));
+      return startMeasurement();
 
     case State::kStartingStream:
       if (command != std::string_view(options_.measurement)) {

@@ -48,6 +48,7 @@ struct LaserOptions : DeviceOptions {
     int cluster{1};
     int interval{0};
     int time_sync_round_trips{10};  ///< 0: no TM round trips
+    bool reset_on_start{true};      ///< RS after QT (it also restarts the sensor clock)
     int baud{115200};               ///< serial only
   } scip;
 };

@@ -7,8 +7,10 @@
 // Start-up, as the good reference drivers do it:
 //   QT (stop a stream left running; discard its scans until the QT echo)
 //   -> SCIP2.0 if the sensor answers in SCIP 1.1 ("E")
-//   -> VV, PP (identity, geometry; never again while streaming)
+//   -> RS (power-on settings; a refusal is noted and the start goes on)
+//   -> VV, PP, II (identity, geometry, sensor status; never again while streaming)
 //   -> TM0, TM1 x N, TM2 (round trips to the sensor clock), where supported
+//   -> BM (laser on; "01", a laser malfunction, fails the start)
 //   -> MD/ME/MS (continuous), then scans until close() sends QT.
 // A command without its reply is sent again once, then the session fails.
 // While streaming, no scan for `stall_periods` periods is a stall (UST
@@ -36,6 +38,8 @@ struct ScipSessionOptions {
   std::uint32_t cluster{1};
   std::uint32_t interval{0};      ///< scans skipped between sent ones
   int time_sync_round_trips{10};  ///< 0: no TM; the scan latency then comes from the geometry
+  /// RS after QT: power-on settings. It also restarts the sensor clock at 0.
+  bool reset_on_start{true};
   Duration command_timeout{std::chrono::milliseconds(500)};
   int stall_periods{3};
   /// Consecutive scans that are corrupt or carry a fault status before the
@@ -56,11 +60,14 @@ class ScipSession {
   enum class State : std::uint8_t {
     kStopping,
     kSwitchingProtocol,
+    kResetting,
     kVersion,
     kParameters,
+    kStatus,
     kTimeAdjustOn,
     kTimeAdjust,
     kTimeAdjustOff,
+    kLaserOn,
     kStartingStream,
     kStreaming,
     kFailed,
@@ -106,7 +113,8 @@ class ScipSession {
   Status handle(const ReplyAssembler::Block& block, const ScipReply& reply, TimePoint now, const ScipScan** scan);
   Status handleStreaming(const ScipReply& reply, TimePoint now, const ScipScan** scan);
   Status checkTimeouts(TimePoint now);
-  Status startStream();
+  Status startStream();       // BM, then startMeasurement()
+  Status startMeasurement();  // MD, ME or MS
   void warn(std::string message);
   Duration scanPeriod() const noexcept;
 
