@@ -66,8 +66,27 @@ std::mutex& bagLifecycle() {
   return m;
 }
 
-std::unique_ptr<rosbag::Bag> makeBag() {
-  return std::make_unique<rosbag::Bag>();
+Status openBag(rosbag::Bag& bag, const std::string& path, rosbag::bagmode::BagMode mode);
+
+/// A Bag made and opened under the lifecycle lock; one that fails to open
+/// is destroyed under it too. The caller holds `lock`.
+Expected<std::unique_ptr<rosbag::Bag>> makeOpenBag(const std::string& path, rosbag::bagmode::BagMode mode,
+                                                   const std::unique_lock<std::mutex>& lock) {
+  (void)lock;
+  std::unique_ptr<rosbag::Bag> bag;
+  try {
+    bag = std::make_unique<rosbag::Bag>();
+  } catch (const std::exception& e) {
+    return fail(Error::internal(std::string("rosbag: ") + e.what()));
+  }
+  if (auto ok = openBag(*bag, path, mode); !ok) {
+    try {
+      bag.reset();
+    } catch (...) {  // NOLINT(bugprone-empty-catch): the open's error is the one to report
+    }
+    return fail(ok.error());
+  }
+  return bag;
 }
 
 template <typename F>
@@ -213,6 +232,17 @@ std::string sampleInfoTopic(std::string_view device) {
 // ---------------------------------------------------------------- writer
 
 struct BagWriter::Impl {
+  Impl() = default;
+  Impl(const Impl&) = delete;
+  Impl& operator=(const Impl&) = delete;
+  ~Impl() {
+    std::lock_guard lock(bagLifecycle());
+    try {
+      bag.reset();
+    } catch (...) {  // NOLINT(bugprone-empty-catch): a destructor; close() reported what it could
+    }
+  }
+
   std::unique_ptr<rosbag::Bag> bag;
   std::string path;
   RecordingHeader header;
@@ -264,11 +294,6 @@ struct BagWriter::Impl {
 BagWriter::BagWriter(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 BagWriter::~BagWriter() {
   (void)close();
-  std::lock_guard lock(bagLifecycle());
-  try {
-    impl_->bag.reset();
-  } catch (...) {  // NOLINT(bugprone-empty-catch): a destructor; close() reported what it could
-  }
 }
 
 Expected<std::unique_ptr<BagWriter>> BagWriter::create(const std::string& path, const RecordingHeader& header,
@@ -277,13 +302,10 @@ Expected<std::unique_ptr<BagWriter>> BagWriter::create(const std::string& path, 
   impl->path = path;
   impl->header = header;
   {
-    std::lock_guard lock(bagLifecycle());
-    try {
-      impl->bag = makeBag();
-    } catch (const std::exception& e) {
-      return fail(Error::internal(std::string("rosbag: ") + e.what()));
-    }
-    if (auto ok = openBag(*impl->bag, path, rosbag::bagmode::Write); !ok) return fail(ok.error());
+    std::unique_lock lock(bagLifecycle());
+    auto bag = makeOpenBag(path, rosbag::bagmode::Write, lock);
+    if (!bag) return fail(bag.error());
+    impl->bag = std::move(*bag);
   }
   impl->open = true;
   switch (compression) {
@@ -555,12 +577,9 @@ Expected<std::unique_ptr<BagReader>> BagReader::open(const std::string& path, co
   impl->path = path;
   impl->selection = selection;
   std::unique_lock lock(bagLifecycle());
-  try {
-    impl->bag = makeBag();
-  } catch (const std::exception& e) {
-    return fail(Error::internal(std::string("rosbag: ") + e.what()));
-  }
-  if (auto ok = openBag(*impl->bag, path, rosbag::bagmode::Read); !ok) return fail(ok.error());
+  auto bag = makeOpenBag(path, rosbag::bagmode::Read, lock);
+  if (!bag) return fail(bag.error());
+  impl->bag = std::move(*bag);
   auto summary = summarize(*impl->bag, path);
   lock.unlock();
   if (!summary) return fail(summary.error());
