@@ -52,7 +52,9 @@ CommandResult runUsard(const TempDir& dir, const std::string& name, std::vector<
 TEST(RecordReplay, ASimulatedMissionRoundTripsBitExactly) {
   TempDir dir;
   const std::string live_bag = dir.path() + "/live.bag", replay_bag = dir.path() + "/replay.bag";
-  const CommandResult live = runUsard(dir, "live", {"--duration", "8", "--record", live_bag});
+  // Under a sanitizer the rendered cameras run several times slower: a
+  // shorter mission keeps the three runs well inside the test's time limit.
+  const CommandResult live = runUsard(dir, "live", {"--duration", kSanitizedBuild ? "4" : "8", "--record", live_bag});
   ASSERT_EQ(live.exit_code, 0) << live.err;
   const CommandResult replay = runUsard(dir, "replay", {"--replay", live_bag, "--record", replay_bag});
   ASSERT_EQ(replay.exit_code, 0) << replay.err;
