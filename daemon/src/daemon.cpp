@@ -401,6 +401,12 @@ void Daemon::sampleCpuLoad() {
 
 namespace {
 
+nlohmann::json lateByInputJson(const FusionSnapshot& s) {
+  nlohmann::json late = nlohmann::json::object();
+  for (std::size_t i = 0; i < s.late_by_input.size(); ++i) late[kFusionInputNames[i]] = s.late_by_input[i];
+  return late;
+}
+
 // A real device's clock mapping; null for devices that have none.
 nlohmann::json clockStatus(const hal::DeviceHealth& h) {
   const hal::ClockSource source = h.clock_source.load(std::memory_order_relaxed);
@@ -583,6 +589,8 @@ nlohmann::json Daemon::statusJson() const {
         {"wheel_samples", s.wheel_samples},
         {"detection_batches", s.detection_batches},
         {"late_samples", s.late_samples},
+        {"late_by_input", lateByInputJson(s)},
+        {"worst_lateness_ms", s.worst_lateness_ms},
         {"waiting_for",
          s.blocking_stream >= 0 ? nlohmann::json(kFusionInputNames[s.blocking_stream]) : nlohmann::json(nullptr)},
         {"nearest_obstacle_m", finiteOr(s.nearest_obstacle_m, -1.0)},

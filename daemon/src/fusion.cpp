@@ -26,6 +26,7 @@ Fusion::Fusion(const DaemonConfig& config, hal::Clock& clock, FusionInputs input
       trajectory_(trajectory),
       real_time_(!clock.isSimulated()),
       max_latency_(durationFromSeconds(config.fusion.max_sensor_latency_s)),
+      max_detection_latency_(durationFromSeconds(config.fusion.max_detection_latency_s)),
       snapshot_period_(durationFromSeconds(1.0 / config.fusion.snapshot_rate_hz)),
       trajectory_period_(durationFromSeconds(1.0 / config.outputs.trajectory_rate_hz)),
       odometry_(config.diffDrive()),
@@ -83,9 +84,12 @@ void Fusion::run(const std::stop_token& stop) noexcept {
                                        inputs_.detections.mergeView()};
       if (real_time_) {
         // A real sensor that is late (or gone) must not hold up the others
-        // for longer than the latency bound.
-        const TimePoint bound = clock_.now() - max_latency_;
-        for (auto& v : views) v.watermark = std::max(v.watermark, bound);
+        // for longer than its latency bound.
+        const TimePoint now = clock_.now();
+        for (std::size_t i = 0; i < views.size(); ++i) {
+          const Duration bound = i == kDetectionInput ? max_detection_latency_ : max_latency_;
+          views[i].watermark = std::max(views[i].watermark, now - bound);
+        }
       }
       std::size_t blocker = std::numeric_limits<std::size_t>::max();
       const auto next = selectNextSource(views, &blocker);
@@ -123,16 +127,18 @@ void fuseFront(hal::SensorStream<Msg>& stream, Fuse&& fuse) noexcept {
 void Fusion::dispatch(std::size_t source) noexcept {
   auto into = [this](const auto& msg) { fuse(msg); };
   switch (source) {
-    case 0: fuseFront(inputs_.wheels, into); break;
-    case 1: fuseFront(inputs_.imu, into); break;
-    case 2: fuseFront(inputs_.laser, into); break;
+    case kWheelInput: fuseFront(inputs_.wheels, into); break;
+    case kImuInput: fuseFront(inputs_.imu, into); break;
+    case kLaserInput: fuseFront(inputs_.laser, into); break;
     default: fuseFront(inputs_.detections, into); break;
   }
 }
 
-void Fusion::noteTime(TimePoint t) noexcept {
+void Fusion::noteTime(TimePoint t, std::size_t input) noexcept {
   if (t < state_.fused_until) {
     ++state_.late_samples;
+    ++state_.late_by_input[input];
+    state_.worst_lateness_ms = std::max(state_.worst_lateness_ms, toSeconds(state_.fused_until - t) * 1e3);
     return;
   }
   state_.fused_until = t;
@@ -179,7 +185,7 @@ void Fusion::fuse(const hal::WheelEncoderSample& s) noexcept {
     last_wheel_time_ = s.header.sample_time;
   }
   ++state_.wheel_samples;
-  noteTime(s.header.sample_time);
+  noteTime(s.header.sample_time, kWheelInput);
 }
 
 void Fusion::fuse(const hal::ImuSample& s) noexcept {
@@ -223,7 +229,7 @@ void Fusion::fuse(const hal::ImuSample& s) noexcept {
     }
   }
   ++state_.imu_samples;
-  noteTime(s.header.sample_time);
+  noteTime(s.header.sample_time, kImuInput);
 }
 
 void Fusion::fuse(const hal::LaserScan& s) noexcept {
@@ -282,7 +288,7 @@ void Fusion::fuse(const hal::LaserScan& s) noexcept {
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   }
   ++state_.laser_scans;
-  noteTime(s.header.sample_time);
+  noteTime(s.header.sample_time, kLaserInput);
 }
 
 void Fusion::applyLocalization(const slam::FrontEndResult& r, double time_s) noexcept {
@@ -357,7 +363,7 @@ void Fusion::fuse(const hal::DetectionBatch& s) noexcept {
     state_.people_seen += s.person_count;
   }
   ++state_.detection_batches;
-  noteTime(s.header.sample_time);
+  noteTime(s.header.sample_time, kDetectionInput);
 }
 
 void Fusion::publishSnapshot() noexcept {

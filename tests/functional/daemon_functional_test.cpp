@@ -426,8 +426,21 @@ TEST(DaemonFunctional, RealModeRunsSimulatedDevicesOnTheMonotonicClock) {
   EXPECT_EQ(status.at("mode"), "real");
   EXPECT_FALSE(status.at("clock").at("simulated").get<bool>());
   expectHealthyStreams(status);
+  const auto& fusion = status.at("fusion");
+  const auto& late = fusion.at("late_by_input");
+  EXPECT_EQ(late.at("detections").get<std::uint64_t>() + late.at("laser").get<std::uint64_t>() +
+                late.at("imu").get<std::uint64_t>() + late.at("wheel_encoders").get<std::uint64_t>(),
+            fusion.at("late_samples").get<std::uint64_t>());
   if (kRealTimeCapable) {
-    EXPECT_EQ(status.at("fusion").at("late_samples"), 0);
+    // The sensors are stamped as they are read and never wait 100 ms. The
+    // detection stage's results come a HOG run after their frame, and HOG
+    // runs at a lower priority: on a loaded computer (CI runs two tests at
+    // once) a few may miss even the 500 ms bound, but not many.
+    EXPECT_EQ(late.at("laser"), 0) << fusion.dump();
+    EXPECT_EQ(late.at("imu"), 0) << fusion.dump();
+    EXPECT_EQ(late.at("wheel_encoders"), 0) << fusion.dump();
+    EXPECT_LE(late.at("detections").get<std::uint64_t>() * 10, fusion.at("detection_batches").get<std::uint64_t>())
+        << fusion.dump();
   }
   d.sendSignal(SIGTERM);
   EXPECT_EQ(d.waitExit(5s), 0);

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <numbers>
 #include <thread>
@@ -100,6 +101,77 @@ TEST(Fusion, WaitsForAStreamThatHasNotCaughtUp) {
   EXPECT_EQ(s.imu_samples, 1U);
   EXPECT_EQ(s.wheel_samples, 1U);
   EXPECT_EQ(s.late_samples, 0U) << "the IMU sample at 60 ms went before the wheels at 100 ms";
+}
+
+// A real-time clock that stands where the test puts it.
+class SteppedClock final : public hal::Clock {
+ public:
+  explicit SteppedClock(TimePoint t) : now_ns_(toNanos(t)) {}
+  TimePoint now() const noexcept override { return timeFromNanos(now_ns_.load()); }
+  bool sleepUntil(TimePoint, const std::stop_token&) const noexcept override { return false; }
+  bool isSimulated() const noexcept override { return false; }
+  void set(TimePoint t) noexcept { now_ns_.store(toNanos(t)); }
+
+ private:
+  std::atomic<std::int64_t> now_ns_;
+};
+
+TEST(Fusion, InRealTimeWaitsForEachInputAtMostItsLatencyBoundAndCountsLateOnesByInput) {
+  DaemonConfig config;
+  config.fusion.max_sensor_latency_s = 0.1;
+  config.fusion.max_detection_latency_s = 0.5;
+  SteppedClock clock(ms(10'000));
+  hal::Doorbell bell;
+  hal::SensorStream<hal::WheelEncoderSample> wheels{16, bell};
+  hal::SensorStream<hal::ImuSample> imu{16, bell};
+  hal::SensorStream<hal::LaserScan> laser{4, bell};
+  hal::SensorStream<hal::DetectionBatch> detections{4, bell};
+  SnapshotMailbox<FusionSnapshot> snapshots;
+  TrajectoryLog trajectory{100};
+  auto fusion = std::make_unique<Fusion>(config, clock, FusionInputs{wheels, imu, laser, detections}, bell, snapshots,
+                                         trajectory);
+  // Nothing from the IMU, the laser or the detection stage, which have not
+  // finished: they hold the wheels back to 9.9 s and 9.5 s.
+  ASSERT_TRUE(wheels.ring.tryPush(wheel(9'450, 0, 0)));
+  ASSERT_TRUE(wheels.ring.tryPush(wheel(9'600, 0, 0)));
+  std::jthread t([&](const std::stop_token& st) { fusion->run(st); });
+  auto waitFor = [&](auto done) {
+    FusionSnapshot s;
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    do {
+      bell.ring();
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      snapshots.read(s);
+    } while (!done(s) && std::chrono::steady_clock::now() < deadline);
+    return s;
+  };
+  FusionSnapshot s = waitFor([](const FusionSnapshot& v) { return v.wheel_samples >= 1; });
+  EXPECT_EQ(s.wheel_samples, 1U) << "9.6 s waits for the detection stage, which may still send 9.5 s";
+  EXPECT_EQ(s.fused_until, ms(9'450));
+  EXPECT_EQ(s.blocking_stream, static_cast<int>(kDetectionInput));
+
+  hal::DetectionBatch batch;
+  batch.header.sample_time = ms(9'550);  // in time
+  ASSERT_TRUE(detections.ring.tryPush(batch));
+  s = waitFor([](const FusionSnapshot& v) { return v.detection_batches >= 1; });
+  EXPECT_EQ(s.detection_batches, 1U);
+  EXPECT_EQ(s.wheel_samples, 1U) << "the detection stage may still send (9.55, 9.6)";
+  clock.set(ms(10'200));  // and now it has had its 500 ms
+  s = waitFor([](const FusionSnapshot& v) { return v.wheel_samples >= 2; });
+  EXPECT_EQ(s.wheel_samples, 2U);
+  EXPECT_EQ(s.late_samples, 0U);
+
+  batch.header.sample_time = ms(9'400);  // 200 ms behind the wheels at 9.6 s
+  ASSERT_TRUE(detections.ring.tryPush(batch));
+  s = waitFor([](const FusionSnapshot& v) { return v.detection_batches >= 2; });
+  t.request_stop();
+  bell.ring();
+  t.join();
+  EXPECT_EQ(s.late_samples, 1U);
+  EXPECT_EQ(s.late_by_input[kDetectionInput], 1U);
+  EXPECT_EQ(s.late_by_input[kWheelInput] + s.late_by_input[kImuInput] + s.late_by_input[kLaserInput], 0U);
+  EXPECT_NEAR(s.worst_lateness_ms, 200.0, 1e-6);
+  EXPECT_EQ(s.fused_until, ms(9'600)) << "a late sample does not move time back";
 }
 
 }  // namespace

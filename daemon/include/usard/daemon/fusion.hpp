@@ -29,6 +29,8 @@ struct FusionInputs {
   hal::SensorStream<hal::DetectionBatch>& detections;
 };
 
+/// The fusion inputs in merge order; kFusionInputNames names them.
+enum FusionInput : std::size_t { kWheelInput, kImuInput, kLaserInput, kDetectionInput };
 inline constexpr const char* kFusionInputNames[] = {"wheel_encoders", "imu", "laser", "detections"};
 
 /// The fusion thread. It alone owns the robot state (and, as they arrive, the
@@ -62,7 +64,7 @@ class Fusion {
   void fuse(const hal::ImuSample& s) noexcept;
   void fuse(const hal::LaserScan& s) noexcept;
   void fuse(const hal::DetectionBatch& s) noexcept;
-  void noteTime(TimePoint t) noexcept;
+  void noteTime(TimePoint t, std::size_t input) noexcept;
   void publishSnapshot() noexcept;
 
   hal::Clock& clock_;
@@ -72,6 +74,7 @@ class Fusion {
   TrajectoryLog& trajectory_;
   bool real_time_;
   Duration max_latency_;
+  Duration max_detection_latency_;
   Duration snapshot_period_;
   Duration trajectory_period_;
   TimePoint next_snapshot_{};

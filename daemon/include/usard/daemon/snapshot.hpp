@@ -38,7 +38,9 @@ struct FusionSnapshot {
   std::uint64_t imu_samples{0};
   std::uint64_t wheel_samples{0};
   std::uint64_t detection_batches{0};
-  std::uint64_t late_samples{0};  ///< real mode: arrived after newer samples were fused
+  std::uint64_t late_samples{0};                 ///< real mode: arrived after newer samples were fused
+  std::array<std::uint64_t, 4> late_by_input{};  ///< the same, by kFusionInputNames
+  double worst_lateness_ms{0.0};                 ///< how far behind fused_until the latest-arriving one was
 
   PoseWithCovariance2D pose;  ///< robot pose in the map frame
   double distance_travelled_m{0};

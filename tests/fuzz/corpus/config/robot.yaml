@@ -16,7 +16,8 @@ status:
 
 fusion:
   snapshot_rate_hz: 20
-  max_sensor_latency_s: 0.1
+  max_sensor_latency_s: 0.1       # how long fusion waits for a late sensor
+  max_detection_latency_s: 0.5    # and for the detection stage (a frame's analysis)
 
 devices:
   laser:
