@@ -38,7 +38,9 @@ target_compile_options(usard_slam PRIVATE $<$<CONFIG:Release,RelWithDebInfo>:-O3
 # HOG+SVM detection with cv::HOGDescriptor's numerics (the image pyramid
 # and cartToPolar come from OpenCV itself). Its inner loops are the hot path
 # of the detection stage, hence -O3; no FMA contraction, so that sums round
-# as OpenCV's do.
+# as OpenCV's do. -fno-trapping-math (no value changes: it only lets the
+# compiler compute both arms of a floating-point select) vectorises the
+# angle loop.
 usard_add_library(detection
   SOURCES
     src/detection/evaluation.cpp
@@ -50,7 +52,7 @@ usard_add_library(detection
   PUBLIC_DEPS usard::core opencv_core opencv_imgproc
   PRIVATE_DEPS opencv_objdetect fmt::fmt)
 target_compile_options(usard_detection PRIVATE
-  $<$<COMPILE_LANGUAGE:CXX>:$<$<CONFIG:Release,RelWithDebInfo>:-O3 -fno-math-errno> -ffp-contract=off>)
+  $<$<COMPILE_LANGUAGE:CXX>:$<$<CONFIG:Release,RelWithDebInfo>:-O3 -fno-math-errno -fno-trapping-math> -ffp-contract=off>)
 target_sources(usard_detection PRIVATE src/detection/hog_engine.cpp)
 
 # The CUDA engine where it is built (cmake/UsardCuda.cmake), without FMA

@@ -214,6 +214,8 @@ class HogDetector {
   const float* convertedRow(Level& level, const cv::Mat& image, int source_row) const;
   void differenceRow(Level& level, const cv::Mat& image, int y) const;
   void gradientRow(Level& level, const cv::Mat& image, int y, float* grad, std::uint8_t* bins) const;
+  /// The same in the fast numerics, with our own angle loop.
+  void gradientRowFast(Level& level, const cv::Mat& image, int y, float* grad, std::uint8_t* bins) const;
   void prepareLevel(Level& level, const cv::Mat& image, cv::Size padding, int grid_step) const;
   /// kFast with cell-sized steps: gradients, blocks and scores of one level
   /// in one pass down its rows, without the whole-level gradient images.
