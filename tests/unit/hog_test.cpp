@@ -18,6 +18,7 @@
 #include "hog_test_support.hpp"
 #include "usard/core/detection/evaluation.hpp"
 #include "usard/core/detection/hog.hpp"
+#include "usard/core/detection/hog_opencv.hpp"
 #include "usard/core/detection/resize.hpp"
 
 namespace usard::detection {
@@ -35,12 +36,7 @@ cv::HOGDescriptor openCvFor(const HogModel& m) {
   // The reference on one thread: OpenCV 4.6's multi-threaded
   // detectMultiScale does not give the same windows every run.
   cv::setNumThreads(1);
-  cv::HOGDescriptor hog;
-  hog.winSize = m.parameters.window;
-  std::vector<float> detector = m.weights;
-  detector.push_back(static_cast<float>(m.bias));
-  hog.setSVMDetector(detector);
-  return hog;
+  return toOpenCvDescriptor(m);
 }
 
 // kExact must equal OpenCV bit for bit; kFast to float rounding.
@@ -230,6 +226,7 @@ TEST(HogModel, SavedLoadedAndSavedAgainIsTheSameAndOpenCvReadsIt) {
   ASSERT_TRUE(hog.load(path.string()));
   std::filesystem::remove(path);
   EXPECT_EQ(hog.winSize, cv::Size(48, 96));
+  EXPECT_FALSE(hog.gammaCorrection) << "Daimler's detector runs without gamma, as in OpenCV's peopledetect";
   ASSERT_EQ(hog.svmDetector.size(), model.weights.size() + 1);
   EXPECT_EQ(hog.svmDetector[5], model.weights[5]);
   // And a file OpenCV saved loads here.

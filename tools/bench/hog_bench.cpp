@@ -25,6 +25,7 @@
 
 #include "usard/core/detection/hog.hpp"
 #include "usard/core/detection/hog_engine.hpp"
+#include "usard/core/detection/hog_opencv.hpp"
 #include "usard/daemon/task_pool.hpp"
 
 namespace {
@@ -58,12 +59,7 @@ HogModel model(bool daimler) {
 
 /// OpenCV's detector with the model's window and weights.
 cv::HOGDescriptor openCvFor(const HogModel& m) {
-  cv::HOGDescriptor hog;
-  hog.winSize = m.parameters.window;
-  std::vector<float> detector = m.weights;
-  detector.push_back(static_cast<float>(m.bias));
-  hog.setSVMDetector(detector);
-  return hog;
+  return usard::detection::toOpenCvDescriptor(m);
 }
 
 void BM_OpenCv(benchmark::State& state, bool daimler) {

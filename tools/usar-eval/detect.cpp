@@ -20,6 +20,7 @@
 
 #include "usard/core/detection/evaluation.hpp"
 #include "usard/core/detection/hog.hpp"
+#include "usard/core/detection/hog_opencv.hpp"
 #include "usard/daemon/task_pool.hpp"
 #include "usard/tools/progress_bar.hpp"
 #include "usard/tools/read_file.hpp"
@@ -134,13 +135,7 @@ int runDetect(const DetectArgs& args) {
   const std::size_t frames = args.frames > 0 ? std::min<std::size_t>(args.frames, total) : total;
   const HogModel model = daimler ? HogModel::openCvDaimlerPeople() : HogModel::openCvDefaultPeople();
   const double min_height = daimler ? 48.0 : 64.0;
-  cv::HOGDescriptor opencv;
-  opencv.winSize = model.parameters.window;
-  {
-    std::vector<float> d = model.weights;
-    d.push_back(static_cast<float>(model.bias));
-    opencv.setSVMDetector(d);
-  }
+  cv::HOGDescriptor opencv = detection::toOpenCvDescriptor(model);
   detection::HogDetector ours(model);
   daemon::TaskPool pool(args.threads);
   detection::HogDetectOptions options;

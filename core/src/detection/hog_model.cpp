@@ -9,6 +9,7 @@
 #include <cmath>
 
 #include "usard/core/detection/hog.hpp"
+#include "usard/core/detection/hog_opencv.hpp"
 
 namespace usard::detection {
 
@@ -56,7 +57,21 @@ HogModel HogModel::openCvDefaultPeople() {
 }
 
 HogModel HogModel::openCvDaimlerPeople() {
-  return fromOpenCv(cv::HOGDescriptor::getDaimlerPeopleDetector(), {48, 96});
+  // peopledetect builds it with HOGDescriptor's long constructor, whose
+  // gamma correction is off (the default constructor's is on).
+  HogModel m = fromOpenCv(cv::HOGDescriptor::getDaimlerPeopleDetector(), {48, 96});
+  m.parameters.gamma_correction = false;
+  return m;
+}
+
+cv::HOGDescriptor toOpenCvDescriptor(const HogModel& model) {
+  const HogParameters& p = model.parameters;
+  cv::HOGDescriptor hog(p.window, p.block, p.block_stride, p.cell, p.bins, 1, p.window_sigma, cv::HOGDescriptor::L2Hys,
+                        p.l2hys_threshold, p.gamma_correction, cv::HOGDescriptor::DEFAULT_NLEVELS, p.signed_gradient);
+  std::vector<float> detector = model.weights;
+  detector.push_back(static_cast<float>(model.bias));
+  hog.setSVMDetector(detector);
+  return hog;
 }
 
 std::optional<std::string> HogModel::invalidReason() const {
