@@ -6,7 +6,10 @@
 #include <linux/can.h>
 #include <linux/can/error.h>
 
+#include <algorithm>
+#include <cmath>
 #include <thread>
+#include <vector>
 
 #include "usard/drivers/canopen/canopen_wheels.hpp"
 #include "usard/emulators/canopen_node.hpp"
@@ -138,16 +141,26 @@ TEST(CanopenWheels, ConfiguresBothDrivesAndStreamsOnSync) {
     });
   }
   ASSERT_GT(rig.samples.size(), 35U);  // 50 Hz less the start-up
+  // The drives turn at 20000 counts/s; the right one is mounted mirrored.
+  // Each sample is stamped when the driver sends SYNC and the emulated
+  // drives latch their position when their thread reads it: on a loaded
+  // computer that may be a few ms later (CI saw 3.4 ms once). So each
+  // interval must be right to within 10 ms (half a SYNC period: a sample
+  // stamped a period off still fails), and the typical one within 1.5 ms.
+  std::vector<double> errors_ms;
   for (std::size_t i = 1; i < rig.samples.size(); ++i) {
     const auto& a = rig.samples[i - 1];
     const auto& b = rig.samples[i];
     const double dt = toSeconds(b.header.sample_time - a.header.sample_time);
-    // The drives turn at 20000 counts/s; the right one is mounted mirrored.
-    EXPECT_NEAR(static_cast<double>(b.left_ticks - a.left_ticks), 20'000 * dt, 60) << i;
-    EXPECT_NEAR(static_cast<double>(b.right_ticks - a.right_ticks), -20'000 * dt, 60) << i;
+    EXPECT_NEAR(static_cast<double>(b.left_ticks - a.left_ticks), 20'000 * dt, 200) << i;
+    EXPECT_NEAR(static_cast<double>(b.right_ticks - a.right_ticks), -20'000 * dt, 200) << i;
+    errors_ms.push_back(std::fabs(static_cast<double>(b.left_ticks - a.left_ticks) - 20'000 * dt) / 20.0);
     EXPECT_DOUBLE_EQ(b.left_ticks_per_s, 20'000);
     EXPECT_DOUBLE_EQ(b.right_ticks_per_s, -20'000);
   }
+  std::nth_element(errors_ms.begin(), errors_ms.begin() + static_cast<std::ptrdiff_t>(errors_ms.size() / 2),
+                   errors_ms.end());
+  EXPECT_LT(errors_ms[errors_ms.size() / 2], 1.5) << "median interval error, ms";
   EXPECT_NE(rig.health.deviceInfo().find("nodes 1 (left), 2 (right)"), std::string::npos);
   EXPECT_EQ(rig.wheels.missedTpdos(), 0U);
 }
@@ -160,8 +173,9 @@ TEST(CanopenWheels, PositionsAreContinuousAcrossTheInt32Wrap) {
   const auto& first = rig.samples.front();
   const auto& last = rig.samples.back();
   const double dt = toSeconds(last.header.sample_time - first.header.sample_time);
-  EXPECT_NEAR(static_cast<double>(last.left_ticks - first.left_ticks), 20'000 * dt, 100);
-  EXPECT_NEAR(static_cast<double>(last.right_ticks - first.right_ticks), -20'000 * dt, 100);
+  // Within 10 ms of latch delay at either end (see the test above).
+  EXPECT_NEAR(static_cast<double>(last.left_ticks - first.left_ticks), 20'000 * dt, 200);
+  EXPECT_NEAR(static_cast<double>(last.right_ticks - first.right_ticks), -20'000 * dt, 200);
 }
 
 TEST(CanopenWheels, AnAbortedMappingNamesTheObjectAndTheReason) {
