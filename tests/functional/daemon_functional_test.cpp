@@ -333,10 +333,15 @@ TEST(DaemonFunctional, ALaserThatGoesOffShowsStalledAndTheRestCarriesOn) {
 }
 
 TEST(DaemonFunctional, SameSeedSameResultsAsFastAsPossible) {
+  // Under ASan a simulated second takes about 3 s of this machine (a 20 s
+  // mission ran past 60 s in CI), so a sanitizer build runs 8 s missions
+  // and waits longer.
+  const std::string duration = kSanitizedBuild ? "8" : "20";
+  const auto limit = kSanitizedBuild ? 120s : 60s;
   std::string first;
   for (int run = 0; run < 2; ++run) {
-    DaemonProcess d(DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "20"}));
-    const auto rc = d.waitExit(60s);
+    DaemonProcess d(DaemonProcess::Options::withArgs({"--speed", "0", "--duration", duration}));
+    const auto rc = d.waitExit(limit);
     ASSERT_TRUE(rc.has_value());
     ASSERT_EQ(*rc, 0) << d.stderrText();
     const std::string csv = slurp(d.outputs() + "/trajectory.csv");
@@ -346,8 +351,8 @@ TEST(DaemonFunctional, SameSeedSameResultsAsFastAsPossible) {
     else
       EXPECT_TRUE(csv == first) << "the trajectory differs between two runs with the same seed";
   }
-  DaemonProcess other(DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "20", "--seed", "43"}));
-  ASSERT_TRUE(other.waitExit(60s).has_value());
+  DaemonProcess other(DaemonProcess::Options::withArgs({"--speed", "0", "--duration", duration, "--seed", "43"}));
+  ASSERT_TRUE(other.waitExit(limit).has_value());
   EXPECT_FALSE(slurp(other.outputs() + "/trajectory.csv") == first) << "another seed gives other wheel slip";
 }
 
