@@ -25,6 +25,10 @@ namespace {
 
 using namespace std::chrono_literals;
 
+// How long a simulated mission at --speed 0 may take: under ASan this
+// machine needs 45-52 s of the 60 s for some of them.
+constexpr auto kMissionWait = kSanitizedBuild ? std::chrono::seconds(150) : std::chrono::seconds(60);
+
 std::string slurp(const std::string& path) {
   std::ifstream in(path);
   std::ostringstream s;
@@ -231,7 +235,7 @@ TEST(DaemonFunctional, RunsAScenarioFileToTheEnd) {
   DaemonProcess::Options options = DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "20"});
   options.config = std::string(USARD_SOURCE_DIR) + "/config/sim-room.yaml";
   DaemonProcess d(options);
-  const auto rc = d.waitExit(60s);
+  const auto rc = d.waitExit(kMissionWait);
   ASSERT_TRUE(rc.has_value());
   EXPECT_EQ(*rc, 0) << d.stderrText();
   const auto status = nlohmann::json::parse(slurp(d.outputs() + "/status.json"));
@@ -257,7 +261,7 @@ TEST(DaemonFunctional, TheSameScenarioAndSeedGiveTheSameTrajectoryAndMap) {
         DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "20", "--seed", "7"});
     options.config = std::string(USARD_SOURCE_DIR) + "/config/sim-room.yaml";
     DaemonProcess d(options);
-    ASSERT_EQ(d.waitExit(60s), std::optional<int>(0)) << d.stderrText();
+    ASSERT_EQ(d.waitExit(kMissionWait), std::optional<int>(0)) << d.stderrText();
     const auto status = nlohmann::json::parse(slurp(d.outputs() + "/status.json"));
     EXPECT_GT(status.at("slam").at("loop_closure").at("optimizations").get<int>(), 0);
     trajectories[run] = slurp(d.outputs() + "/trajectory.csv");
@@ -274,7 +278,7 @@ TEST(DaemonFunctional, LocalisesOnTheMapItSavedBeforeFromARoughStartPose) {
   DaemonProcess::Options mapping = DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "20"});
   mapping.config = std::string(USARD_SOURCE_DIR) + "/config/sim-room.yaml";
   DaemonProcess first(mapping);
-  ASSERT_EQ(first.waitExit(60s), std::optional<int>(0)) << first.stderrText();
+  ASSERT_EQ(first.waitExit(kMissionWait), std::optional<int>(0)) << first.stderrText();
   const std::string map_yaml = first.outputs() + "/map.yaml";
   ASSERT_TRUE(std::filesystem::exists(map_yaml));
 
@@ -291,7 +295,7 @@ TEST(DaemonFunctional, LocalisesOnTheMapItSavedBeforeFromARoughStartPose) {
   DaemonProcess::Options localizing = DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "20"});
   localizing.config = dir.path() + "/localize.yaml";
   DaemonProcess second(localizing);
-  ASSERT_EQ(second.waitExit(60s), std::optional<int>(0)) << second.stderrText();
+  ASSERT_EQ(second.waitExit(kMissionWait), std::optional<int>(0)) << second.stderrText();
   const auto status = nlohmann::json::parse(slurp(second.outputs() + "/status.json"));
   EXPECT_TRUE(status.at("slam").at("localization_only").get<bool>());
   EXPECT_EQ(status.at("slam").at("localization"), "tracking");
