@@ -14,9 +14,27 @@ TimePoint ms(int v) {
   return timeFromNanos(static_cast<std::int64_t>(v) * 1'000'000);
 }
 
-struct Rig {
+// A real-time clock that stands where the test puts it.
+class SteppedClock final : public hal::Clock {
+ public:
+  explicit SteppedClock(TimePoint t) : now_ns_(toNanos(t)) {}
+  TimePoint now() const noexcept override { return timeFromNanos(now_ns_.load()); }
+  bool sleepUntil(TimePoint, const std::stop_token&) const noexcept override { return false; }
+  bool isSimulated() const noexcept override { return false; }
+  void set(TimePoint t) noexcept { now_ns_.store(toNanos(t)); }
+
+ private:
+  std::atomic<std::int64_t> now_ns_;
+};
+
+/// Fusion with its inputs, on a clock of type ClockT (made from `clock_args`).
+template <typename ClockT>
+struct RigOn {
+  template <typename... ClockArgs>
+  explicit RigOn(ClockArgs... clock_args) : clock(clock_args...) {}
+
   DaemonConfig config;
-  hal::SimClock clock{0.0};
+  ClockT clock;
   hal::Doorbell bell;
   hal::SensorStream<hal::WheelEncoderSample> wheels{256, bell};
   hal::SensorStream<hal::ImuSample> imu{256, bell};
@@ -39,6 +57,9 @@ struct Rig {
     snapshots.read(s);
     return s;
   }
+};
+struct Rig : RigOn<hal::SimClock> {
+  Rig() : RigOn(0.0) {}  // free-running simulated time
 };
 
 hal::WheelEncoderSample wheel(int t_ms, std::int64_t left, std::int64_t right) {
@@ -103,38 +124,21 @@ TEST(Fusion, WaitsForAStreamThatHasNotCaughtUp) {
   EXPECT_EQ(s.late_samples, 0U) << "the IMU sample at 60 ms went before the wheels at 100 ms";
 }
 
-// A real-time clock that stands where the test puts it.
-class SteppedClock final : public hal::Clock {
- public:
-  explicit SteppedClock(TimePoint t) : now_ns_(toNanos(t)) {}
-  TimePoint now() const noexcept override { return timeFromNanos(now_ns_.load()); }
-  bool sleepUntil(TimePoint, const std::stop_token&) const noexcept override { return false; }
-  bool isSimulated() const noexcept override { return false; }
-  void set(TimePoint t) noexcept { now_ns_.store(toNanos(t)); }
-
- private:
-  std::atomic<std::int64_t> now_ns_;
-};
-
 TEST(Fusion, InRealTimeWaitsForEachInputAtMostItsLatencyBoundAndCountsLateOnesByInput) {
-  DaemonConfig config;
-  config.fusion.max_sensor_latency_s = 0.1;
-  config.fusion.max_detection_latency_s = 0.5;
-  SteppedClock clock(ms(10'000));
-  hal::Doorbell bell;
-  hal::SensorStream<hal::WheelEncoderSample> wheels{16, bell};
-  hal::SensorStream<hal::ImuSample> imu{16, bell};
-  hal::SensorStream<hal::LaserScan> laser{4, bell};
-  hal::SensorStream<hal::DetectionBatch> detections{4, bell};
-  SnapshotMailbox<FusionSnapshot> snapshots;
-  TrajectoryLog trajectory{100};
-  auto fusion = std::make_unique<Fusion>(config, clock, FusionInputs{wheels, imu, laser, detections}, bell, snapshots,
-                                         trajectory);
+  auto rig = std::make_unique<RigOn<SteppedClock>>(ms(10'000));
+  // The default bounds, which the times below are chosen around.
+  ASSERT_EQ(rig->config.fusion.max_sensor_latency_s, 0.1);
+  ASSERT_EQ(rig->config.fusion.max_detection_latency_s, 0.5);
+  auto& clock = rig->clock;
+  auto& bell = rig->bell;
+  auto& wheels = rig->wheels;
+  auto& detections = rig->detections;
+  auto& snapshots = rig->snapshots;
   // Nothing from the IMU, the laser or the detection stage, which have not
   // finished: they hold the wheels back to 9.9 s and 9.5 s.
   ASSERT_TRUE(wheels.ring.tryPush(wheel(9'450, 0, 0)));
   ASSERT_TRUE(wheels.ring.tryPush(wheel(9'600, 0, 0)));
-  std::jthread t([&](const std::stop_token& st) { fusion->run(st); });
+  std::jthread t([&](const std::stop_token& st) { rig->fusion.run(st); });
   auto waitFor = [&](auto done) {
     FusionSnapshot s;
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
