@@ -10,7 +10,7 @@ endif()
 set(USARD_SYSTEMD_UNIT_DIR "/lib/systemd/system" CACHE PATH "Where the systemd unit goes")
 set(USARD_UDEV_RULES_DIR "/lib/udev/rules.d" CACHE PATH "Where the udev rules go")
 
-install(FILES config/sim.yaml config/sim-room.yaml config/robot.yaml config/bench.yaml
+install(FILES config/sim.yaml config/sim-room.yaml config/sim-room-faults.yaml config/robot.yaml config/bench.yaml
         DESTINATION ${USARD_SYSCONF_DIR} COMPONENT config)
 # sim.yaml names its scenario relative to itself.
 install(DIRECTORY config/scenarios DESTINATION ${USARD_SYSCONF_DIR} COMPONENT config)

@@ -9,12 +9,30 @@ set(USARD_TEST_DEFINITIONS
   USAR_BAG_BIN="$<TARGET_FILE:usar-bag>"
   USARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
+# Each CI stage builds only what it runs (tools/test):
+#   usard_unit_tests  the unit and stress tests (the tsan stage),
+#   usard_tests       every test and the programs the tests start (asan),
+#   usard_fuzzers     the libFuzzer binaries (tests/fuzz, the fuzz preset).
+add_custom_target(usard_unit_tests)
+add_custom_target(usard_tests)
+add_dependencies(usard_tests usard_unit_tests usard usarctl usar-bag usar-sim usar-slam usar-eval usar-train-hog
+                 usar-emulate)
+
+# usard_add_test(NAME SOURCES... LIBS... LABELS... [PCH header...]): every
+# test precompiles GoogleTest and the heaviest headers its files share
+# (test files were 44% of the build's compile time without them).
 function(usard_add_test name)
-  cmake_parse_arguments(ARG "RUN_SERIAL" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "RUN_SERIAL" "TIMEOUT" "SOURCES;LIBS;LABELS;PCH" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main GTest::gmock)
   target_compile_definitions(${name} PRIVATE ${USARD_TEST_DEFINITIONS})
+  target_precompile_headers(${name} PRIVATE <gtest/gtest.h> ${ARG_PCH})
   usard_target_warnings(${name})
+  if("unit" IN_LIST ARG_LABELS OR "stress" IN_LIST ARG_LABELS)
+    add_dependencies(usard_unit_tests ${name})
+  else()
+    add_dependencies(usard_tests ${name})
+  endif()
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 120)
   endif()
@@ -80,6 +98,7 @@ usard_add_test(unit_daemon LABELS unit
     unit/fusion_nees_test.cpp
     unit/task_pool_test.cpp
     unit/detection_stage_test.cpp
+    unit/daemon_lifecycle_test.cpp
   LIBS usard::daemon opencv_videoio)
 
 # Its own binary: it replaces the global operator new.
@@ -106,6 +125,7 @@ usard_add_test(functional_daemon LABELS functional TIMEOUT 300 RUN_SERIAL
     functional/driver_functional_test.cpp
     functional/status_socket_test.cpp
     functional/record_replay_test.cpp
+    functional/mission_safety_test.cpp
   LIBS usard_test_process usard::slam usard::emulators)
 
 # The systemd unit must pass systemd-analyze verify.

@@ -23,10 +23,24 @@
 namespace usard::daemon {
 namespace {
 
-constexpr int kExitSoftware = 70;     // EX_SOFTWARE
-constexpr int kExitIo = 74;           // EX_IOERR
-constexpr int kExitUnavailable = 69;  // EX_UNAVAILABLE: a required device is missing
-constexpr int kExitUsage = 64;        // EX_USAGE
+// sysexits.h codes; usard --help and the README list them.
+constexpr int kExitSoftware = 70;     // EX_SOFTWARE: an internal error
+constexpr int kExitIo = 74;           // EX_IOERR: the outputs or the recording could not be written
+constexpr int kExitUnavailable = 69;  // EX_UNAVAILABLE: a required device is missing, or the socket is taken
+constexpr int kExitUsage = 64;        // EX_USAGE: a bad command line
+
+constexpr const char* kExitCodesHelp =
+    "Exit status:\n"
+    "  0   the mission ended, or a signal or request stopped the daemon, and every output was written\n"
+    "  64  bad command line (EX_USAGE)\n"
+    "  69  a required device is missing, or another daemon answers on the socket (EX_UNAVAILABLE)\n"
+    "  70  internal error (EX_SOFTWARE)\n"
+    "  74  an output or the --record file could not be written (EX_IOERR)\n"
+    "  78  the configuration or the scenario is invalid (EX_CONFIG)\n"
+    "Signals:\n"
+    "  SIGTERM, SIGINT  save every output and exit\n"
+    "  SIGHUP           save every output and go on (the configuration is not reloaded: restart to apply it)\n"
+    "  SIGUSR1          save every output and go on\n";
 constexpr auto kReadyTimeout = std::chrono::seconds(10);
 
 void setUpLogging(const std::string& level) {
@@ -120,6 +134,7 @@ int runUsard(int argc, char** argv) {
   cli.add_option("--log-level", o.log_level, "trace, debug, info, warn or error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   cli.set_version_flag("--version", std::string("usard ") + USARD_VERSION);
+  cli.footer(kExitCodesHelp);
   try {
     cli.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -130,6 +145,9 @@ int runUsard(int argc, char** argv) {
   if (!check_path.empty()) {
     auto checked = loadConfigFile(check_path);
     if (!checked) return reportConfigIssues(checked.error());
+    // The command line is part of what would run: --speed -1 is no more
+    // valid here than in a real start.
+    if (auto issues = applyOverrides(*checked, o); !issues.empty()) return reportConfigIssues(issues);
     std::cout << check_path << ": valid (version " << checked->version << ", mode "
               << (checked->mode == RunMode::kSimulated ? "sim" : "real") << ")\n";
     return 0;
@@ -144,29 +162,41 @@ int runUsard(int argc, char** argv) {
 
   // Signals are taken synchronously by this thread only; every thread
   // started below inherits the blocked mask.
+  // SIGHUP (a closed terminal, or systemctl reload) and SIGUSR1 save and go
+  // on instead of killing the daemon with the mission unsaved.
   sigset_t signals;
   sigemptyset(&signals);
-  sigaddset(&signals, SIGINT);
-  sigaddset(&signals, SIGTERM);
+  for (int sig : {SIGINT, SIGTERM, SIGHUP, SIGUSR1}) sigaddset(&signals, sig);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   std::signal(SIGPIPE, SIG_IGN);  // a client that hangs up must not kill us
+  std::signal(SIGXFSZ, SIG_IGN);  // a file-size limit fails the write (EFBIG), reported like a full disk
 
+  const auto exitCodeFor = [](Error::Code code) {
+    switch (code) {
+      case Error::Code::kConfig:
+      case Error::Code::kNotSupported: return kExitConfigError;
+      case Error::Code::kIo: return kExitIo;  // e.g. --record cannot create its file
+      case Error::Code::kUnavailable: return kExitUnavailable;
+      default: return kExitSoftware;
+    }
+  };
   auto created = Daemon::create(config);
   if (!created) {
     spdlog::error("{}", created.error().message);
-    const Error::Code code = created.error().code;
-    if (code == Error::Code::kConfig || code == Error::Code::kNotSupported) return kExitConfigError;
-    return code == Error::Code::kIo ? kExitIo : kExitSoftware;  // kIo: e.g. --record cannot create its file
+    return exitCodeFor(created.error().code);
   }
   Daemon& daemon = **created;
   if (auto started = daemon.start(); !started) {
     spdlog::error("cannot start: {}", started.error().message);
-    return started.error().code == Error::Code::kConfig ? kExitConfigError : kExitSoftware;
+    daemon.stop();
+    daemon.discardRun();  // a failed start leaves no empty run folder behind
+    return exitCodeFor(started.error().code);
   }
   spdlog::info("usard {} started in {} mode from {}", USARD_VERSION,
                config.mode == RunMode::kSimulated ? "simulated" : "real", config.source_file);
   spdlog::info("status socket: {}", daemon.socketPath());
-  spdlog::info("outputs: {}", daemon.outputDirectory());
+  spdlog::info("outputs: {} (run {}; {}/latest names the newest run)", daemon.outputDirectory(), daemon.runId(),
+               daemon.outputRoot());
   if (config.mode == RunMode::kSimulated) {
     spdlog::info("scenario {} seed {} speed {} mission {}", config.simulation.scenario, config.simulation.seed,
                  config.simulation.speed,
@@ -183,6 +213,7 @@ int runUsard(int argc, char** argv) {
     spdlog::error("cannot start: {} required device(s) missing (devices.<name>.required in {})", missing.size(),
                   config.source_file);
     daemon.stop();
+    daemon.discardRun();
     return kExitUnavailable;
   }
   notifier.ready();
@@ -194,28 +225,44 @@ int runUsard(int argc, char** argv) {
   std::uint64_t last_iterations = daemon.fusionIterations();
   bool mission_logged = false;
   std::string reason = "stopped";
+  const auto autosave_period = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(config.outputs.autosave_period_s));
+  auto next_autosave = std::chrono::steady_clock::now() + autosave_period;
   while (true) {
     timespec wait{0, 100'000'000};
     siginfo_t info{};
     const int sig = sigtimedwait(&signals, &info, &wait);
     if (sig == SIGINT || sig == SIGTERM) {
-      reason = sig == SIGINT ? "SIGINT" : "SIGTERM";
+      reason = fmt::format("{} from pid {}", sig == SIGINT ? "SIGINT" : "SIGTERM", info.si_pid);
       break;
     }
+    if (sig == SIGHUP || sig == SIGUSR1) {
+      const char* name = sig == SIGHUP ? "SIGHUP" : "SIGUSR1";
+      spdlog::info("{} from pid {}: saving every output and going on{}", name, info.si_pid,
+                   sig == SIGHUP ? " (the configuration is not reloaded: restart usard to apply changes)" : "");
+      (void)daemon.saveOutputs(name);
+    }
+    daemon.watchHealth();
     if (daemon.shutdownRequested()) {
       reason = "shutdown request";
       break;
     }
     if (daemon.missionComplete() && !mission_logged) {
       mission_logged = true;
-      spdlog::info("mission complete: {}", daemon.statusLine());
+      spdlog::info("mission complete: {}", daemon.missionSummary());
       if (config.simulation.exit_at_mission_end) {
         reason = "mission end";
         break;
       }
+      // The outputs now, not only at shutdown, which may be hours away.
+      (void)daemon.saveOutputs("mission end");
       spdlog::info("at_mission_end is keep-running: serving status until stopped");
     }
     const auto now = std::chrono::steady_clock::now();
+    if (config.outputs.autosave_period_s > 0 && now >= next_autosave) {
+      (void)daemon.saveOutputs("autosave");
+      next_autosave = std::chrono::steady_clock::now() + autosave_period;
+    }
     if (watchdog && now >= next_watchdog) {
       // Ping only if the fusion loop went round since the last ping: a hung
       // pipeline must make systemd restart us.
@@ -231,15 +278,15 @@ int runUsard(int argc, char** argv) {
     }
   }
 
-  spdlog::info("shutting down ({})", reason);
+  spdlog::info("shutting down ({}): {}", reason, daemon.missionSummary());
   notifier.stopping();
   daemon.stop();
-  auto saved = daemon.saveOutputs();
-  if (!saved) {
-    spdlog::error("outputs not saved: {}", saved.error().message);
+  const Daemon::SaveReport saved = daemon.saveOutputs("shutdown");
+  for (const auto& f : saved.written) spdlog::info("wrote {}", f);
+  if (!saved.ok()) {
+    spdlog::error("{} outputs not saved", saved.failed.size());
     return kExitIo;
   }
-  for (const auto& f : *saved) spdlog::info("wrote {}", f);
   spdlog::info("exit");
   return 0;
 }

@@ -207,8 +207,17 @@ void readDocument(const YAML::Node& root, DaemonConfig& c, Context& ctx) {
       // A scenario file, relative to the config file; its problems are the config's.
       std::filesystem::path path(c.simulation.scenario);
       if (path.is_relative()) path = std::filesystem::path(ctx.file).parent_path() / path;
-      auto scenario = hal::sim::loadScenarioFile(path.string());
-      if (scenario) {
+      std::error_code ec;
+      if (!std::filesystem::is_regular_file(path, ec)) {
+        // Name the file as resolved, and the line that named it.
+        ctx.report(s.markOf("scenario"), s.path() + ".scenario",
+                   fmt::format("no scenario file at '{}'{} ({}; or give builtin:circle-room)",
+                               std::filesystem::weakly_canonical(path, ec).string(),
+                               std::filesystem::exists(path, ec) ? " (not a regular file)" : "",
+                               std::filesystem::path(c.simulation.scenario).is_relative()
+                                   ? "a relative path is taken from the config file's folder"
+                                   : "an absolute path"));
+      } else if (auto scenario = hal::sim::loadScenarioFile(path.string()); scenario) {
         c.simulation.scenario_file = std::make_shared<const hal::sim::Scenario>(std::move(*scenario));
       } else {
         for (auto& issue : scenario.error()) ctx.issues.push_back(std::move(issue));
@@ -240,6 +249,7 @@ void readDocument(const YAML::Node& root, DaemonConfig& c, Context& ctx) {
     s.string("directory", c.outputs.directory);
     s.number("trajectory_rate_hz", c.outputs.trajectory_rate_hz, {0.1, 100, "Hz"});
     s.number("max_mission_hours", c.outputs.max_mission_hours, {0.01, 72, "h"});
+    s.number("autosave_period_s", c.outputs.autosave_period_s, {0, 86400, "s"});
     s.finish();
   }
   {
@@ -248,6 +258,12 @@ void readDocument(const YAML::Node& root, DaemonConfig& c, Context& ctx) {
     s.integer("max_clients", c.status.max_clients, {1, 1024, "clients"});
     s.integer("max_request_bytes", c.status.max_request_bytes, {64, 1 << 20, "bytes"});
     s.integer("max_pending_reply_bytes", c.status.max_pending_reply_bytes, {4096, 64 << 20, "bytes"});
+    s.number("idle_timeout_s", c.status.idle_timeout_s, {1, 86400, "s"});
+    s.number("partial_line_timeout_s", c.status.partial_line_timeout_s, {0.1, 3600, "s"});
+    s.integer("operator_slots", c.status.operator_slots, {0, 64, "clients"});
+    if (c.status.operator_slots >= c.status.max_clients) {
+      ctx.report(s.mark(), s.path() + ".operator_slots", "must be below max_clients");
+    }
     s.finish();
   }
   {

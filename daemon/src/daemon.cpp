@@ -1,9 +1,15 @@
 #include "usard/daemon/daemon.hpp"
 
 #include <sys/resource.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
+#include <array>
+#include <cerrno>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <functional>
 #include <numbers>
@@ -11,6 +17,7 @@
 #include <sstream>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <spdlog/spdlog.h>
 
 #include "usard/daemon/detection_stage.hpp"
@@ -22,6 +29,7 @@
 #include "usard/daemon/snapshot.hpp"
 #include "usard/daemon/status_protocol.hpp"
 #include "usard/daemon/status_server.hpp"
+#include "usard/daemon/task_pool.hpp"
 #include "usard/daemon/trajectory_log.hpp"
 #include "usard/drivers/driver_backends.hpp"
 #include "usard/hal/backend_registry.hpp"
@@ -95,8 +103,8 @@ struct Daemon::Parts {
 
   explicit Parts(const DaemonConfig& c)
       : config(c),
-        output_dir(resolveOutputDirectory(c)),
-        socket_path(resolveSocketPath(c, output_dir)),
+        output_root(resolveOutputDirectory(c)),
+        socket_path(resolveSocketPath(c, output_root)),
         clock(makeClock(c)),
         laser_stream(c.laser.queue_capacity, fusion_bell),
         imu_stream(c.imu.queue_capacity, fusion_bell),
@@ -131,7 +139,12 @@ struct Daemon::Parts {
   }
 
   DaemonConfig config;
-  std::string output_dir;
+  std::string output_root;
+  std::string output_dir;  ///< this run's folder, <root>/runs/<run_id>, made by start()
+  std::string run_id;
+  std::string started_utc;  ///< wall-clock start, ISO 8601
+  bool created_root{false};
+  std::optional<std::filesystem::path> previous_latest;  ///< where `latest` pointed before this run
   std::string socket_path;
   std::unique_ptr<hal::Clock> clock;
   hal::BackendRegistry registry;
@@ -171,9 +184,31 @@ struct Daemon::Parts {
 
   std::chrono::steady_clock::time_point started_wall{std::chrono::steady_clock::now()};
   std::mutex save_mutex;          // one save at a time
-  mutable std::mutex note_mutex;  // guards the two notes below
+  mutable std::mutex note_mutex;  // guards the notes below
   std::string last_save_error;
   std::string last_save_time;
+  std::string last_save_utc;
+  std::vector<std::string> last_failed_files;
+  std::uint64_t saves{0};
+  std::uint64_t failed_saves{0};
+
+  Status createRunFolder();
+
+  /// What each device did during the mission (main thread: watchHealth).
+  struct DeviceRecord {
+    hal::DeviceState state{hal::DeviceState::kStopped};
+    FaultMode fault{FaultMode::kNone};
+    std::uint64_t errors{0}, drops{0}, overflows{0}, reconnects{0};
+    std::uint32_t stalls{0};
+    double stalled_s{0.0};
+    TimePoint stalled_since{};
+    std::vector<std::string> incidents;  ///< faults in words, for the end-of-mission line
+  };
+  std::vector<DeviceRecord> records;  ///< by index into `devices`
+  std::array<std::uint64_t, 4> ekf_gated_seen{};
+  std::uint64_t late_seen{0};
+  FusionSnapshot::Localization localization_seen{FusionSnapshot::Localization::kOff};
+  mutable std::mutex records_mutex;  ///< the status thread reads `records` for the status
   std::atomic<double> cpu_load{0.0};
   double last_cpu_s{0.0};
   std::chrono::steady_clock::time_point last_cpu_wall{std::chrono::steady_clock::now()};
@@ -289,7 +324,8 @@ Expected<std::unique_ptr<Daemon>> Daemon::create(const DaemonConfig& config) {
 
 Status Daemon::start() {
   Parts& p = *parts_;
-  if (auto made = ensureDirectory(p.output_dir); !made) return made;
+  if (auto made = p.createRunFolder(); !made) return made;
+  publishRun();
   const auto socket_dir = std::filesystem::path(p.socket_path).parent_path();
   if (!socket_dir.empty()) {
     if (auto made = ensureDirectory(socket_dir.string()); !made) return made;
@@ -303,11 +339,23 @@ Status Daemon::start() {
   if (p.loop_closure) {
     p.loop_closure_thread = std::jthread([&p](const std::stop_token& st) { p.loop_closure->run(st); });
   }
-  if (p.recorder) p.recorder_thread = std::jthread([&p](const std::stop_token& st) { p.recorder->run(st); });
-  p.fusion_thread = std::jthread([&p](const std::stop_token& st) { p.fusion->run(st); });
+  if (p.recorder) {
+    p.recorder_thread = std::jthread([&p](const std::stop_token& st) {
+      nameThisThread("usard-record");
+      p.recorder->run(st);
+    });
+  }
+  p.fusion_thread = std::jthread([&p](const std::stop_token& st) {
+    nameThisThread("usard-fusion");
+    p.fusion->run(st);
+  });
   p.detection_thread = std::jthread([&p](const std::stop_token& st) { p.detection->run(st); });
   for (auto& runner : p.runners) {
-    p.device_threads.emplace_back([r = runner.get()](const std::stop_token& st) { r->run(st); });
+    p.device_threads.emplace_back([r = runner.get()](const std::stop_token& st) {
+      // "usard-" and the device: usard-laser, usard-visual_cam, usard-imu, ...
+      nameThisThread(("usard-" + r->name()).c_str());
+      r->run(st);
+    });
   }
   return {};
 }
@@ -340,10 +388,9 @@ void Daemon::stop() {
     p.recorder_thread.request_stop();
     p.recorder_thread.join();
   }
-  if (p.server) {
-    p.server->stop();
-    p.server.reset();
-  }
+  // Stopped, not destroyed: a save from another thread may still read its
+  // counters for the status.
+  if (p.server) p.server->stop();
 }
 
 bool Daemon::devicesUp() const {
@@ -382,6 +429,103 @@ const std::string& Daemon::socketPath() const noexcept {
 }
 const std::string& Daemon::outputDirectory() const noexcept {
   return parts_->output_dir;
+}
+const std::string& Daemon::outputRoot() const noexcept {
+  return parts_->output_root;
+}
+const std::string& Daemon::runId() const noexcept {
+  return parts_->run_id;
+}
+
+namespace {
+std::string utcText(std::chrono::system_clock::time_point t, const char* format) {
+  const std::time_t secs = std::chrono::system_clock::to_time_t(t);
+  std::tm utc{};
+  gmtime_r(&secs, &utc);
+  std::array<char, 40> text{};
+  const std::size_t n = std::strftime(text.data(), text.size(), format, &utc);
+  return {text.data(), n};
+}
+
+std::string isoUtc(std::chrono::system_clock::time_point t) {
+  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(t.time_since_epoch()).count() % 1000;
+  return fmt::format("{}.{:03d}Z", utcText(t, "%Y-%m-%dT%H:%M:%S"), ms);
+}
+}  // namespace
+
+Status Daemon::Parts::createRunFolder() {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  created_root = !fs::exists(output_root, ec);
+  const fs::path runs = fs::path(output_root) / "runs";
+  if (auto made = ensureDirectory(runs.string()); !made) return made;
+  // The run id is the wall-clock start in UTC; a second run in the same
+  // second gets -2, -3, ... mkdir decides, so two daemons never share one.
+  const auto now = std::chrono::system_clock::now();
+  const std::string stamp = utcText(now, "%Y%m%dT%H%M%SZ");
+  for (int n = 1;; ++n) {
+    const std::string id = n == 1 ? stamp : fmt::format("{}-{}", stamp, n);
+    const fs::path dir = runs / id;
+    if (::mkdir(dir.c_str(), 0750) == 0) {
+      run_id = id;
+      output_dir = dir.string();
+      break;
+    }
+    if (errno != EEXIST || n >= 1000) {
+      return fail(Error::io(fmt::format("cannot create the run folder '{}': {}", dir.string(),
+                                        std::error_code(errno, std::generic_category()).message())));
+    }
+  }
+  started_utc = isoUtc(now);
+  const nlohmann::json run = {
+      {"run_id", run_id},
+      {"started_utc", started_utc},
+      {"started_unix_s", std::chrono::duration<double>(now.time_since_epoch()).count()},
+      {"version", USARD_VERSION},
+      {"pid", static_cast<long>(::getpid())},
+      {"config", config.source_file},
+      {"mode", config.mode == RunMode::kSimulated ? "sim" : "real"},
+      {"scenario", config.mode == RunMode::kSimulated ? nlohmann::json(config.simulation.scenario) : nullptr},
+      {"seed", config.mode == RunMode::kSimulated ? nlohmann::json(config.simulation.seed) : nullptr},
+  };
+  return writeFileAtomically((fs::path(output_dir) / "run.json").string(), run.dump(2) + "\n");
+}
+
+void Daemon::publishRun() {
+  namespace fs = std::filesystem;
+  const Parts& p = *parts_;
+  if (p.run_id.empty()) return;
+  // A relative link, replaced atomically: a reader sees the old run or the new one.
+  const fs::path root(p.output_root);
+  const fs::path tmp = root / ".latest.tmp";
+  std::error_code ec;
+  const fs::path before = fs::read_symlink(root / "latest", ec);
+  if (!ec) parts_->previous_latest = before;  // put back if this start fails
+  fs::remove(tmp, ec);
+  fs::create_directory_symlink(fs::path("runs") / p.run_id, tmp, ec);
+  if (!ec) fs::rename(tmp, root / "latest", ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    spdlog::warn("cannot point {} at this run: {} (the run is in {})", (root / "latest").string(), ec.message(),
+                 p.output_dir);
+  }
+}
+
+void Daemon::discardRun() {
+  namespace fs = std::filesystem;
+  Parts& p = *parts_;
+  if (p.output_dir.empty()) return;
+  std::error_code ec;
+  const fs::path latest = fs::path(p.output_root) / "latest";
+  if (fs::read_symlink(latest, ec) == fs::path("runs") / p.run_id) {
+    fs::remove(latest, ec);
+    if (p.previous_latest) fs::create_directory_symlink(*p.previous_latest, latest, ec);
+  }
+  fs::remove(fs::path(p.output_dir) / "run.json", ec);
+  // Only what is empty: nothing another run or the operator put there.
+  fs::remove(p.output_dir, ec);
+  fs::remove(fs::path(p.output_root) / "runs", ec);
+  if (p.created_root) fs::remove(p.output_root, ec);
 }
 
 void Daemon::sampleCpuLoad() {
@@ -451,6 +595,7 @@ const char* localizationName(FusionSnapshot::Localization l) {
     case FusionSnapshot::Localization::kTracking: return "tracking";
     case FusionSnapshot::Localization::kRelocalizing: return "relocalizing";
     case FusionSnapshot::Localization::kLost: return "lost";
+    case FusionSnapshot::Localization::kDeadReckoning: return "dead-reckoning";
   }
   return "off";
 }
@@ -545,13 +690,20 @@ nlohmann::json Daemon::statusJson() const {
     const std::uint64_t samples = h.samples.load(std::memory_order_relaxed);
     const std::uint64_t overflows = h.overflows.load(std::memory_order_relaxed);
     total_overflows += overflows;
+    const hal::DeviceState state = reportedState(h, d.options->rate_hz, now);
+    // The estimate only moves when a sample arrives: a stalled device would
+    // keep showing its last rate.
+    const double rate =
+        state == hal::DeviceState::kStalled || state == hal::DeviceState::kError || state == hal::DeviceState::kStopped
+            ? 0.0
+            : h.rate_hz.load(std::memory_order_relaxed);
     devices[d.name] = {
         {"id", d.options->id},
         {"backend", d.options->backend},
-        {"state", std::string(hal::toString(reportedState(h, d.options->rate_hz, now)))},
+        {"state", std::string(hal::toString(state))},
         {"injected_fault", std::string(toString(h.injected_fault.load(std::memory_order_relaxed)))},
         {"configured_rate_hz", d.options->rate_hz},
-        {"rate_hz", h.rate_hz.load(std::memory_order_relaxed)},
+        {"rate_hz", rate},
         {"last_sample_age_s",
          samples == 0 ? nlohmann::json(nullptr) : nlohmann::json(std::max(0.0, toSeconds(now - timeFromNanos(last))))},
         {"samples", samples},
@@ -565,6 +717,14 @@ nlohmann::json Daemon::statusJson() const {
         {"queue", {{"capacity", q.capacity}, {"size", q.size}, {"overflows", q.overflows}}},
     };
   }
+  {
+    std::lock_guard lock(p.records_mutex);
+    for (std::size_t i = 0; i < p.records.size() && i < p.devices.size(); ++i) {
+      const auto& r = p.records[i];
+      devices[p.devices[i].name]["mission"] = {
+          {"stalls", r.stalls}, {"stalled_s", r.stalled_s}, {"incidents", r.incidents}};
+    }
+  }
   const auto uptime = std::chrono::duration<double>(std::chrono::steady_clock::now() - p.started_wall).count();
   nlohmann::json status = {
       {"version", USARD_VERSION},
@@ -577,6 +737,7 @@ nlohmann::json Daemon::statusJson() const {
       {"config", p.config.source_file},
       {"socket", p.socket_path},
       {"outputs", p.output_dir},
+      {"run", {{"id", p.run_id}, {"started_utc", p.started_utc}, {"root", p.output_root}}},
       {"cpu_load", p.cpu_load.load(std::memory_order_relaxed)},
       {"devices", devices},
       {"recording", p.recorder ? p.recorder->status() : nlohmann::json(nullptr)},
@@ -614,6 +775,13 @@ nlohmann::json Daemon::statusJson() const {
         {"match_score", s.match_score},
         {"searches", s.match_searches},
         {"slam_poses_gated", s.slam_poses_gated},
+        {"scan_age_s", s.scan_age_s >= 0 ? nlohmann::json(s.scan_age_s) : nlohmann::json(nullptr)},
+        {"filter_rejections",
+         {{"imu_attitude", s.ekf_gated[0]},
+          {"wheels", s.ekf_gated[1]},
+          {"compass", s.ekf_gated[2]},
+          {"slam_pose", s.ekf_gated[3]},
+          {"compass_disturbed", s.compass_disturbed}}},
         {"front_end_ms_last", s.front_end_ms_last},
         {"forward_speed_m_s", s.forward_speed_m_s},
         {"yaw_rate_rad_s", s.yaw_rate_rad_s},
@@ -625,17 +793,25 @@ nlohmann::json Daemon::statusJson() const {
       {"victims", s.victim_count},
       {"hazmats", s.hazmat_count},
       {"mission_complete", s.mission_complete},
-      {"status_server", p.server
-                            ? nlohmann::json{{"clients", p.server->counters().clients.load()},
-                                             {"connections", p.server->counters().connections.load()},
-                                             {"rejected_connections", p.server->counters().rejected_connections.load()},
-                                             {"requests", p.server->counters().requests.load()},
-                                             {"bad_requests", p.server->counters().bad_requests.load()}}
-                            : nlohmann::json(nullptr)},
+      {"status_server",
+       p.server ? nlohmann::json{{"clients", p.server->counters().clients.load()},
+                                 {"connections", p.server->counters().connections.load()},
+                                 {"rejected_connections", p.server->counters().rejected_connections.load()},
+                                 {"evicted_connections", p.server->counters().evicted_connections.load()},
+                                 {"timed_out_connections", p.server->counters().timed_out_connections.load()},
+                                 {"requests", p.server->counters().requests.load()},
+                                 {"bad_requests", p.server->counters().bad_requests.load()}}
+                : nlohmann::json(nullptr)},
   };
   {
     std::lock_guard lock(p.note_mutex);
-    status["persistence"] = {{"last_error", p.last_save_error}, {"last_save", p.last_save_time}};
+    status["persistence"] = {{"last_error", p.last_save_error},
+                             {"last_save", p.last_save_time},
+                             {"last_save_utc", p.last_save_utc},
+                             {"failed_files", p.last_failed_files},
+                             {"saves", p.saves},
+                             {"failed_saves", p.failed_saves},
+                             {"autosave_period_s", p.config.outputs.autosave_period_s}};
   }
   return status;
 }
@@ -657,75 +833,225 @@ std::string Daemon::statusLine() const {
                      degraded.empty() ? " all devices ok" : " degraded:", degraded);
 }
 
-Expected<std::vector<std::string>> Daemon::saveOutputs() {
+void Daemon::watchHealth() {
+  Parts& p = *parts_;
+  const TimePoint now = p.clock->now();
+  const double t = toSeconds(now);
+  std::lock_guard lock(p.records_mutex);
+  p.records.resize(p.devices.size());
+  for (std::size_t i = 0; i < p.devices.size(); ++i) {
+    const DeviceEntry& d = p.devices[i];
+    const hal::DeviceHealth& h = *d.health;
+    Parts::DeviceRecord& r = p.records[i];
+    const hal::DeviceState state = reportedState(h, d.options->rate_hz, now);
+    if (state != r.state) {
+      using S = hal::DeviceState;
+      if (state == S::kStalled) {
+        ++r.stalls;
+        r.stalled_since = now;
+        spdlog::warn("t={:.1f}s {}: stalled, no sample for {:.1f} s (configured {:.0f} Hz)", t, d.name,
+                     toSeconds(now - timeFromNanos(h.last_sample_arrival_ns.load(std::memory_order_relaxed))),
+                     d.options->rate_hz);
+      } else if (state == S::kError) {
+        spdlog::error("t={:.1f}s {}: failed: {}", t, d.name, h.lastError());
+        r.incidents.push_back(fmt::format("failed at {:.1f} s: {}", t, h.lastError()));
+      } else if (state == S::kStreaming && (r.state == S::kStalled || r.state == S::kError)) {
+        spdlog::info("t={:.1f}s {}: streaming again", t, d.name);
+      }
+      if (r.state == S::kStalled) {
+        const double gap = toSeconds(now - r.stalled_since);
+        r.stalled_s += gap;
+        r.incidents.push_back(fmt::format("stalled {:.1f}-{:.1f} s", t - gap, t));
+      }
+      r.state = state;
+    }
+    const FaultMode fault = h.injected_fault.load(std::memory_order_relaxed);
+    if (fault != r.fault) {
+      if (fault != FaultMode::kNone) {
+        spdlog::warn("t={:.1f}s {}: injected fault '{}' begins", t, d.name, toString(fault));
+        r.incidents.push_back(fmt::format("injected '{}' from {:.1f} s", toString(fault), t));
+      } else {
+        spdlog::info("t={:.1f}s {}: injected fault '{}' ends", t, d.name, toString(r.fault));
+      }
+      r.fault = fault;
+    }
+    const auto grew = [&](const std::atomic<std::uint64_t>& counter, std::uint64_t& seen, const char* what) {
+      const std::uint64_t v = counter.load(std::memory_order_relaxed);
+      if (v > seen) {
+        spdlog::warn("t={:.1f}s {}: {} more {} ({} in all){}", t, d.name, v - seen, what, v,
+                     std::string_view(what) == "errors" && !h.lastError().empty() ? ": " + h.lastError() : "");
+        seen = v;
+      }
+    };
+    grew(h.errors, r.errors, "errors");
+    grew(h.drops, r.drops, "samples lost by the device");
+    grew(h.overflows, r.overflows, "samples lost to a full queue");
+    grew(h.reconnects, r.reconnects, "reconnects");
+  }
+  FusionSnapshot s;
+  p.snapshots.read(s);
+  static constexpr const char* kFilterInputs[] = {"IMU attitude", "wheel", "compass", "SLAM pose"};
+  for (std::size_t k = 0; k < s.ekf_gated.size(); ++k) {
+    if (s.ekf_gated[k] > p.ekf_gated_seen[k]) {
+      spdlog::warn("t={:.1f}s fusion: {} {} measurement(s) rejected by the filter's gate ({} in all)", t,
+                   s.ekf_gated[k] - p.ekf_gated_seen[k], kFilterInputs[k], s.ekf_gated[k]);
+      p.ekf_gated_seen[k] = s.ekf_gated[k];
+    }
+  }
+  if (s.late_samples > p.late_seen) p.late_seen = s.late_samples;
+  if (s.localization != p.localization_seen) {
+    if (p.localization_seen != FusionSnapshot::Localization::kOff ||
+        s.localization != FusionSnapshot::Localization::kInitializing) {
+      spdlog::info("t={:.1f}s slam: {} -> {}{}", t, localizationName(p.localization_seen),
+                   localizationName(s.localization),
+                   s.localization == FusionSnapshot::Localization::kDeadReckoning
+                       ? fmt::format(" (no scan for {:.1f} s)", s.scan_age_s)
+                       : "");
+    }
+    p.localization_seen = s.localization;
+  }
+}
+
+std::string Daemon::missionSummary() const {
+  const Parts& p = *parts_;
+  std::vector<std::string> problems;
+  {
+    std::lock_guard lock(p.records_mutex);
+    for (std::size_t i = 0; i < p.records.size() && i < p.devices.size(); ++i) {
+      const auto& r = p.records[i];
+      std::vector<std::string> what = r.incidents;
+      if (r.state == hal::DeviceState::kStalled) what.push_back("stalled at the end");
+      if (r.errors > 0) what.push_back(fmt::format("{} errors", r.errors));
+      if (r.drops > 0) what.push_back(fmt::format("{} samples lost", r.drops));
+      if (r.overflows > 0) what.push_back(fmt::format("{} queue overflows", r.overflows));
+      if (r.reconnects > 0) what.push_back(fmt::format("{} reconnects", r.reconnects));
+      if (!what.empty()) problems.push_back(fmt::format("{}: {}", p.devices[i].name, fmt::join(what, ", ")));
+    }
+  }
+  FusionSnapshot s;
+  p.snapshots.read(s);
+  std::uint64_t rejected = 0;
+  for (auto g : s.ekf_gated) rejected += g;
+  if (rejected > 0) {
+    problems.push_back(fmt::format("filter rejected {} IMU, {} wheel, {} compass, {} SLAM measurements", s.ekf_gated[0],
+                                   s.ekf_gated[1], s.ekf_gated[2], s.ekf_gated[3]));
+  }
+  if (s.late_samples > 0) problems.push_back(fmt::format("{} samples fused late", s.late_samples));
+  {
+    std::lock_guard lock(p.note_mutex);
+    if (p.failed_saves > 0) problems.push_back(fmt::format("{} of {} saves failed", p.failed_saves, p.saves));
+  }
+  const std::string line = statusLine();
+  if (problems.empty()) return line + "; nothing went wrong during the mission";
+  return fmt::format("{}; during the mission: {}", line, fmt::join(problems, "; "));
+}
+
+Daemon::SaveReport Daemon::saveOutputs(std::string_view why) {
   Parts& p = *parts_;
   std::lock_guard lock(p.save_mutex);
-  std::vector<std::string> written;
-  auto put = [&](const std::string& name, const std::string& text) -> Status {
-    const std::string path = (std::filesystem::path(p.output_dir) / name).string();
-    if (auto ok = writeFileAtomically(path, text); !ok) return ok;
-    written.push_back(path);
-    return {};
-  };
-  std::ostringstream csv;
-  // The pose and its covariance over (x, y, yaw), upper triangle by rows.
-  csv << "time_s,x_m,y_m,yaw_rad,var_x,cov_xy,cov_x_yaw,var_y,cov_y_yaw,var_yaw\n";
-  const std::size_t n = p.trajectory.size();
-  for (std::size_t i = 0; i < n; ++i) {
-    const auto& pt = p.trajectory[i];
-    const Eigen::Matrix3d& c = pt.covariance;
-    csv << fmt::format("{:.6f},{:.6f},{:.6f},{:.6f},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g}\n", toSeconds(pt.time),
-                       pt.pose.x, pt.pose.y, pt.pose.yaw, c(0, 0), c(0, 1), c(0, 2), c(1, 1), c(1, 2), c(2, 2));
-  }
-  const nlohmann::json status = statusJson();
-  Status ok = put("trajectory.csv", csv.str());
-  if (ok) ok = put("victims.json", victimsJson().dump(2) + "\n");
-  if (ok) ok = put("hazmats.json", hazmatsJson().dump(2) + "\n");
-  if (ok) ok = put("status.json", status.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n");
-  if (ok && p.sim_world) {
-    // The truth up to now (the whole mission once it is over).
-    const Duration until = std::min(p.truth_horizon, p.clock->now().time_since_epoch());
-    const hal::sim::TruthCameras cameras{
-        hal::sim::CameraIntrinsics::fromHorizontalFov(p.config.visual_camera.width, p.config.visual_camera.height,
-                                                      p.sim_world->robot().visual_camera.hfov_rad),
-        hal::sim::CameraIntrinsics::fromHorizontalFov(p.config.thermal_camera.width, p.config.thermal_camera.height,
-                                                      p.sim_world->robot().thermal_camera.hfov_rad)};
-    ok = put("truth.json", hal::sim::truthDocument(*p.sim_world, cameras, until).dump(1) + "\n");
-  }
-  // The map belongs to the fusion thread: it is written once that thread
-  // has stopped (at the end of the mission or on shutdown).
-  if (ok && !p.fusion_thread.joinable() && p.fusion) {
-    // With loop closure the front end only holds its latest submaps: the
-    // map is every node's scan at its optimised pose.
-    std::optional<slam::LogOddsGrid> optimized;
-    if (p.loop_closure && !p.loop_closure_thread.joinable() && p.loop_closure->nodeCount() > 0) {
+  SaveReport report;
+  const auto wall_start = std::chrono::steady_clock::now();
+  // The run's folder may have vanished (a pulled disk, an operator's rm):
+  // make it again; everything is still in memory.
+  if (auto made = ensureDirectory(p.output_dir); !made) {
+    report.failed.push_back(made.error().message);
+  } else {
+    auto put = [&](const std::string& name, const std::string& text) {
+      const std::string path = (std::filesystem::path(p.output_dir) / name).string();
+      if (auto ok = writeFileAtomically(path, text); ok) {
+        report.written.push_back(path);
+      } else {
+        report.failed.push_back(ok.error().message);
+      }
+    };
+    // Small files first; each file is written on its own, so that one that
+    // does not fit does not keep the others from being tried.
+    const nlohmann::json status = statusJson();
+    put("status.json", status.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n");
+    put("victims.json", victimsJson().dump(2) + "\n");
+    put("hazmats.json", hazmatsJson().dump(2) + "\n");
+    std::ostringstream csv;
+    // The pose and its covariance over (x, y, yaw), upper triangle by rows.
+    csv << "time_s,x_m,y_m,yaw_rad,var_x,cov_xy,cov_x_yaw,var_y,cov_y_yaw,var_yaw\n";
+    const std::size_t n = p.trajectory.size();
+    std::vector<Pose2D> path;
+    path.reserve(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto& pt = p.trajectory[i];
+      const Eigen::Matrix3d& c = pt.covariance;
+      csv << fmt::format("{:.6f},{:.6f},{:.6f},{:.6f},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g}\n", toSeconds(pt.time),
+                         pt.pose.x, pt.pose.y, pt.pose.yaw, c(0, 0), c(0, 1), c(0, 2), c(1, 1), c(1, 2), c(2, 2));
+      path.push_back(pt.pose);
+    }
+    put("trajectory.csv", csv.str());
+    if (p.sim_world) {
+      // The truth up to now (the whole mission once it is over).
+      const Duration until = std::min(p.truth_horizon, p.clock->now().time_since_epoch());
+      const hal::sim::TruthCameras cameras{
+          hal::sim::CameraIntrinsics::fromHorizontalFov(p.config.visual_camera.width, p.config.visual_camera.height,
+                                                        p.sim_world->robot().visual_camera.hfov_rad),
+          hal::sim::CameraIntrinsics::fromHorizontalFov(p.config.thermal_camera.width, p.config.thermal_camera.height,
+                                                        p.sim_world->robot().thermal_camera.hfov_rad)};
+      put("truth.json", hal::sim::truthDocument(*p.sim_world, cameras, until).dump(1) + "\n");
+    }
+    // The map belongs to the thread that builds it: with loop closure, every
+    // node's scan at its optimised pose, built while the loop-closure thread
+    // waits; otherwise the front end's map, copied while fusion waits.
+    constexpr auto kPauseTimeout = std::chrono::seconds(2);
+    std::optional<slam::LogOddsGrid> map;
+    std::string map_missing;
+    if (p.loop_closure && p.loop_closure->report().graph.nodes > 0) {
       slam::LogOddsGridOptions grid;
       grid.resolution_m = p.config.slam.resolution_m;
-      optimized = p.loop_closure->rebuildMap(grid, {p.config.slam.laser_x_m, p.config.slam.laser_y_m,
-                                                    p.config.slam.laser_yaw_deg * std::numbers::pi / 180.0});
+      map = p.loop_closure->buildMapNow(
+          grid,
+          {p.config.slam.laser_x_m, p.config.slam.laser_y_m, p.config.slam.laser_yaw_deg * std::numbers::pi / 180.0},
+          kPauseTimeout);
+      if (!map) map_missing = "the loop-closure thread did not pause for the map within 2 s";
+    } else if (p.config.slam.enabled && p.fusion) {
+      map = p.fusion->copyMap(kPauseTimeout);
+      if (!map) map_missing = "the fusion thread did not pause for the map within 2 s";
     }
-    const slam::LogOddsGrid* map = optimized ? &*optimized : p.fusion->mapWhenStopped();
-    if (map != nullptr && !map->empty()) {
-      std::vector<Pose2D> path;
-      for (std::size_t i = 0; i < n; ++i) path.push_back(p.trajectory[i].pose);
-      const std::string stem = (std::filesystem::path(p.output_dir) / "map").string();
-      ok = writeMapServerPair(*map, stem);
-      if (ok) ok = writeMapPng(*map, stem + ".png");
-      if (ok) ok = writeGeoTiff(*map, path, stem + ".tif");
-      if (ok) {
-        for (const char* ext : {".pgm", ".yaml", ".png", ".tif"}) written.push_back(stem + ext);
+    const std::string stem = (std::filesystem::path(p.output_dir) / "map").string();
+    if (!map_missing.empty()) {
+      report.failed.push_back(fmt::format("{}.*: not written: {}", stem, map_missing));
+    } else if (map && !map->empty()) {
+      if (auto ok = writeMapServerPair(*map, stem); ok) {
+        report.written.push_back(stem + ".pgm");
+        report.written.push_back(stem + ".yaml");
+      } else {
+        report.failed.push_back(ok.error().message + " (map.yaml is written only with its map.pgm)");
+      }
+      if (auto ok = writeMapPng(*map, stem + ".png"); ok) {
+        report.written.push_back(stem + ".png");
+      } else {
+        report.failed.push_back(ok.error().message);
+      }
+      if (auto ok = writeGeoTiff(*map, path, stem + ".tif"); ok) {
+        report.written.push_back(stem + ".tif");
+      } else {
+        report.failed.push_back(ok.error().message);
       }
     }
   }
+  const double took_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   std::lock_guard note(p.note_mutex);
-  if (!ok) {
-    p.last_save_error = ok.error().message;
-    spdlog::error("saving outputs failed: {} (the daemon keeps its state in memory)", ok.error().message);
-    return fail(ok.error());
+  ++p.saves;
+  p.last_failed_files = report.failed;
+  if (!report.ok()) {
+    ++p.failed_saves;
+    p.last_save_error = fmt::format("{} of {} files not written: {}", report.failed.size(),
+                                    report.failed.size() + report.written.size(), fmt::join(report.failed, "; "));
+    for (const auto& f : report.failed) spdlog::error("save ({}): {}", why, f);
+    spdlog::error("save ({}): {} files written, {} failed; everything stays in memory for the next save", why,
+                  report.written.size(), report.failed.size());
+    return report;
   }
   p.last_save_error.clear();
   p.last_save_time = fmt::format("{:.3f}", toSeconds(p.clock->now()));
-  return written;
+  p.last_save_utc = isoUtc(std::chrono::system_clock::now());
+  spdlog::info("save ({}): {} files in {} ({:.2f} s)", why, report.written.size(), p.output_dir, took_s);
+  return report;
 }
 
 std::string Daemon::handle(const StatusRequest& request) {
@@ -735,11 +1061,18 @@ std::string Daemon::handle(const StatusRequest& request) {
   if (cmd == "victims") return okReply(request.id, victimsJson());
   if (cmd == "hazmats") return okReply(request.id, hazmatsJson());
   if (cmd == "save") {
-    auto files = saveOutputs();
-    if (!files) return errorReply({"save_failed", files.error().message, request.id});
-    return okReply(request.id, {{"files", *files}});
+    spdlog::info("save requested by {}", request.client.describe());
+    const SaveReport saved = saveOutputs("request");
+    if (!saved.ok()) {
+      return errorReply({"save_failed",
+                         fmt::format("{} of {} files not written: {}", saved.failed.size(),
+                                     saved.failed.size() + saved.written.size(), fmt::join(saved.failed, "; ")),
+                         request.id});
+    }
+    return okReply(request.id, {{"files", saved.written}});
   }
   if (cmd == "shutdown") {
+    spdlog::warn("shutdown requested by {}", request.client.describe());
     requestShutdown();
     return okReply(request.id, {{"shutting_down", true}});
   }

@@ -1,5 +1,8 @@
 #include "usard/daemon/detection_stage.hpp"
 
+#include <cerrno>
+#include <system_error>
+
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -43,7 +46,7 @@ DetectionStage::DetectionStage(hal::FrameExchange& visual, hal::FrameExchange& t
   const PeopleDetectionConfig& people = config.people;
   people_info_.enabled = people.enabled && people.loaded != nullptr;
   if (!people_info_.enabled) return;
-  people_pool_ = std::make_unique<TaskPool>(people.threads, kDetectionNice);
+  people_pool_ = std::make_unique<TaskPool>(people.threads, kDetectionNice, "usard-hog");
   detection::HogEngineChoice choice = detection::makeHogEngine(people.backend, *people.loaded, people_pool_.get());
   people_ = std::move(choice.engine);
   people_info_.requested_backend = std::string(detection::hogBackendName(people.backend));
@@ -152,7 +155,11 @@ void DetectionStage::analyseThermal(const hal::FrameRef& frame, const std::stop_
 }
 
 void DetectionStage::run(const std::stop_token& stop) noexcept {
-  if (!lowerThisThreadsPriority(kDetectionNice)) spdlog::warn("detection: cannot lower the thread's priority");
+  nameThisThread("usard-detect");
+  if (!lowerThisThreadsPriority(kDetectionNice)) {
+    spdlog::warn("detection: cannot lower the thread's priority: {}",
+                 std::error_code(errno, std::generic_category()).message());
+  }
   out_.core().setState(hal::DeviceState::kStreaming);
   while (!stop.stop_requested()) {
     const std::uint32_t ticket = doorbell_.ticket();

@@ -31,7 +31,8 @@ Fusion::Fusion(const DaemonConfig& config, hal::Clock& clock, FusionInputs input
       trajectory_period_(durationFromSeconds(1.0 / config.outputs.trajectory_rate_hz)),
       odometry_(config.diffDrive()),
       slam_config_(config.slam),
-      loop_closure_(loop_closure) {
+      loop_closure_(loop_closure),
+      no_scan_timeout_s_(std::max(0.5, 5.0 / std::max(config.laser.rate_hz, 1e-3))) {
   wheel_speed_sigma_ = config.fusion.wheel_speed_sigma_m_s;
   wheel_yaw_rate_sigma_ = config.fusion.wheel_yaw_rate_sigma_rad_s;
   if (config.slam.enabled) {
@@ -74,8 +75,18 @@ void Fusion::initialiseFilter(TimePoint t) noexcept {
   filter_started_ = true;
 }
 
+std::optional<slam::LogOddsGrid> Fusion::copyMap(std::chrono::milliseconds timeout) {
+  if (!front_end_) return std::nullopt;
+  std::optional<slam::LogOddsGrid> copy;
+  (void)map_pause_.whilePaused([&] { copy.emplace(front_end_->map(0)); }, timeout, &doorbell_);
+  return copy;
+}
+
 void Fusion::run(const std::stop_token& stop) noexcept {
+  map_pause_.setRunning(true);
   while (!stop.stop_requested()) {
+    // A reader copying the map parks the thread here, between samples.
+    map_pause_.safePoint();
     iterations_.fetch_add(1, std::memory_order_relaxed);
     const std::uint32_t ticket = doorbell_.ticket();
     int fused = 0;
@@ -112,6 +123,7 @@ void Fusion::run(const std::stop_token& stop) noexcept {
     if (state_.fused_until >= next_snapshot_ || fused == 0) publishSnapshot();
     if (fused == 0) doorbell_.waitFor(ticket, kIdleWait);
   }
+  map_pause_.setRunning(false);
 }
 
 namespace {
@@ -161,6 +173,20 @@ void Fusion::noteTime(TimePoint t, std::size_t input) noexcept {
     state_.yaw_rate_rad_s = x[state::kWz];
     state_.gyro_bias_z_rad_s = x[state::kBz];
     state_.slam_poses_gated = ekf_->counters(state::MeasurementKind::kSlamPose).gated;
+    for (std::size_t k = 0; k < state_.ekf_gated.size(); ++k) {
+      state_.ekf_gated[k] = ekf_->counters(static_cast<state::MeasurementKind>(k)).gated;
+    }
+    state_.compass_disturbed = ekf_->counters(state::MeasurementKind::kCompass).disturbed;
+  }
+  if (last_scan_time_) {
+    state_.scan_age_s = toSeconds(state_.fused_until - *last_scan_time_);
+    // The filter goes on with the IMU and the wheels; it is not tracking
+    // the map while no scan comes.
+    if (front_end_ && state_.scan_age_s > no_scan_timeout_s_ &&
+        state_.localization != FusionSnapshot::Localization::kDeadReckoning) {
+      localization_before_gap_ = state_.localization;
+      state_.localization = FusionSnapshot::Localization::kDeadReckoning;
+    }
   }
   if (t >= next_trajectory_) {
     (void)trajectory_.append({t, state_.pose.pose, state_.pose.covariance});
@@ -243,6 +269,10 @@ void Fusion::fuse(const hal::LaserScan& s) noexcept {
   }
   state_.nearest_obstacle_m = nearest;
   state_.latest_scan_valid_beams = valid;
+  if (!last_scan_time_ || s.header.sample_time > *last_scan_time_) last_scan_time_ = s.header.sample_time;
+  if (state_.localization == FusionSnapshot::Localization::kDeadReckoning) {
+    state_.localization = localization_before_gap_;  // this scan's match decides below
+  }
   // A robot with a laser alone (a scan-only recording) starts its filter on
   // the first scan; with wheels or an IMU, their first sample comes first.
   initialiseFilter(s.header.sample_time);

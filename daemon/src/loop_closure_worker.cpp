@@ -1,5 +1,12 @@
 #include "usard/daemon/loop_closure_worker.hpp"
 
+#include <cerrno>
+#include <system_error>
+
+#include <spdlog/spdlog.h>
+
+#include "usard/daemon/task_pool.hpp"
+
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -79,8 +86,14 @@ void LoopClosureWorker::run(const std::stop_token& stop) noexcept {
   // tens of milliseconds. Nothing here throws on input. It yields the CPU
   // to the sensor and fusion threads (nice +10 for this thread only; Linux
   // threads have their own nice value).
-  (void)setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), 10);
+  nameThisThread("usard-loopclose");
+  if (!lowerThisThreadsPriority(10)) {
+    spdlog::warn("loop closure: cannot lower the thread's priority: {}",
+                 std::error_code(errno, std::generic_category()).message());
+  }
+  graph_pause_.setRunning(true);
   while (!stop.stop_requested()) {
+    graph_pause_.safePoint();
     const std::uint32_t ticket = bell_.ticket();
     if (drainOnce()) {
       if (options_.optimize_every_n_nodes > 0 && nodes_since_optimization_ >= options_.optimize_every_n_nodes) {
@@ -96,6 +109,19 @@ void LoopClosureWorker::run(const std::stop_token& stop) noexcept {
   while (drainOnce()) {
   }
   if (graph_.nodeCount() > 0) optimizeAndPublish();
+  graph_pause_.setRunning(false);
+}
+
+std::optional<slam::LogOddsGrid> LoopClosureWorker::buildMapNow(const slam::LogOddsGridOptions& grid,
+                                                                const Pose2D& laser_in_robot,
+                                                                std::chrono::milliseconds timeout) {
+  std::optional<slam::LogOddsGrid> map;
+  (void)graph_pause_.whilePaused(
+      [&] {
+        if (graph_.nodeCount() > 0) map.emplace(graph_.buildMap(grid, laser_in_robot));
+      },
+      timeout, &bell_);
+  return map;
 }
 
 LoopClosureReport LoopClosureWorker::report() const {

@@ -191,7 +191,9 @@ Status writeGeoTiff(const LogOddsGrid& grid, std::span<const Pose2D> path, const
   cv::line(image, bar, bar + cv::Point(cells_per_metre, 0), {0, 0, 0}, 3);
   cv::putText(image, "1 m", bar + cv::Point(cells_per_metre + 4, 4), cv::FONT_HERSHEY_PLAIN, 1.0, {0, 0, 0}, 1);
 
-  const std::string tmp = file + ".tmp";
+  // Like every output: a hidden temporary file, fsync, rename, fsync of the
+  // folder, mode 0640 (publishTemporaryFile).
+  const std::string tmp = temporaryPathFor(file);
   TIFF* tif = XTIFFOpen(tmp.c_str(), "w");
   if (tif == nullptr) return fail(Error::io(fmt::format("{}: cannot create", tmp)));
   GTIF* gtif = GTIFNew(tif);
@@ -227,6 +229,9 @@ Status writeGeoTiff(const LogOddsGrid& grid, std::span<const Pose2D> path, const
     }
     ok = TIFFWriteScanline(tif, rgb.data(), static_cast<std::uint32_t>(r), 0) == 1;
   }
+  // The last strips and the directory go out here; a full disk shows as a
+  // failed flush, not in XTIFFClose.
+  if (ok) ok = TIFFFlush(tif) == 1;
   GTIFFree(gtif);
   XTIFFClose(tif);
   std::error_code ec;
@@ -234,9 +239,7 @@ Status writeGeoTiff(const LogOddsGrid& grid, std::span<const Pose2D> path, const
     std::filesystem::remove(tmp, ec);
     return fail(Error::io(fmt::format("{}: write failed", tmp)));
   }
-  std::filesystem::rename(tmp, file, ec);
-  if (ec) return fail(Error::io(fmt::format("{}: {}", file, ec.message())));
-  return {};
+  return publishTemporaryFile(tmp, file);
 }
 
 Expected<GeoReference> readGeoReference(const std::string& file) {

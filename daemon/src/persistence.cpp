@@ -25,27 +25,16 @@ Status ensureDirectory(const std::string& dir) {
   return {};
 }
 
-Status writeFileAtomically(const std::string& path, const std::string& contents) {
+std::string temporaryPathFor(const std::string& path) {
   const std::filesystem::path target(path);
   const std::filesystem::path dir = target.has_parent_path() ? target.parent_path() : std::filesystem::path(".");
-  const std::string tmp = (dir / ("." + target.filename().string() + ".tmp")).string();
+  return (dir / ("." + target.filename().string() + ".tmp")).string();
+}
 
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0640);
-  if (fd < 0) return fail(Error::io("cannot create '" + tmp + "': " + errnoText()));
-  const char* data = contents.data();
-  std::size_t left = contents.size();
-  while (left > 0) {
-    const ssize_t n = ::write(fd, data, left);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      const std::string why = errnoText();
-      ::close(fd);
-      ::unlink(tmp.c_str());
-      return fail(Error::io("cannot write '" + tmp + "': " + why));
-    }
-    data += n;
-    left -= static_cast<std::size_t>(n);
-  }
+namespace {
+/// fsync, close, rename over `path`, fsync of the directory; closes `fd`
+/// and removes `tmp` on failure.
+Status commit(int fd, const std::string& tmp, const std::string& path) {
   if (::fsync(fd) != 0) {
     const std::string why = errnoText();
     ::close(fd);
@@ -62,6 +51,8 @@ Status writeFileAtomically(const std::string& path, const std::string& contents)
     ::unlink(tmp.c_str());
     return fail(Error::io("cannot rename '" + tmp + "' to '" + path + "': " + why));
   }
+  const std::filesystem::path target(path);
+  const std::filesystem::path dir = target.has_parent_path() ? target.parent_path() : std::filesystem::path(".");
   const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   if (dfd >= 0) {
     const int rc = ::fsync(dfd);
@@ -70,6 +61,45 @@ Status writeFileAtomically(const std::string& path, const std::string& contents)
     if (rc != 0) return fail(Error::io("fsync of directory '" + dir.string() + "' failed: " + why));
   }
   return {};
+}
+}  // namespace
+
+Status writeFileAtomically(const std::string& path, const std::string& contents) {
+  const std::string tmp = temporaryPathFor(path);
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0640);
+  if (fd < 0) return fail(Error::io("cannot create '" + tmp + "': " + errnoText()));
+  const char* data = contents.data();
+  std::size_t left = contents.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd, data, left);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const std::string why = n == 0 ? std::string("no space written") : errnoText();
+      ::close(fd);
+      ::unlink(tmp.c_str());
+      return fail(Error::io("cannot write '" + tmp + "': " + why));
+    }
+    data += n;
+    left -= static_cast<std::size_t>(n);
+  }
+  return commit(fd, tmp, path);
+}
+
+Status publishTemporaryFile(const std::string& tmp, const std::string& path) {
+  const int fd = ::open(tmp.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) {
+    const std::string why = errnoText();
+    ::unlink(tmp.c_str());
+    return fail(Error::io("cannot open '" + tmp + "': " + why));
+  }
+  // The library created it with 0666 less the umask; outputs are 0640.
+  if (::fchmod(fd, 0640) != 0) {
+    const std::string why = errnoText();
+    ::close(fd);
+    ::unlink(tmp.c_str());
+    return fail(Error::io("cannot set mode 0640 on '" + tmp + "': " + why));
+  }
+  return commit(fd, tmp, path);
 }
 
 }  // namespace usard::daemon

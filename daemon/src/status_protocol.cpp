@@ -1,5 +1,10 @@
 #include "usard/daemon/status_protocol.hpp"
 
+#include <algorithm>
+#include <optional>
+#include <string>
+#include <vector>
+
 namespace usard::daemon {
 
 tl::expected<StatusRequest, ProtocolError> parseStatusRequest(std::string_view line) noexcept {
@@ -8,9 +13,44 @@ tl::expected<StatusRequest, ProtocolError> parseStatusRequest(std::string_view l
     if (line.empty()) {
       return tl::unexpected(ProtocolError{"bad_request", "empty line; send one JSON object per line", {}});
     }
-    nlohmann::json doc = nlohmann::json::parse(line.begin(), line.end(), nullptr, /*allow_exceptions=*/false);
+    // A key given twice would let the last one win unseen
+    // ({"cmd":"status","cmd":"shutdown"} shuts down), so, as the config
+    // loader does, such a request is refused. One key set per open object;
+    // arrays push an empty marker so that the stack matches the nesting.
+    std::vector<std::optional<std::vector<std::string>>> open_objects;
+    std::string duplicate;
+    const nlohmann::json::parser_callback_t on_event = [&](int /*depth*/, nlohmann::json::parse_event_t event,
+                                                           nlohmann::json& parsed) {
+      using E = nlohmann::json::parse_event_t;
+      switch (event) {
+        case E::object_start: open_objects.emplace_back(std::vector<std::string>{}); break;
+        case E::array_start: open_objects.emplace_back(std::nullopt); break;
+        case E::object_end:
+        case E::array_end:
+          if (!open_objects.empty()) open_objects.pop_back();
+          break;
+        case E::key:
+          if (!open_objects.empty() && open_objects.back() && parsed.is_string()) {
+            auto& keys = *open_objects.back();
+            const auto& key = parsed.get_ref<const std::string&>();
+            if (std::find(keys.begin(), keys.end(), key) != keys.end()) {
+              if (duplicate.empty()) duplicate = key;
+            } else {
+              keys.push_back(key);
+            }
+          }
+          break;
+        case E::value: break;
+      }
+      return true;
+    };
+    nlohmann::json doc = nlohmann::json::parse(line.begin(), line.end(), on_event, /*allow_exceptions=*/false);
     if (doc.is_discarded()) {
       return tl::unexpected(ProtocolError{"bad_json", "the line is not valid JSON", {}});
+    }
+    if (!duplicate.empty()) {
+      return tl::unexpected(
+          ProtocolError{"bad_request", "duplicate key \"" + duplicate + "\"; give each key once", {}});
     }
     if (!doc.is_object()) {
       return tl::unexpected(
@@ -38,6 +78,13 @@ tl::expected<StatusRequest, ProtocolError> parseStatusRequest(std::string_view l
   } catch (const std::exception& e) {  // allocation failure and the like
     return tl::unexpected(ProtocolError{"internal", e.what(), {}});
   }
+}
+
+std::string StatusClient::describe() const {
+  std::string text = "client #" + std::to_string(connection) + " (pid " + std::to_string(pid);
+  if (!command.empty()) text += " " + command;
+  text += ", uid " + std::to_string(uid) + ")";
+  return text;
 }
 
 namespace {

@@ -6,11 +6,16 @@
 #include <sys/un.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <deque>
+#include <fstream>
 #include <list>
+#include <optional>
+#include <vector>
 
 #include <spdlog/spdlog.h>
 #include <boost/asio.hpp>
@@ -33,15 +38,39 @@ bool someoneListens(const std::string& path) {
   return listening;
 }
 
+/// The peer's credentials; privileged is root or the daemon's own user.
+StatusClient peerOf(UnixSocket& socket, std::uint64_t connection) {
+  StatusClient client;
+  client.connection = connection;
+  ucred cred{};
+  socklen_t len = sizeof cred;
+  if (::getsockopt(socket.native_handle(), SOL_SOCKET, SO_PEERCRED, &cred, &len) == 0) {
+    client.pid = cred.pid;
+    client.uid = cred.uid;
+    client.gid = cred.gid;
+    client.privileged = cred.uid == 0 || cred.uid == ::geteuid();
+    std::ifstream comm("/proc/" + std::to_string(cred.pid) + "/comm");
+    std::getline(comm, client.command);
+  }
+  return client;
+}
+
+using SteadyClock = std::chrono::steady_clock;
+
+std::chrono::milliseconds millisecondsOf(double seconds) {
+  return std::chrono::milliseconds(static_cast<std::int64_t>(seconds * 1e3));
+}
+
 }  // namespace
 
 struct StatusServer::Impl {
   Impl(const StatusConfig& cfg, StatusHandler h, Counters& c)
-      : config(cfg), handler(std::move(h)), counters(c), acceptor(io) {}
+      : config(cfg), handler(std::move(h)), counters(c), acceptor(io), sweeper(io) {}
 
   class Session : public std::enable_shared_from_this<Session> {
    public:
-    Session(Impl& server, UnixSocket socket) : server_(server), socket_(std::move(socket)) {
+    Session(Impl& server, UnixSocket socket, StatusClient client)
+        : server_(server), socket_(std::move(socket)), client_(std::move(client)) {
       line_.reserve(server_.config.max_request_bytes);
     }
 
@@ -50,6 +79,24 @@ struct StatusServer::Impl {
       boost::system::error_code ignored;
       socket_.shutdown(UnixSocket::shutdown_both, ignored);
       socket_.close(ignored);
+    }
+    /// Tells the client why (best effort, never blocking) and closes.
+    void closeWith(const std::string& code, const std::string& message) {
+      if (!writing_) {
+        const std::string reply = errorReply({code, message, {}}) + "\n";
+        boost::system::error_code ignored;
+        socket_.non_blocking(true, ignored);
+        socket_.write_some(asio::buffer(reply), ignored);
+      }
+      finish();
+    }
+
+    const StatusClient& client() const noexcept { return client_; }
+    SteadyClock::time_point lastActivity() const noexcept { return last_activity_; }
+    /// When the line being received began; nullopt between lines.
+    std::optional<SteadyClock::time_point> partialLineSince() const noexcept {
+      if (line_.empty() && !discarding_) return std::nullopt;
+      return line_started_;
     }
 
    private:
@@ -64,6 +111,9 @@ struct StatusServer::Impl {
                                   self->finish();
                                   return;
                                 }
+                                const auto now = SteadyClock::now();
+                                self->last_activity_ = now;
+                                if (self->line_.empty() && !self->discarding_) self->line_started_ = now;
                                 self->consume(n);
                                 self->read();
                               });
@@ -79,6 +129,7 @@ struct StatusServer::Impl {
             handleLine();
           }
           line_.clear();
+          line_started_ = SteadyClock::now();  // the rest of this read starts the next line
           continue;
         }
         if (discarding_) continue;
@@ -104,6 +155,7 @@ struct StatusServer::Impl {
         queueReply(errorReply(request.error()));
         return;
       }
+      request->client = client_;
       try {
         queueReply(server_.handler(*request));
       } catch (const std::exception& e) {
@@ -128,6 +180,7 @@ struct StatusServer::Impl {
                             self->finish();
                             return;
                           }
+                          self->last_activity_ = SteadyClock::now();
                           self->pending_bytes_ -= self->outbox_.front().size();
                           self->outbox_.pop_front();
                           self->write();
@@ -144,6 +197,9 @@ struct StatusServer::Impl {
 
     Impl& server_;
     UnixSocket socket_;
+    StatusClient client_;
+    SteadyClock::time_point last_activity_{SteadyClock::now()};
+    SteadyClock::time_point line_started_{SteadyClock::now()};
     std::array<char, 4096> buffer_{};
     std::string line_;
     std::deque<std::string> outbox_;
@@ -159,25 +215,111 @@ struct StatusServer::Impl {
       if (ec) {
         if (ec == asio::error::operation_aborted) return;
         spdlog::warn("status socket: accept failed: {}", ec.message());
-      } else if (sessions.size() >= static_cast<std::size_t>(config.max_clients)) {
-        counters.rejected_connections.fetch_add(1, std::memory_order_relaxed);
-        const std::string reply = errorReply({"too_many_clients",
-                                              "the daemon serves at most " + std::to_string(config.max_clients) +
-                                                  " clients at once; try again later",
-                                              {}}) +
-                                  "\n";
-        boost::system::error_code ignored;
-        socket.non_blocking(true, ignored);
-        socket.write_some(asio::buffer(reply), ignored);
-        socket.close(ignored);
-      } else {
-        counters.connections.fetch_add(1, std::memory_order_relaxed);
-        auto session = std::make_shared<Session>(*this, std::move(socket));
-        sessions.push_back(session);
-        counters.clients.store(static_cast<int>(sessions.size()), std::memory_order_relaxed);
-        session->start();
+        accept();
+        return;
       }
+      StatusClient client = peerOf(socket, ++connection_number);
+      // Ordinary clients leave operator_slots free; an operator (root or
+      // our own user) who finds even those taken replaces the client that
+      // has been idle longest, so that usarctl always gets in.
+      const auto max_all = static_cast<std::size_t>(config.max_clients);
+      const auto max_ordinary = max_all - static_cast<std::size_t>(std::max(0, config.operator_slots));
+      if (sessions.size() >= (client.privileged ? max_all : max_ordinary)) {
+        if (client.privileged && !sessions.empty()) {
+          auto idlest = std::min_element(sessions.begin(), sessions.end(), [](const auto& a, const auto& b) {
+            return a->lastActivity() < b->lastActivity();
+          });
+          const auto idle_s = std::chrono::duration<double>(SteadyClock::now() - (*idlest)->lastActivity()).count();
+          spdlog::warn("status socket: full ({} clients); {} replaces {}, idle {:.1f} s", sessions.size(),
+                       client.describe(), (*idlest)->client().describe(), idle_s);
+          counters.evicted_connections.fetch_add(1, std::memory_order_relaxed);
+          auto victim = *idlest;  // keeps it alive through its own removal
+          victim->closeWith("evicted", "the server is full and an operator connected; reconnect later");
+        } else {
+          reject(std::move(socket), client);
+          accept();
+          return;
+        }
+      }
+      counters.connections.fetch_add(1, std::memory_order_relaxed);
+      auto session = std::make_shared<Session>(*this, std::move(socket), std::move(client));
+      sessions.push_back(session);
+      counters.clients.store(static_cast<int>(sessions.size()), std::memory_order_relaxed);
+      session->start();
       accept();
+    });
+  }
+
+  void reject(UnixSocket socket, const StatusClient& client) {
+    counters.rejected_connections.fetch_add(1, std::memory_order_relaxed);
+    const std::string reply =
+        errorReply({"too_many_clients",
+                    "the daemon serves at most " + std::to_string(config.max_clients) + " clients at once (" +
+                        std::to_string(config.operator_slots) + " kept for operators); try again later",
+                    {}}) +
+        "\n";
+    boost::system::error_code ignored;
+    socket.non_blocking(true, ignored);
+    socket.write_some(asio::buffer(reply), ignored);
+    socket.close(ignored);
+    // A flood must not flood the log: the first refusal at once, then a
+    // count every few seconds (flushed by the sweep).
+    ++rejected_unlogged;
+    last_rejected = client.describe();
+    logRejections(false);
+  }
+
+  void logRejections(bool from_sweep) {
+    if (rejected_unlogged == 0) return;
+    const auto now = SteadyClock::now();
+    if (!from_sweep && now - last_rejection_log < std::chrono::seconds(5) && logged_any_rejection) return;
+    if (from_sweep && now - last_rejection_log < std::chrono::seconds(5)) return;
+    spdlog::warn("status socket: refused {} connection(s), the server being full ({} clients); the latest from {}",
+                 rejected_unlogged, sessions.size(), last_rejected);
+    rejected_unlogged = 0;
+    last_rejection_log = now;
+    logged_any_rejection = true;
+  }
+
+  /// Every quarter of the shorter timeout (at most a second): closes
+  /// clients idle past idle_timeout_s and lines unfinished past
+  /// partial_line_timeout_s.
+  void sweep() {
+    const auto idle_limit = millisecondsOf(config.idle_timeout_s);
+    const auto partial_limit = millisecondsOf(config.partial_line_timeout_s);
+    const auto period = std::clamp(std::min(idle_limit, partial_limit) / 4, std::chrono::milliseconds(50),
+                                   std::chrono::milliseconds(1000));
+    sweeper.expires_after(period);
+    sweeper.async_wait([this](const boost::system::error_code& ec) {
+      if (ec) return;
+      const auto now = SteadyClock::now();
+      std::vector<std::pair<std::shared_ptr<Session>, bool>> expired;  // bool: a partial line
+      for (const auto& s : sessions) {
+        const auto partial = s->partialLineSince();
+        if (partial && now - *partial > millisecondsOf(config.partial_line_timeout_s)) {
+          expired.emplace_back(s, true);
+        } else if (now - s->lastActivity() > millisecondsOf(config.idle_timeout_s)) {
+          expired.emplace_back(s, false);
+        }
+      }
+      for (auto& [s, partial] : expired) {
+        if (partial) {
+          counters.timed_out_connections.fetch_add(1, std::memory_order_relaxed);
+          spdlog::warn("status socket: {} sent part of a line and nothing more for {:.0f} s; disconnected",
+                       s->client().describe(), config.partial_line_timeout_s);
+          s->closeWith("partial_line_timeout", "a request line must be complete within " +
+                                                   std::to_string(static_cast<int>(config.partial_line_timeout_s)) +
+                                                   " s of its first byte");
+        } else {
+          counters.timed_out_connections.fetch_add(1, std::memory_order_relaxed);
+          spdlog::info("status socket: {} idle for {:.0f} s; disconnected", s->client().describe(),
+                       config.idle_timeout_s);
+          s->closeWith("idle_timeout", "no request for " + std::to_string(static_cast<int>(config.idle_timeout_s)) +
+                                           " s; reconnect to go on");
+        }
+      }
+      logRejections(true);
+      sweep();
     });
   }
 
@@ -191,7 +333,13 @@ struct StatusServer::Impl {
   Counters& counters;
   asio::io_context io;
   asio::local::stream_protocol::acceptor acceptor;
+  asio::steady_timer sweeper;
   std::list<std::shared_ptr<Session>> sessions;
+  std::uint64_t connection_number{0};
+  std::uint64_t rejected_unlogged{0};
+  std::string last_rejected;
+  SteadyClock::time_point last_rejection_log{};
+  bool logged_any_rejection{false};
 };
 
 StatusServer::StatusServer(std::string path, std::unique_ptr<Impl> impl)
@@ -240,10 +388,15 @@ constexpr int kStatusNice = 10;
 
 void StatusServer::start() {
   impl_->accept();
+  impl_->sweep();
   thread_ = std::thread([this] {
     // Clients (however many, however greedy) come after fusion, the devices
     // and detection when the CPU is short.
-    if (!lowerThisThreadsPriority(kStatusNice)) spdlog::warn("status server: cannot lower the thread's priority");
+    nameThisThread("usard-status");
+    if (!lowerThisThreadsPriority(kStatusNice)) {
+      spdlog::warn("status server: cannot lower the thread's priority: {}",
+                   std::error_code(errno, std::generic_category()).message());
+    }
     try {
       impl_->io.run();
     } catch (const std::exception& e) {
@@ -257,6 +410,7 @@ void StatusServer::stop() {
   asio::post(impl_->io, [this] {
     boost::system::error_code ignored;
     impl_->acceptor.close(ignored);
+    impl_->sweeper.cancel();
     for (auto& s : impl_->sessions) s->close();
   });
   if (thread_.joinable()) {

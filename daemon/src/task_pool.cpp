@@ -1,21 +1,39 @@
 #include "usard/daemon/task_pool.hpp"
 
+#include <pthread.h>
 #include <sys/resource.h>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
+#include <cstring>
+#include <string>
+#include <system_error>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
 
 namespace usard::daemon {
 
-TaskPool::TaskPool(int threads, int nice) {
+TaskPool::TaskPool(int threads, int nice, const char* name) {
   const int extra = std::max(0, threads - 1);
   workers_.reserve(static_cast<std::size_t>(extra));
   for (int i = 0; i < extra; ++i) {
-    workers_.emplace_back([this, i, nice] {
-      if (nice != 0) lowerThisThreadsPriority(nice);
+    workers_.emplace_back([this, i, nice, base = std::string(name)] {
+      nameThisThread(fmt::format("{}-{}", base, i + 1).c_str());
+      if (nice != 0 && !lowerThisThreadsPriority(nice)) {
+        spdlog::warn("{}-{}: cannot lower the thread's priority by {}: {}", base, i + 1, nice,
+                     std::error_code(errno, std::generic_category()).message());
+      }
       work(static_cast<std::size_t>(i));
     });
   }
+}
+
+void nameThisThread(const char* name) noexcept {
+  std::array<char, 16> cut{};  // the kernel's limit, with the terminating zero
+  std::strncpy(cut.data(), name, cut.size() - 1);
+  (void)pthread_setname_np(pthread_self(), cut.data());
 }
 
 bool lowerThisThreadsPriority(int nice) noexcept {

@@ -1,5 +1,7 @@
 #include "usard/drivers/opencv_capture.hpp"
 
+#include <pthread.h>
+
 #include <cmath>
 #include <filesystem>
 
@@ -65,7 +67,10 @@ Status OpenCvCaptureSource::start() {
     return fail(Error::unavailable("camera " + path_ + ": " + e.what()));
   }
   capture_ = std::move(c);
-  thread_ = std::jthread([this](const std::stop_token& st) { run(st); });
+  thread_ = std::jthread([this](const std::stop_token& st) {
+    (void)pthread_setname_np(pthread_self(), "usard-v4l2cap");
+    run(st);
+  });
   return {};
 }
 

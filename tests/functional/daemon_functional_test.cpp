@@ -323,7 +323,10 @@ TEST(DaemonFunctional, ALaserThatGoesOffShowsStalledAndTheRestCarriesOn) {
   const auto& laser = first.at("devices").at("laser");
   EXPECT_EQ(laser.at("state"), "stalled");
   EXPECT_EQ(laser.at("injected_fault"), "off");
+  EXPECT_EQ(laser.at("rate_hz"), 0.0) << "a stalled device's rate falls to 0, not its last rate";
   EXPECT_EQ(first.at("devices").at("imu").at("state"), "streaming");
+  EXPECT_EQ(first.at("slam").at("localization"), "dead-reckoning") << "no scans: SLAM does not say tracking";
+  EXPECT_GT(first.at("slam").at("scan_age_s").get<double>(), 1.0);
   std::this_thread::sleep_for(1s);
   const auto second = statusViaUsarctl(d);
   EXPECT_GT(second.at("fusion").at("imu_samples").get<int>(),
@@ -332,8 +335,17 @@ TEST(DaemonFunctional, ALaserThatGoesOffShowsStalledAndTheRestCarriesOn) {
   EXPECT_EQ(second.at("fusion").at("laser_scans"), first.at("fusion").at("laser_scans"));
   const CommandResult human = d.usarctl({"status"});
   EXPECT_NE(human.out.find("degraded"), std::string::npos) << human.out;
+  EXPECT_NE(human.out.find("fault: off (injected)"), std::string::npos) << "the formatted status names the fault\n"
+                                                                        << human.out;
+  EXPECT_NE(human.out.find("dead-reckoning"), std::string::npos) << human.out;
   d.sendSignal(SIGTERM);
   EXPECT_EQ(d.waitExit(5s), 0);
+  // The log said so when it happened, and the last word names what went wrong.
+  const std::string log = d.stderrText();
+  EXPECT_NE(log.find("laser: stalled"), std::string::npos) << log;
+  EXPECT_NE(log.find("laser: injected fault 'off' begins"), std::string::npos) << log;
+  EXPECT_NE(log.find("slam: tracking -> dead-reckoning"), std::string::npos) << log;
+  EXPECT_NE(log.find("shutting down (SIGTERM from pid"), std::string::npos) << log;
 }
 
 TEST(DaemonFunctional, SameSeedSameResultsAsFastAsPossible) {
@@ -476,7 +488,20 @@ TEST(DaemonFunctional, UsarctlPrintsAHumanSummaryAndDistinctErrors) {
   const CommandResult save = d.usarctl({"--json", "save"});
   EXPECT_EQ(save.exit_code, 0) << save.err;
   EXPECT_NE(save.out.find("trajectory.csv"), std::string::npos);
-  EXPECT_EQ(d.usarctl({"bogus"}).exit_code, 64) << "unknown subcommand is a usage error";
+  const CommandResult bogus = d.usarctl({"bogus"});
+  EXPECT_EQ(bogus.exit_code, 64) << "unknown subcommand is a usage error";
+  EXPECT_NE(bogus.err.find("unknown command 'bogus'"), std::string::npos) << bogus.err;
+  const CommandResult version = runCommand({USARCTL_BIN, "--version"}, 10s);
+  EXPECT_EQ(version.exit_code, 0);
+  EXPECT_EQ(version.out.rfind("usarctl ", 0), 0U) << version.out;
+  // pose: a line for people, in degrees; --json keeps the radians.
+  const CommandResult pose = d.usarctl({"pose"});
+  EXPECT_EQ(pose.exit_code, 0);
+  EXPECT_NE(pose.out.find("yaw "), std::string::npos) << pose.out;
+  EXPECT_NE(pose.out.find("°"), std::string::npos) << pose.out;
+  EXPECT_EQ(pose.out.find("{"), std::string::npos) << "not raw JSON: " << pose.out;
+  const CommandResult pose_json = d.usarctl({"--json", "pose"});
+  EXPECT_TRUE(nlohmann::json::parse(pose_json.out)["result"].contains("yaw_rad"));
 }
 
 TEST(DaemonFunctional, AFailedSaveIsReportedAndTheDaemonCarriesOn) {
@@ -491,8 +516,11 @@ TEST(DaemonFunctional, AFailedSaveIsReportedAndTheDaemonCarriesOn) {
   const auto deadline = std::chrono::steady_clock::now() + 10s;
   while (ask({"status"}).exit_code != 0 && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(50ms);
-  // The output folder vanishes under the daemon (a full or pulled disk looks alike).
-  std::filesystem::remove_all(d.outputs());
+  // The run's folder becomes something it cannot write into (a pulled disk
+  // remounted read-only looks alike): every file fails, and says so.
+  const std::string run = std::filesystem::canonical(d.outputs()).string();
+  std::filesystem::remove_all(run);
+  { std::ofstream blocker(run); }
   const CommandResult save = ask({"save"});
   EXPECT_EQ(save.exit_code, 1) << "an error answer is exit code 1";
   EXPECT_NE(save.err.find("save_failed"), std::string::npos) << save.err;
@@ -501,17 +529,18 @@ TEST(DaemonFunctional, AFailedSaveIsReportedAndTheDaemonCarriesOn) {
   const auto reply = nlohmann::json::parse(status.out);
   EXPECT_FALSE(reply["result"]["persistence"]["last_error"].get<std::string>().empty());
   EXPECT_EQ(reply["result"]["devices"]["laser"]["state"], "streaming") << "the pipeline carries on";
-  // Once the folder is back, saving works again.
-  std::filesystem::create_directories(d.outputs());
+  // Once the path is free again, the daemon makes its folder anew and saves.
+  std::filesystem::remove(run);
   EXPECT_EQ(ask({"save"}).exit_code, 0);
-  EXPECT_TRUE(std::filesystem::exists(d.outputs() + "/trajectory.csv"));
+  EXPECT_TRUE(std::filesystem::exists(run + "/trajectory.csv"));
 }
 
 TEST(DaemonFunctional, ASecondDaemonDoesNotStealTheSocket) {
   DaemonProcess first({});
   ASSERT_TRUE(first.waitForSocket(10s));
   const CommandResult second = runCommand(
-      {USARD_BIN, "--config", std::string(USARD_SOURCE_DIR) + "/config/sim.yaml", "--outputs", first.outputs()}, 10s);
+      {USARD_BIN, "--config", std::string(USARD_SOURCE_DIR) + "/config/sim.yaml", "--outputs", first.outputsRoot()},
+      10s);
   EXPECT_NE(second.exit_code, 0);
   EXPECT_NE(second.err.find("another daemon"), std::string::npos) << second.err;
   EXPECT_TRUE(first.request({{"cmd", "status"}}).has_value()) << "the first daemon still answers";

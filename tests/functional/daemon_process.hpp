@@ -60,7 +60,7 @@ class TempDir {
 class DaemonProcess {
  public:
   struct Options {
-    std::string config = std::string(USARD_SOURCE_DIR) + "/config/sim.yaml";
+    std::string config = USARD_SOURCE_DIR "/config/sim.yaml";  // literal concatenation (GCC 12 warns on operator+ here)
     std::vector<std::string> extra_args;
     std::map<std::string, std::string> env;
 
@@ -94,7 +94,10 @@ class DaemonProcess {
   std::optional<nlohmann::json> request(const nlohmann::json& req) const;
 
   std::string stderrText() const;
-  const std::string& outputs() const { return dir_.path(); }
+  /// This run's outputs: <root>/latest, the link to runs/<run id>.
+  std::string outputs() const { return dir_.path() + "/latest"; }
+  /// The output root (--outputs): runs/, latest and the socket.
+  const std::string& outputsRoot() const { return dir_.path(); }
   std::string socketPath() const { return dir_.path() + "/usard.sock"; }
   pid_t pid() const { return pid_; }
 

@@ -66,7 +66,7 @@ TEST(RecordReplay, ASimulatedMissionRoundTripsBitExactly) {
   EXPECT_EQ(diff.out, "same samples\n");
 
   // And the world model built from them is the same.
-  const std::string a = dir.path() + "/live/", b = dir.path() + "/replay/";
+  const std::string a = dir.path() + "/live/latest/", b = dir.path() + "/replay/latest/";
   for (const char* f : {"map.pgm", "map.yaml", "trajectory.csv", "victims.json", "hazmats.json"}) {
     const std::string live_file = readFile(a + f);
     EXPECT_FALSE(live_file.empty()) << f;
@@ -107,7 +107,7 @@ TEST(RecordReplay, ThePublicRosbagReplaysThroughSlam) {
   TempDir dir;
   const CommandResult first = runUsard(dir, "first", {"--replay", kPublicBag});
   ASSERT_EQ(first.exit_code, 0) << first.err;
-  const nlohmann::json s = statusOf(dir.path() + "/first");
+  const nlohmann::json s = statusOf(dir.path() + "/first/latest");
   const auto& laser = s.at("devices").at("laser");
   EXPECT_EQ(laser.at("samples"), 360) << "every scan in the bag";
   EXPECT_EQ(laser.at("errors"), 0);
@@ -125,7 +125,7 @@ TEST(RecordReplay, ThePublicRosbagReplaysThroughSlam) {
 
   // The path: a hand-carried scanner that walks about five metres round a
   // room and comes back near its start (the scan-only matcher's path).
-  std::ifstream csv(dir.path() + "/first/trajectory.csv");
+  std::ifstream csv(dir.path() + "/first/latest/trajectory.csv");
   std::string line;
   std::getline(csv, line);
   double length = 0, px = 0, py = 0, t0 = -1, t = 0, farthest = 0, x = 0, y = 0;
@@ -146,7 +146,7 @@ TEST(RecordReplay, ThePublicRosbagReplaysThroughSlam) {
   // Replay is deterministic: again, the same map.
   const CommandResult second = runUsard(dir, "second", {"--replay", kPublicBag});
   ASSERT_EQ(second.exit_code, 0) << second.err;
-  EXPECT_TRUE(readFile(dir.path() + "/first/map.pgm") == readFile(dir.path() + "/second/map.pgm"));
+  EXPECT_TRUE(readFile(dir.path() + "/first/latest/map.pgm") == readFile(dir.path() + "/second/latest/map.pgm"));
 }
 
 TEST(RecordReplay, AnUnreadableRecordingIsAClearErrorAtStart) {

@@ -160,17 +160,15 @@ TEST_F(StatusSocket, BinaryGarbageAndEmptyLines) {
   EXPECT_TRUE((*v)["result"]["victims"].is_array());
 }
 
-TEST_F(StatusSocket, SixtyFourClientsAtOnceAndTheNextOneIsTurnedAway) {
+// (Who is turned away when all 64 are taken, and how an operator still gets
+// in: MissionSafety.SixtyFourIdleClientsDoNotLockTheOperatorOut.)
+TEST_F(StatusSocket, SixtyFourClientsAtOnceAreAllServed) {
   std::vector<std::unique_ptr<RawClient>> clients;
   for (int i = 0; i < 64; ++i) {
     clients.push_back(std::make_unique<RawClient>(daemon_->socketPath()));
     ASSERT_TRUE(clients.back()->connected());
   }
   std::this_thread::sleep_for(200ms);  // let the server accept them all
-  RawClient extra(daemon_->socketPath());
-  auto refused = extra.readReply();
-  ASSERT_TRUE(refused);
-  EXPECT_EQ((*refused)["error"]["code"], "too_many_clients");
 
   std::vector<std::thread> threads;
   std::atomic<int> ok{0};

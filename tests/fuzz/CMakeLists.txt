@@ -4,6 +4,10 @@
 # libFuzzer binary. The fuzz preset compiles everything with
 # -fsanitize=fuzzer-no-link, so the libraries a target calls give coverage
 # feedback too, not only the target's own file.
+if(USARD_BUILD_FUZZERS)
+  add_custom_target(usard_fuzzers)
+endif()
+
 function(usard_add_fuzz_target name)
   cmake_parse_arguments(ARG "" "" "LIBS" ${ARGN})
   add_executable(replay_${name} ${name}.cpp replay_main.cpp)
@@ -11,11 +15,15 @@ function(usard_add_fuzz_target name)
   usard_target_warnings(replay_${name})
   add_test(NAME fuzz_replay_${name} COMMAND replay_${name} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
   set_tests_properties(fuzz_replay_${name} PROPERTIES LABELS unit TIMEOUT 120)
+  if(TARGET usard_unit_tests)
+    add_dependencies(usard_unit_tests replay_${name})
+  endif()
   if(USARD_BUILD_FUZZERS)
     add_executable(fuzz_${name} ${name}.cpp)
     target_compile_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
     target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
     target_link_libraries(fuzz_${name} PRIVATE ${ARG_LIBS})
+    add_dependencies(usard_fuzzers fuzz_${name})
   endif()
 endfunction()
 

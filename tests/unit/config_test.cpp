@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <regex>
@@ -267,6 +268,21 @@ TEST(Config, MissingFile) {
   auto r = loadConfigFile("/nonexistent/usard.yaml");
   ASSERT_FALSE(r.has_value());
   EXPECT_NE(r.error().at(0).format().find("cannot open"), std::string::npos);
+}
+
+TEST(Config, AMissingScenarioNamesTheResolvedPathAndTheLine) {
+  std::string text = readFile(USARD_SOURCE_DIR "/config/sim-room.yaml");
+  const std::string key = "scenario: scenarios/room.yaml";
+  const auto at = text.find(key);
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, key.size(), "scenario: scenarios/no-such-room.yaml");
+  const int line = 1 + static_cast<int>(std::count(text.begin(), text.begin() + static_cast<long>(at), '\n'));
+  auto r = loadConfigText(text, "/etc/usard/site.yaml");
+  ASSERT_FALSE(r.has_value());
+  const std::string message = r.error().at(0).format();
+  EXPECT_NE(message.find("'/etc/usard/scenarios/no-such-room.yaml'"), std::string::npos) << message;
+  EXPECT_NE(message.find("site.yaml:" + std::to_string(line) + ":"), std::string::npos) << message;
+  EXPECT_NE(message.find("simulation.scenario"), std::string::npos) << message;
 }
 
 TEST(Config, LocalizationNeedsAMapThatLoads) {

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <numbers>
 
-#include <Eigen/Eigenvalues>
+#include <Eigen/Cholesky>
 
 #include "usard/core/diff_drive_odometry.hpp"
 
@@ -84,7 +84,11 @@ TEST(DiffDriveOdometry, CovarianceGrowsWithDistanceAndStaysSymmetric) {
     EXPECT_GT(c.trace(), last_trace);
     last_trace = c.trace();
     EXPECT_TRUE(c.isApprox(c.transpose(), 1e-12));
-    EXPECT_GE(c.eigenvalues().real().minCoeff(), -1e-12);
+    // Positive semi-definite: LDLT's pivots are all >= 0 (cheaper to compile
+    // than <Eigen/Eigenvalues>' general solver, which cost this file 47 s).
+    const Eigen::LDLT<Eigen::Matrix3d> ldlt(c);
+    ASSERT_EQ(ldlt.info(), Eigen::Success);
+    EXPECT_GE(ldlt.vectorD().minCoeff(), -1e-12);
   }
 }
 

@@ -48,6 +48,23 @@ TEST(StatusProtocol, KeepsTheIdOfABadRequest) {
   EXPECT_EQ(reply["error"]["code"], "bad_request");
 }
 
+TEST(StatusProtocol, RefusesAKeyGivenTwiceAtAnyDepth) {
+  // The last "cmd" won before: this line shut the daemon down.
+  for (const char* line :
+       {R"({"cmd":"status","cmd":"shutdown"})", R"({"id":1,"cmd":"save","id":2})",
+        R"({"cmd":"save","args":{"what":"map","what":"all"}})", R"({"cmd":"save","args":{"list":[{"a":1,"a":2}]}})"}) {
+    auto r = parseStatusRequest(line);
+    ASSERT_FALSE(r.has_value()) << line;
+    EXPECT_EQ(r.error().code, "bad_request") << line;
+    EXPECT_NE(r.error().message.find("duplicate key"), std::string::npos) << r.error().message;
+  }
+  // The same key in sibling objects is no duplicate.
+  EXPECT_TRUE(parseStatusRequest(R"({"cmd":"save","args":{"list":[{"a":1},{"a":2}],"a":3}})").has_value());
+  auto named = parseStatusRequest(R"({"cmd":"status","cmd":"shutdown"})");
+  ASSERT_FALSE(named.has_value());
+  EXPECT_NE(named.error().message.find("\"cmd\""), std::string::npos);
+}
+
 TEST(StatusProtocol, RepliesAreSingleLines) {
   const std::string ok = okReply(1, {{"text", "two\nlines"}});
   EXPECT_EQ(ok.find('\n'), std::string::npos);

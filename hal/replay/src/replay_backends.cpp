@@ -1,5 +1,7 @@
 #include "usard/hal/replay/replay_backends.hpp"
 
+#include <pthread.h>
+
 #include <atomic>
 #include <chrono>
 #include <cstring>
@@ -46,6 +48,7 @@ class Loader {
 
   void start() {
     thread_ = std::jthread([this](const std::stop_token& st) {
+      (void)pthread_setname_np(pthread_self(), "usard-bagread");
       run(st);
       // release: every push, and error_, happen before a consumer sees done.
       done_.store(true, std::memory_order_release);

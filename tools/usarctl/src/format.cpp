@@ -59,10 +59,24 @@ std::string formatStatus(const nlohmann::json& s, bool color) {
   const auto slam = s.value("slam", nlohmann::json::object());
   if (slam.value("enabled", false)) {
     const std::string loc = str(slam, "localization");
-    out << fmt::format("{:>12} {}{}{}{}, last match score {:.2f}, {} searches\n",
+    const auto age = slam.find("scan_age_s");
+    out << fmt::format("{:>12} {}{}{}{}{}, last match score {:.2f}, {} searches\n",
                        "SLAM:", loc == "tracking" ? green : (loc == "lost" ? red : yellow), loc, reset,
+                       loc == "dead-reckoning" && age != slam.end() && age->is_number()
+                           ? fmt::format(" (no scan for {:.1f} s)", age->get<double>())
+                           : "",
                        slam.value("localization_only", false) ? " on a saved map" : "", num(slam, "match_score"),
                        count(slam, "searches"));
+    const auto rejected = slam.value("filter_rejections", nlohmann::json::object());
+    if (count(rejected, "imu_attitude") + count(rejected, "wheels") + count(rejected, "compass") +
+            count(rejected, "slam_pose") + count(rejected, "compass_disturbed") >
+        0) {
+      out << fmt::format(
+          "{:>12} rejected by the filter: {} IMU attitude, {} wheel, {} compass ({} disturbed), {} "
+          "SLAM pose\n",
+          "Filter:", count(rejected, "imu_attitude"), count(rejected, "wheels"), count(rejected, "compass"),
+          count(rejected, "compass_disturbed"), count(rejected, "slam_pose"));
+    }
     const auto loop = slam.value("loop_closure", nlohmann::json::object());
     if (loop.value("enabled", false)) {
       const auto c = loop.value("correction", nlohmann::json::object());
@@ -114,11 +128,41 @@ std::string formatStatus(const nlohmann::json& s, bool color) {
                          num(*device_clock, "jitter_ms"), num(*device_clock, "latency_ms"),
                          str(*device_clock, "source"), count(*device_clock, "jumps"));
     }
+    if (const std::string fault = str(d, "injected_fault"); !fault.empty() && fault != "none") {
+      out << "      " << red << "fault: " << fault << " (injected)" << reset << "\n";
+    }
+    if (const auto mission = d.find("mission"); mission != d.end() && mission->is_object()) {
+      const auto incidents = mission->value("incidents", nlohmann::json::array());
+      if (incidents.is_array() && !incidents.empty()) {
+        std::string text;
+        for (const auto& i : incidents) {
+          if (!i.is_string()) continue;
+          text += (text.empty() ? "" : "; ") + i.get<std::string>();
+        }
+        out << "      this mission: " << text << "\n";
+      }
+    }
     if (count(d, "reconnects") > 0) out << "      reconnects: " << count(d, "reconnects") << "\n";
     const std::string err = str(d, "last_error");
     if (!err.empty()) out << "      last error: " << err << "\n";
   }
   return out.str();
+}
+
+std::string formatPose(const nlohmann::json& pose) {
+  constexpr double kDeg = 180.0 / 3.14159265358979323846;
+  const auto cov = pose.value("covariance", nlohmann::json::array());
+  const auto sigma = [&](std::size_t i) {
+    return cov.size() == 9 && cov[i].is_number() ? std::sqrt(std::max(0.0, cov[i].get<double>())) : 0.0;
+  };
+  std::string line =
+      fmt::format("x {:.3f} m, y {:.3f} m, yaw {:.1f}° (1σ {:.3f} m, {:.3f} m, {:.1f}°) in the {} frame at t={:.2f} s",
+                  num(pose, "x_m"), num(pose, "y_m"), num(pose, "yaw_rad") * kDeg, sigma(0), sigma(4), sigma(8) * kDeg,
+                  str(pose, "frame"), num(pose, "time_s"));
+  line += fmt::format("; roll {:.1f}°, pitch {:.1f}°, compass {:.1f}°", num(pose, "roll_rad") * kDeg,
+                      num(pose, "pitch_rad") * kDeg, num(pose, "compass_heading_rad") * kDeg);
+  if (const std::string source = str(pose, "source"); !source.empty()) line += " (" + source + ")";
+  return line + "\n";
 }
 
 }  // namespace usard::usarctl

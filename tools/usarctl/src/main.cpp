@@ -3,6 +3,8 @@
 #include <chrono>
 #include <csignal>
 #include <iostream>
+#include <set>
+#include <string>
 #include <thread>
 
 #include <CLI/CLI.hpp>
@@ -35,6 +37,8 @@ int run(const std::string& socket, const std::string& cmd, bool json, std::chron
     std::cout << r.dump() << "\n";
   } else if (cmd == "status") {
     std::cout << usard::usarctl::formatStatus(r["result"], color);
+  } else if (cmd == "pose") {
+    std::cout << usard::usarctl::formatPose(r["result"]);
   } else {
     std::cout << r["result"].dump(2) << "\n";
   }
@@ -51,12 +55,30 @@ int main(int argc, char** argv) {
   cli.add_option("-s,--socket", socket, "status socket (default: $USARD_SOCKET or /run/usard/usard.sock)");
   cli.add_flag("--json", json, "print the raw JSON reply");
   cli.add_option("--timeout-ms", timeout_ms, "how long to wait for a reply")->check(CLI::Range(1, 600000));
+  cli.set_version_flag("--version", std::string("usarctl ") + USARD_VERSION);
   cli.require_subcommand(1);
   for (const char* name : {"status", "pose", "victims", "hazmats", "save", "shutdown"}) {
     cli.add_subcommand(name, std::string("send '") + name + "' to usard");
   }
   auto* watch = cli.add_subcommand("watch", "refresh the status until Ctrl-C");
   watch->add_option("-n,--interval", interval_s, "seconds between refreshes")->check(CLI::Range(0.1, 3600.0));
+  // An unknown word where the command goes is named, not taken for a
+  // missing command ("A subcommand is required").
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg == "-s" || arg == "--socket" || arg == "--timeout-ms") {
+      ++i;  // the option's value
+      continue;
+    }
+    if (arg.empty() || arg[0] == '-') continue;
+    static const std::set<std::string> kCommands{"status", "pose", "victims", "hazmats", "save", "shutdown", "watch"};
+    if (kCommands.count(arg) == 0) {
+      std::cerr << "usarctl: unknown command '" << arg
+                << "'; commands: status, pose, victims, hazmats, save, shutdown, watch (usarctl --help)\n";
+      return ExitCode::kUsage;
+    }
+    break;
+  }
   try {
     cli.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

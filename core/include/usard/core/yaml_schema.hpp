@@ -82,6 +82,12 @@ class Section {
   bool present() const { return node_.IsDefined() && !node_.IsNull(); }
   const std::string& path() const { return path_; }
   YAML::Mark mark() const { return present() ? node_.Mark() : mark_; }
+  /// Where `key`'s value is, or this section's mark when it is absent.
+  YAML::Mark markOf(const char* key) const {
+    if (!present()) return mark_;
+    const YAML::Node v = static_cast<const YAML::Node&>(node_)[key];
+    return v.IsDefined() ? v.Mark() : mark();
+  }
 
   void number(const char* key, double& out, Range range, bool required = false) {
     const YAML::Node v = take(key, required);

@@ -38,7 +38,13 @@ struct SimulationConfig {
 };
 
 struct OutputConfig {
+  /// The root: each run writes into runs/<run id>/ under it, and the link
+  /// `latest` names the newest run's folder.
   std::string directory{"usard-out"};
+  /// Every output, the map included, is written this often while the
+  /// mission runs [s of wall time]; 0: only on save, SIGHUP, SIGUSR1, the
+  /// mission's end and shutdown.
+  double autosave_period_s{60.0};
   double trajectory_rate_hz{10.0};
   double max_mission_hours{8.0};  ///< sizes the trajectory log once, at start
   /// usard --record FILE: every raw device sample goes to this ROS1 bag.
@@ -50,6 +56,14 @@ struct StatusConfig {
   int max_clients{64};
   std::size_t max_request_bytes{4096};
   std::size_t max_pending_reply_bytes{1 << 20};
+  /// A client that sends nothing for this long is disconnected [s].
+  double idle_timeout_s{120.0};
+  /// A request line must be complete this long after its first byte [s].
+  double partial_line_timeout_s{10.0};
+  /// Of max_clients, slots that only root or the daemon's own user may
+  /// take; when even those are full, such a client replaces the longest
+  /// idle one, so that an operator always gets in.
+  int operator_slots{1};
 };
 
 /// The visual camera's HOG people detector.

@@ -4,6 +4,7 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -41,8 +42,22 @@ class Daemon {
   bool shutdownRequested() const noexcept { return shutdown_requested_.load(std::memory_order_acquire); }
   void requestShutdown() noexcept { shutdown_requested_.store(true, std::memory_order_release); }
 
-  /// Writes the outputs now; returns the files written.
-  Expected<std::vector<std::string>> saveOutputs();
+  /// What one save wrote, and each file it could not write with the reason.
+  struct SaveReport {
+    std::vector<std::string> written;
+    std::vector<std::string> failed;  ///< "PATH: reason"
+    [[nodiscard]] bool ok() const noexcept { return failed.empty(); }
+  };
+  /// Writes every output now, the map included, each file on its own: one
+  /// that fails (a full disk) does not stop the others, and everything stays
+  /// in memory for the next save. Any thread; one save at a time. `why`
+  /// goes into the log ("request", "autosave", "SIGUSR1", "shutdown", ...).
+  SaveReport saveOutputs(std::string_view why);
+
+  /// After a failed start: removes this run's folder (it holds only
+  /// run.json) and the output root if this run created them, and points
+  /// <root>/latest back where it pointed before.
+  void discardRun();
 
   nlohmann::json statusJson() const;
   nlohmann::json poseJson() const;
@@ -51,23 +66,35 @@ class Daemon {
   nlohmann::json hazmatsJson() const;
   /// One line for systemd's STATUS=.
   std::string statusLine() const;
+  /// Main thread, every loop (about 10 Hz): logs each operational event
+  /// when it happens (a device stalling, recovering, failing, counting
+  /// errors or losses; an injected fault; the filter rejecting an input;
+  /// SLAM's state) and keeps the mission's record of them.
+  void watchHealth();
+  /// The end-of-mission line: the status line and what went wrong.
+  std::string missionSummary() const;
   /// Samples the process CPU time; call about once a second.
   void sampleCpuLoad();
 
   const std::string& socketPath() const noexcept;
+  /// This run's folder, <root>/runs/<run id> (set by start()).
   const std::string& outputDirectory() const noexcept;
+  const std::string& outputRoot() const noexcept;
+  const std::string& runId() const noexcept;
 
  private:
   struct Parts;
   explicit Daemon(std::unique_ptr<Parts> parts);
   std::string handle(const struct StatusRequest& request);
+  /// Points <root>/latest at this run's folder (start()).
+  void publishRun();
 
   std::unique_ptr<Parts> parts_;
   std::atomic<bool> shutdown_requested_{false};
 };
 
-/// Where outputs go: the configured directory, else $STATE_DIRECTORY, else
-/// /var/lib/usard.
+/// The output root: the configured directory, else $STATE_DIRECTORY, else
+/// /var/lib/usard. Each run writes into its own folder under it.
 std::string resolveOutputDirectory(const DaemonConfig& config);
 /// Where the status socket goes: the configured path, else
 /// $RUNTIME_DIRECTORY/usard.sock, else <outputs>/usard.sock.

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <stop_token>
 
 #include <memory>
@@ -12,6 +13,7 @@
 #include "usard/core/state/robot_state_ekf.hpp"
 #include "usard/daemon/config.hpp"
 #include "usard/daemon/loop_closure_worker.hpp"
+#include "usard/daemon/owner_pause.hpp"
 #include "usard/daemon/snapshot.hpp"
 #include "usard/daemon/trajectory_log.hpp"
 #include "usard/hal/clock.hpp"
@@ -52,11 +54,11 @@ class Fusion {
   /// Any thread: every input has ended and all samples are fused.
   bool missionComplete() const noexcept { return mission_complete_.load(std::memory_order_acquire); }
 
-  /// The map the front end is building; only while the fusion thread is not
-  /// running (it alone owns the map). Null with SLAM off.
-  [[nodiscard]] const slam::LogOddsGrid* mapWhenStopped() const noexcept {
-    return front_end_ ? &front_end_->map(0) : nullptr;
-  }
+  /// Any thread: a copy of the map the front end is building, taken while
+  /// the fusion thread is parked at the top of its loop (OwnerPause), or at
+  /// once when it is not running. Nullopt with SLAM off, or when the thread
+  /// did not come round within `timeout`.
+  [[nodiscard]] std::optional<slam::LogOddsGrid> copyMap(std::chrono::milliseconds timeout);
 
  private:
   void dispatch(std::size_t source) noexcept;
@@ -89,6 +91,10 @@ class Fusion {
   std::unique_ptr<slam::ScanMatchingFrontEnd> front_end_;
   std::unique_ptr<state::RobotStateEkf> ekf_;
   LoopClosureWorker* loop_closure_{nullptr};
+  /// No scan for this long (five scan periods, at least 0.5 s): dead reckoning.
+  double no_scan_timeout_s_{0.5};
+  std::optional<TimePoint> last_scan_time_;
+  FusionSnapshot::Localization localization_before_gap_{FusionSnapshot::Localization::kInitializing};
   Pose2D correction_{};  ///< global = correction_ * front-end (EKF) frame
   std::uint64_t nodes_pushed_{0};
   Pose2D start_pose_{};
@@ -107,6 +113,7 @@ class Fusion {
   FusionSnapshot state_{};  ///< the fusion thread's working copy
   std::atomic<std::uint64_t> iterations_{0};
   std::atomic<bool> mission_complete_{false};
+  OwnerPause map_pause_;  ///< readers of the map (saves) park the thread
 };
 
 }  // namespace usard::daemon

@@ -2,6 +2,7 @@
 
 #include <array>
 #include <atomic>
+#include <chrono>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -12,6 +13,7 @@
 #include "usard/core/slam/front_end.hpp"
 #include "usard/core/slam/pose_graph.hpp"
 #include "usard/core/spsc_ring.hpp"
+#include "usard/daemon/owner_pause.hpp"
 #include "usard/daemon/snapshot.hpp"
 #include "usard/hal/doorbell.hpp"
 #include "usard/hal/messages.hpp"
@@ -90,6 +92,13 @@ class LoopClosureWorker {
   /// Only once the thread has stopped: the map rebuilt from every node at
   /// its optimised pose, and the optimised poses with their times.
   [[nodiscard]] slam::LogOddsGrid rebuildMap(const slam::LogOddsGridOptions& grid, const Pose2D& laser_in_robot) const;
+  /// Any thread: the same map, built while this thread is parked at the top
+  /// of its loop (OwnerPause), or at once when it is not running. Nullopt
+  /// while the graph has no node, or when the thread did not come round
+  /// within `timeout`.
+  [[nodiscard]] std::optional<slam::LogOddsGrid> buildMapNow(const slam::LogOddsGridOptions& grid,
+                                                             const Pose2D& laser_in_robot,
+                                                             std::chrono::milliseconds timeout);
   [[nodiscard]] std::size_t nodeCount() const noexcept { return graph_.nodeCount(); }
   [[nodiscard]] Pose2D optimizedPose(int node) const noexcept { return graph_.globalPose(node); }
   /// The correction for an observation made at `time_s` (world-model
@@ -115,6 +124,7 @@ class LoopClosureWorker {
   int nodes_since_optimization_{0};
   std::vector<Eigen::Vector2d> points_;
   SnapshotMailbox<LoopClosureReport> report_;
+  OwnerPause graph_pause_;  ///< map builders (saves) park the thread
 };
 
 }  // namespace usard::daemon

@@ -14,6 +14,15 @@ namespace usard::daemon {
 /// fsync is never retried on the same descriptor.
 Status writeFileAtomically(const std::string& path, const std::string& contents);
 
+/// The hidden temporary file a writer fills before publishTemporaryFile:
+/// ".NAME.tmp" beside `path`.
+std::string temporaryPathFor(const std::string& path);
+
+/// The second half of writeFileAtomically, for files that a library writes
+/// itself (libtiff): sets mode 0640 on `tmp`, fsyncs it, renames it over
+/// `path` and fsyncs the directory. On failure `tmp` is removed.
+Status publishTemporaryFile(const std::string& tmp, const std::string& path);
+
 /// Creates `dir` and its parents if missing.
 Status ensureDirectory(const std::string& dir);
 

@@ -59,7 +59,9 @@ struct FusionSnapshot {
   std::array<HazmatSummary, kMaxHazmats> hazmats{};
 
   /// SLAM: the last scan match and the map.
-  enum class Localization : std::uint8_t { kOff, kInitializing, kTracking, kRelocalizing, kLost };
+  /// kDeadReckoning: the filter runs on the IMU and the wheels alone because
+  /// no scan has come for a while (scan_age_s says how long).
+  enum class Localization : std::uint8_t { kOff, kInitializing, kTracking, kRelocalizing, kLost, kDeadReckoning };
   Localization localization{Localization::kOff};
   bool localization_only{false};  ///< on a saved map, which never changes
   /// Loop closure: the correction from the front end's frame to the
@@ -71,6 +73,13 @@ struct FusionSnapshot {
   std::uint64_t map_updates{0};
   std::uint64_t match_searches{0};
   std::uint64_t slam_poses_gated{0};
+  /// Sample time since the last scan reached fusion [s]; negative before the first.
+  double scan_age_s{-1.0};
+  /// The robot-state EKF's rejections by its chi-square gate, by input:
+  /// IMU attitude, wheels, compass, SLAM pose; and compass readings left out
+  /// because the field's magnitude was off (iron nearby).
+  std::array<std::uint64_t, 4> ekf_gated{};
+  std::uint64_t compass_disturbed{0};
   double map_width_m{0.0}, map_height_m{0.0};
   double map_known_m2{0.0};
   double front_end_ms_last{0.0};

@@ -6,6 +6,7 @@
 //   reply:   {"ok": true,  "id": ..., "result": {...}}
 //            {"ok": false, "id": ..., "error": {"code": "...", "message": "..."}}
 
+#include <cstdint>
 #include <string>
 #include <string_view>
 
@@ -14,10 +15,22 @@
 
 namespace usard::daemon {
 
+/// Who is on the other end of a connection (SO_PEERCRED at accept).
+struct StatusClient {
+  long pid{-1};
+  unsigned uid{0};
+  unsigned gid{0};
+  std::string command;          ///< the peer's /proc/PID/comm, when it could be read
+  bool privileged{false};       ///< root or the daemon's own user
+  std::uint64_t connection{0};  ///< the server's connection number
+  [[nodiscard]] std::string describe() const;
+};
+
 struct StatusRequest {
   std::string cmd;
   nlohmann::json id;    ///< null when absent
   nlohmann::json args;  ///< object; empty when absent
+  StatusClient client;  ///< filled in by the server
 };
 
 struct ProtocolError {

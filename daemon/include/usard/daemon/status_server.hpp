@@ -26,6 +26,8 @@ class StatusServer {
   struct Counters {
     std::atomic<std::uint64_t> connections{0};
     std::atomic<std::uint64_t> rejected_connections{0};
+    std::atomic<std::uint64_t> evicted_connections{0};    ///< idle clients an operator replaced
+    std::atomic<std::uint64_t> timed_out_connections{0};  ///< idle or partial-line timeouts
     std::atomic<std::uint64_t> requests{0};
     std::atomic<std::uint64_t> bad_requests{0};
     std::atomic<int> clients{0};

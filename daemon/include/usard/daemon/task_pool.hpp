@@ -12,8 +12,13 @@
 namespace usard::daemon {
 
 /// Raises the calling thread's niceness by `nice` (capped at 19); false if
-/// the system refuses.
+/// the system refuses (errno says why; the unit's SystemCallFilter allows
+/// setpriority for this).
 bool lowerThisThreadsPriority(int nice) noexcept;
+
+/// Names the calling thread for ps -L, top -H, perf and gdb (at most 15
+/// characters; longer names are cut).
+void nameThisThread(const char* name) noexcept;
 
 /// A fixed set of worker threads for detection::TaskRunner: the caller runs
 /// task 0 itself and threads-1 workers take the others. Started once; run()
@@ -22,7 +27,8 @@ class TaskPool final : public detection::TaskRunner {
  public:
   /// `nice`: added to each worker's scheduling niceness (Linux threads have
   /// their own), so that best-effort work yields to the rest.
-  explicit TaskPool(int threads, int nice = 0);
+  /// `name`: the workers are called NAME-1, NAME-2, ...
+  explicit TaskPool(int threads, int nice = 0, const char* name = "usard-pool");
   ~TaskPool() override;
 
   [[nodiscard]] int concurrency() const noexcept override { return static_cast<int>(workers_.size()) + 1; }

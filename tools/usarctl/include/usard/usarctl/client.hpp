@@ -32,5 +32,7 @@ tl::expected<nlohmann::json, ClientError> request(const std::string& socket_path
 
 /// A systemctl-status-like summary of a `status` result.
 std::string formatStatus(const nlohmann::json& status, bool color);
+/// The pose reply as a line for people: metres and degrees, 1-sigma.
+std::string formatPose(const nlohmann::json& pose);
 
 }  // namespace usard::usarctl
