@@ -221,6 +221,9 @@ Daemon::~Daemon() {
 }
 
 Expected<std::unique_ptr<Daemon>> Daemon::create(const DaemonConfig& config) {
+  // spdlog makes its registry on first use: make it here, before any of our
+  // threads logs, whoever embeds the daemon (usard sets its logger up first).
+  (void)spdlog::default_logger_raw();
   auto parts = std::make_unique<Parts>(config);
   Parts& p = *parts;
 
