@@ -202,6 +202,7 @@ struct Daemon::Parts {
     std::uint32_t stalls{0};
     double stalled_s{0.0};
     TimePoint stalled_since{};
+    TimePoint counters_logged{};
     std::vector<std::string> incidents;  ///< faults in words, for the end-of-mission line
   };
   std::vector<DeviceRecord> records;  ///< by index into `devices`
@@ -220,12 +221,16 @@ Daemon::~Daemon() {
   stop();
 }
 
-Expected<std::unique_ptr<Daemon>> Daemon::create(const DaemonConfig& config) {
+Expected<std::unique_ptr<Daemon>> Daemon::create(const DaemonConfig& requested) {
   // spdlog makes its registry on first use: make it here, before any of our
   // threads logs, whoever embeds the daemon (usard sets its logger up first).
   (void)spdlog::default_logger_raw();
-  auto parts = std::make_unique<Parts>(config);
+  auto parts = std::make_unique<Parts>(requested);
   Parts& p = *parts;
+  // The device table and the backends keep pointers into the options: they
+  // must be the daemon's own copy, not the caller's (ASan caught a test's
+  // temporary config read after it was gone).
+  const DaemonConfig& config = p.config;
 
   hal::sim::SimContext sim;
   if (config.simulation.scenario_file) {
@@ -878,9 +883,14 @@ void Daemon::watchHealth() {
       }
       r.fault = fault;
     }
+    // Counters at most once a second per device: a garbage fault at 40 Hz
+    // gives a line a second with the count, not forty.
+    const bool may_log_counters = now - r.counters_logged >= std::chrono::seconds(1);
+    bool logged_counter = false;
     const auto grew = [&](const std::atomic<std::uint64_t>& counter, std::uint64_t& seen, const char* what) {
       const std::uint64_t v = counter.load(std::memory_order_relaxed);
-      if (v > seen) {
+      if (v > seen && may_log_counters) {
+        logged_counter = true;
         spdlog::warn("t={:.1f}s {}: {} more {} ({} in all){}", t, d.name, v - seen, what, v,
                      std::string_view(what) == "errors" && !h.lastError().empty() ? ": " + h.lastError() : "");
         seen = v;
@@ -890,6 +900,7 @@ void Daemon::watchHealth() {
     grew(h.drops, r.drops, "samples lost by the device");
     grew(h.overflows, r.overflows, "samples lost to a full queue");
     grew(h.reconnects, r.reconnects, "reconnects");
+    if (logged_counter) r.counters_logged = now;
   }
   FusionSnapshot s;
   p.snapshots.read(s);
@@ -924,10 +935,16 @@ std::string Daemon::missionSummary() const {
       const auto& r = p.records[i];
       std::vector<std::string> what = r.incidents;
       if (r.state == hal::DeviceState::kStalled) what.push_back("stalled at the end");
-      if (r.errors > 0) what.push_back(fmt::format("{} errors", r.errors));
-      if (r.drops > 0) what.push_back(fmt::format("{} samples lost", r.drops));
-      if (r.overflows > 0) what.push_back(fmt::format("{} queue overflows", r.overflows));
-      if (r.reconnects > 0) what.push_back(fmt::format("{} reconnects", r.reconnects));
+      const hal::DeviceHealth& h = *p.devices[i].health;
+      const auto counted = [&](const std::atomic<std::uint64_t>& c, const char* what_text) {
+        if (const std::uint64_t v = c.load(std::memory_order_relaxed); v > 0) {
+          what.push_back(fmt::format("{} {}", v, what_text));
+        }
+      };
+      counted(h.errors, "errors");
+      counted(h.drops, "samples lost");
+      counted(h.overflows, "queue overflows");
+      counted(h.reconnects, "reconnects");
       if (!what.empty()) problems.push_back(fmt::format("{}: {}", p.devices[i].name, fmt::join(what, ", ")));
     }
   }
