@@ -32,7 +32,7 @@ usard_add_library(slam
     src/slam/trajectory_metrics.cpp
   PUBLIC_DEPS usard::core
   PRIVATE_DEPS fmt::fmt Ceres::ceres)
-target_sources(usard_slam PRIVATE src/state/robot_state_ekf.cpp)
+target_sources(usard_slam PRIVATE src/state/robot_state_ekf.cpp src/state/input_consistency.cpp)
 target_compile_options(usard_slam PRIVATE $<$<CONFIG:Release,RelWithDebInfo>:-O3 -fno-math-errno>)
 
 # HOG+SVM detection with cv::HOGDescriptor's numerics (the image pyramid

@@ -64,6 +64,7 @@ usard_add_test(unit_slam LABELS unit
     unit/slam_loop_closure_test.cpp
     unit/slam_localization_test.cpp
     unit/robot_state_ekf_test.cpp
+    unit/input_consistency_test.cpp
   LIBS usard::slam)
 
 usard_add_test(unit_hal LABELS unit

@@ -20,6 +20,7 @@
 #include <fmt/ranges.h>
 #include <spdlog/spdlog.h>
 
+#include "usard/core/state/input_consistency.hpp"
 #include "usard/daemon/detection_stage.hpp"
 #include "usard/daemon/device_runner.hpp"
 #include "usard/daemon/fusion.hpp"
@@ -207,6 +208,9 @@ struct Daemon::Parts {
   };
   std::vector<DeviceRecord> records;  ///< by index into `devices`
   std::array<std::uint64_t, 4> ekf_gated_seen{};
+  std::array<bool, 3> suspect_seen{};
+  std::vector<std::string> suspect_incidents;
+  std::uint64_t reanchors_seen{0};
   std::uint64_t late_seen{0};
   FusionSnapshot::Localization localization_seen{FusionSnapshot::Localization::kOff};
   mutable std::mutex records_mutex;  ///< the status thread reads `records` for the status
@@ -553,6 +557,34 @@ void Daemon::sampleCpuLoad() {
 
 namespace {
 
+/// Each motion input fusion leaves out, with why; null for a trusted one.
+nlohmann::json suspectInputsJson(const FusionSnapshot& s) {
+  nlohmann::json out = nlohmann::json::object();
+  for (std::size_t i = 0; i < s.suspect.size(); ++i) {
+    const auto name = std::string(state::toString(static_cast<state::MotionInput>(i)));
+    out[name] = s.suspect[i] ? nlohmann::json(std::string(s.suspect_reason[i].data())) : nlohmann::json(nullptr);
+  }
+  return out;
+}
+
+/// When, by sample time, fusion saw each motion input fall silent or turn
+/// suspect, and come back (null: never).
+nlohmann::json inputHealthJson(const FusionSnapshot& s) {
+  const auto when = [](double t) { return std::isnan(t) ? nlohmann::json(nullptr) : nlohmann::json(t); };
+  nlohmann::json out = nlohmann::json::object();
+  for (std::size_t i = 0; i < s.suspect.size(); ++i) {
+    out[std::string(state::toString(static_cast<state::MotionInput>(i)))] = {
+        {"silent", s.silent[i]},
+        {"first_silent_s", when(s.first_silent_s[i])},
+        {"resumed_s", when(s.resumed_s[i])},
+        {"suspect", s.suspect[i]},
+        {"suspicions", s.suspicions[i]},
+        {"first_suspect_s", when(s.first_suspect_s[i])},
+        {"trusted_again_s", when(s.trusted_again_s[i])}};
+  }
+  return out;
+}
+
 nlohmann::json lateByInputJson(const FusionSnapshot& s) {
   nlohmann::json late = nlohmann::json::object();
   for (std::size_t i = 0; i < s.late_by_input.size(); ++i) late[kFusionInputNames[i]] = s.late_by_input[i];
@@ -784,6 +816,10 @@ nlohmann::json Daemon::statusJson() const {
         {"searches", s.match_searches},
         {"slam_poses_gated", s.slam_poses_gated},
         {"scan_age_s", s.scan_age_s >= 0 ? nlohmann::json(s.scan_age_s) : nlohmann::json(nullptr)},
+        {"suspect_inputs", suspectInputsJson(s)},
+        {"input_health", inputHealthJson(s)},
+        {"filter_reanchors", s.filter_reanchors},
+        {"unconfirmed_scans", s.unconfirmed_scans},
         {"filter_rejections",
          {{"imu_attitude", s.ekf_gated[0]},
           {"wheels", s.ekf_gated[1]},
@@ -913,6 +949,23 @@ void Daemon::watchHealth() {
     }
   }
   if (s.late_samples > p.late_seen) p.late_seen = s.late_samples;
+  for (std::size_t i = 0; i < s.suspect.size(); ++i) {
+    const auto name = state::toString(static_cast<state::MotionInput>(i));
+    if (s.suspect[i] && !p.suspect_seen[i]) {
+      spdlog::warn("t={:.1f}s fusion: {} is suspect: {}; the filter goes on without it", t, name,
+                   s.suspect_reason[i].data());
+      p.suspect_incidents.push_back(fmt::format("{} suspect from {:.1f} s ({})", name, t, s.suspect_reason[i].data()));
+    } else if (!s.suspect[i] && p.suspect_seen[i]) {
+      spdlog::info("t={:.1f}s fusion: {} agrees with the others again and is used again", t, name);
+    }
+    p.suspect_seen[i] = s.suspect[i];
+  }
+  if (s.filter_reanchors > p.reanchors_seen) {
+    spdlog::warn(
+        "t={:.1f}s fusion: the filter rejected a run of good scan matches and was put back on them ({} in all)", t,
+        s.filter_reanchors);
+    p.reanchors_seen = s.filter_reanchors;
+  }
   if (s.localization != p.localization_seen) {
     if (p.localization_seen != FusionSnapshot::Localization::kOff ||
         s.localization != FusionSnapshot::Localization::kInitializing) {
@@ -957,6 +1010,13 @@ std::string Daemon::missionSummary() const {
                                    s.ekf_gated[1], s.ekf_gated[2], s.ekf_gated[3]));
   }
   if (s.late_samples > 0) problems.push_back(fmt::format("{} samples fused late", s.late_samples));
+  {
+    std::lock_guard lock(p.records_mutex);
+    for (const auto& incident : p.suspect_incidents) problems.push_back("fusion: " + incident);
+  }
+  if (s.filter_reanchors > 0) {
+    problems.push_back(fmt::format("filter re-anchored on the scans {} times", s.filter_reanchors));
+  }
   {
     std::lock_guard lock(p.note_mutex);
     if (p.failed_saves > 0) problems.push_back(fmt::format("{} of {} saves failed", p.failed_saves, p.saves));

@@ -4,6 +4,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <numbers>
 #include <thread>
@@ -32,7 +33,9 @@ Fusion::Fusion(const DaemonConfig& config, hal::Clock& clock, FusionInputs input
       odometry_(config.diffDrive()),
       slam_config_(config.slam),
       loop_closure_(loop_closure),
-      no_scan_timeout_s_(std::max(0.5, 5.0 / std::max(config.laser.rate_hz, 1e-3))) {
+      no_scan_timeout_s_(std::max(0.5, 5.0 / std::max(config.laser.rate_hz, 1e-3))),
+      silence_after_s_{std::max(0.5, 5.0 / std::max(config.imu.rate_hz, 1e-3)),
+                       std::max(0.5, 5.0 / std::max(config.wheel_encoders.rate_hz, 1e-3)), no_scan_timeout_s_} {
   wheel_speed_sigma_ = config.fusion.wheel_speed_sigma_m_s;
   wheel_yaw_rate_sigma_ = config.fusion.wheel_yaw_rate_sigma_rad_s;
   if (config.slam.enabled) {
@@ -45,6 +48,8 @@ Fusion::Fusion(const DaemonConfig& config, hal::Clock& clock, FusionInputs input
                         config.slam.laser_yaw_deg * std::numbers::pi / 180.0};
     if (loop_closure_ != nullptr) o.submap_scans = config.slam.submap_scans;
     o.lost_score = config.slam.localization_min_fit;
+    // Only a pose the match confirms goes into the map.
+    o.min_insert_score = config.slam.min_match_score;
     front_end_ = std::make_unique<slam::ScanMatchingFrontEnd>(o);
     if (config.slam.localization_only && config.slam.map) {
       start_pose_ = {config.slam.start_x_m, config.slam.start_y_m,
@@ -178,6 +183,22 @@ void Fusion::noteTime(TimePoint t, std::size_t input) noexcept {
     }
     state_.compass_disturbed = ekf_->counters(state::MeasurementKind::kCompass).disturbed;
   }
+  noteInputHealth(t, input);
+  for (std::size_t i = 0; i < state::kMotionInputs; ++i) {
+    const auto motion = static_cast<state::MotionInput>(i);
+    const bool suspect = consistency_.suspect(motion);
+    if (suspect && !state_.suspect[i] && std::isnan(state_.first_suspect_s[i])) {
+      state_.first_suspect_s[i] = toSeconds(state_.fused_until);
+    }
+    if (!suspect && state_.suspect[i]) state_.trusted_again_s[i] = toSeconds(state_.fused_until);
+    state_.suspect[i] = suspect;
+    state_.suspicions[i] = consistency_.suspicions(motion);
+    const std::string_view why = consistency_.reason(motion);
+    const std::size_t n = std::min(why.size(), state_.suspect_reason[i].size() - 1);
+    std::copy_n(why.data(), n, state_.suspect_reason[i].data());
+    state_.suspect_reason[i][n] = '\0';
+  }
+  if (front_end_) state_.unconfirmed_scans = front_end_->unconfirmedScans();
   if (last_scan_time_) {
     state_.scan_age_s = toSeconds(state_.fused_until - *last_scan_time_);
     // The filter goes on with the IMU and the wheels; it is not tracking
@@ -194,6 +215,26 @@ void Fusion::noteTime(TimePoint t, std::size_t input) noexcept {
   }
 }
 
+void Fusion::noteInputHealth(TimePoint t, std::size_t input) noexcept {
+  // Fusion input order (wheels, imu, laser) to motion-input order (imu, wheels, laser).
+  static constexpr std::array<int, 4> kMotion{1, 0, 2, -1};
+  const int self = kMotion[input];
+  if (self < 0) return;
+  const auto i = static_cast<std::size_t>(self);
+  if (state_.silent[i]) {
+    state_.silent[i] = false;
+    state_.resumed_s[i] = toSeconds(t);
+  }
+  last_input_time_[i] = t;
+  for (std::size_t j = 0; j < last_input_time_.size(); ++j) {
+    if (j == i || !last_input_time_[j] || state_.silent[j]) continue;
+    if (toSeconds(t - *last_input_time_[j]) > silence_after_s_[j]) {
+      state_.silent[j] = true;
+      if (std::isnan(state_.first_silent_s[j])) state_.first_silent_s[j] = toSeconds(t);
+    }
+  }
+}
+
 void Fusion::fuse(const hal::WheelEncoderSample& s) noexcept {
   odometry_.update(s.left_ticks, s.right_ticks);
   const PoseWithCovariance2D odom = odometry_.estimate();
@@ -205,7 +246,14 @@ void Fusion::fuse(const hal::WheelEncoderSample& s) noexcept {
     const double dt = last_wheel_pose_ ? toSeconds(s.header.sample_time - last_wheel_time_) : 0.0;
     if (last_wheel_pose_ && dt > 1e-4 && dt < 1.0) {
       const Pose2D d = slam::between(*last_wheel_pose_, odom.pose);
-      ekf_->addWheels(toSeconds(s.header.sample_time), d.x / dt, d.yaw / dt, wheel_speed_sigma_, wheel_yaw_rate_sigma_);
+      wheel_turn_since_scan_ += d.yaw;
+      wheel_distance_since_scan_ += std::hypot(d.x, d.y);
+      ++wheels_since_scan_;
+      // Wheels that slip, or are stuck, would drag the filter off the scans.
+      if (!consistency_.suspect(state::MotionInput::kWheels)) {
+        ekf_->addWheels(toSeconds(s.header.sample_time), d.x / dt, d.yaw / dt, wheel_speed_sigma_,
+                        wheel_yaw_rate_sigma_);
+      }
     }
     last_wheel_pose_ = odom.pose;
     last_wheel_time_ = s.header.sample_time;
@@ -231,6 +279,31 @@ void Fusion::fuse(const hal::ImuSample& s) noexcept {
     initialiseFilter(s.header.sample_time);
     const double t = toSeconds(s.header.sample_time);
     const Eigen::Vector3d gyro{s.angular_velocity_rad_s[0], s.angular_velocity_rad_s[1], s.angular_velocity_rad_s[2]};
+    // A real IMU's samples always differ in their last bits.
+    const auto same = [](const auto& a, const auto& b) { return std::memcmp(a.data(), b.data(), sizeof a) == 0; };
+    const bool identical = imu_seen_ && same(s.angular_velocity_rad_s, last_imu_.angular_velocity_rad_s) &&
+                           same(s.orientation_wxyz, last_imu_.orientation_wxyz) &&
+                           same(s.magnetic_field_ut, last_imu_.magnetic_field_ut);
+    consistency_.noteIdentical(state::MotionInput::kGyro, identical);
+    // The gyro's turn since the last scan, for the consistency check: the
+    // reading less the filter's bias, held over the interval it starts.
+    if (imu_seen_) {
+      const double dt = toSeconds(s.header.sample_time - last_imu_.header.sample_time);
+      if (dt > 0.0 && dt < 0.2) {
+        gyro_turn_since_scan_ += (last_imu_.angular_velocity_rad_s[2] - ekf_->state()[state::kBz]) * dt;
+        ++imu_since_scan_;
+      }
+    }
+    last_imu_ = s;
+    imu_seen_ = true;
+    // A suspect IMU is left out: the filter turns on the wheels and the
+    // scans (its gyro times out after gyro_timeout_s), and its attitude and
+    // compass are not used either.
+    if (consistency_.suspect(state::MotionInput::kGyro)) {
+      ++state_.imu_samples;
+      noteTime(s.header.sample_time, kImuInput);
+      return;
+    }
     ekf_->addImu(t, gyro, state_.roll_rad, state_.pitch_rad, 0.02);
     if (s.has_magnetic_field) {
       const double field = std::hypot(s.magnetic_field_ut[0], s.magnetic_field_ut[1], s.magnetic_field_ut[2]);
@@ -276,7 +349,18 @@ void Fusion::fuse(const hal::LaserScan& s) noexcept {
   // A robot with a laser alone (a scan-only recording) starts its filter on
   // the first scan; with wheels or an IMU, their first sample comes first.
   initialiseFilter(s.header.sample_time);
-  if (front_end_ && filter_started_) {
+  if (front_end_) {
+    // Bit for bit (NaN beams included).
+    const bool identical = last_scan_beams_ == s.beam_count && s.beam_count > 0 &&
+                           std::memcmp(s.ranges.data(), last_scan_ranges_.data(), s.beam_count * sizeof(float)) == 0;
+    consistency_.noteIdentical(state::MotionInput::kLaser, identical);
+    std::copy(s.ranges.begin(), s.ranges.begin() + s.beam_count, last_scan_ranges_.begin());
+    last_scan_beams_ = s.beam_count;
+  }
+  // A laser that repeats its scan would hold the pose still and draw the
+  // walls where they were: it is left out until its scans change again.
+  const bool laser_trusted = !consistency_.suspect(state::MotionInput::kLaser);
+  if (front_end_ && filter_started_ && laser_trusted) {
     const auto start = std::chrono::steady_clock::now();
     slam::rangesToPoints({s.ranges.data(), s.beam_count}, s.angle_min_rad, s.angle_increment_rad,
                          std::max(0.05, static_cast<double>(s.range_min_m)), s.range_max_m,
@@ -303,7 +387,22 @@ void Fusion::fuse(const hal::LaserScan& s) noexcept {
       c(0, 0) = std::max(c(0, 0), 0.02 * 0.02);
       c(1, 1) = std::max(c(1, 1), 0.02 * 0.02);
       c(2, 2) = std::max(c(2, 2), 0.01 * 0.01);
-      ekf_->addSlamPose(toSeconds(s.header.sample_time), r.pose.pose.x, r.pose.pose.y, r.pose.pose.yaw, c);
+      const double t = toSeconds(s.header.sample_time);
+      const std::uint64_t gated_before = ekf_->counters(state::MeasurementKind::kSlamPose).gated;
+      ekf_->addSlamPose(t, r.pose.pose.x, r.pose.pose.y, r.pose.pose.yaw, c);
+      checkMotionConsistency(r, t);
+      // Good matches the filter keeps rejecting: a dead-reckoning input led
+      // it astray faster than its covariance admits. Put it back on the scans.
+      if (ekf_->counters(state::MeasurementKind::kSlamPose).gated > gated_before) {
+        if (++slam_rejected_in_a_row_ >= kRejectionsBeforeReanchor) {
+          ekf_->reanchor(t, r.pose.pose.x, r.pose.pose.y, r.pose.pose.yaw, c);
+          ++state_.filter_reanchors;
+          slam_rejected_in_a_row_ = 0;
+          consistency_.restartWindow();
+        }
+      } else {
+        slam_rejected_in_a_row_ = 0;
+      }
       state_.localization = FusionSnapshot::Localization::kTracking;
     } else if (r.matched) {
       state_.localization = FusionSnapshot::Localization::kLost;
@@ -319,6 +418,23 @@ void Fusion::fuse(const hal::LaserScan& s) noexcept {
   }
   ++state_.laser_scans;
   noteTime(s.header.sample_time, kLaserInput);
+}
+
+void Fusion::checkMotionConsistency(const slam::FrontEndResult& r, double time_s) noexcept {
+  // Between this good match and the last one: what the scans, the gyro and
+  // the wheels each say the robot did.
+  if (last_good_match_) {
+    const double dt = time_s - last_good_match_time_s_;
+    const Pose2D d = slam::between(*last_good_match_, r.pose.pose);
+    consistency_.addInterval(dt, d.yaw, std::hypot(d.x, d.y),
+                             imu_since_scan_ > 0 ? std::optional<double>(gyro_turn_since_scan_) : std::nullopt,
+                             wheels_since_scan_ > 0 ? std::optional<double>(wheel_turn_since_scan_) : std::nullopt,
+                             wheels_since_scan_ > 0 ? std::optional<double>(wheel_distance_since_scan_) : std::nullopt);
+  }
+  last_good_match_ = r.pose.pose;
+  last_good_match_time_s_ = time_s;
+  gyro_turn_since_scan_ = wheel_turn_since_scan_ = wheel_distance_since_scan_ = 0.0;
+  imu_since_scan_ = wheels_since_scan_ = 0;
 }
 
 void Fusion::applyLocalization(const slam::FrontEndResult& r, double time_s) noexcept {

@@ -348,6 +348,58 @@ TEST(DaemonFunctional, ALaserThatGoesOffShowsStalledAndTheRestCarriesOn) {
   EXPECT_NE(log.find("shutting down (SIGTERM from pid"), std::string::npos) << log;
 }
 
+/// Occupied cells (value 0) of a map.pgm: a second copy of the room adds many.
+std::size_t occupiedCells(const std::string& pgm_path) {
+  const std::string data = slurp(pgm_path);
+  std::istringstream in(data);
+  std::string magic, comment;
+  int width = 0, height = 0, maxval = 0;
+  in >> magic >> std::ws;
+  while (in.peek() == '#') std::getline(in, comment);
+  in >> width >> height >> maxval;
+  in.get();
+  std::size_t n = 0;
+  for (auto i = static_cast<std::size_t>(in.tellg()); i < data.size(); ++i) n += data[i] == 0 ? 1 : 0;
+  return n;
+}
+
+TEST(DaemonFunctional, AStuckImuDoesNotBendThePoseOrTheMapAndIsNamed) {
+  // The case from the issue: the room, the IMU stuck from 8 s for 3 s, a
+  // 30 s mission. It gave an ATE of 1.28 m and a second, rotated room.
+  const auto mission = [](const std::string& faults) {
+    auto dir = std::make_unique<TempDir>();
+    std::string scenario = slurp(std::string(USARD_SOURCE_DIR) + "/config/scenarios/room.yaml") + faults;
+    std::ofstream(dir->path() + "/room.yaml") << scenario;
+    std::string config = slurp(std::string(USARD_SOURCE_DIR) + "/config/sim-room.yaml");
+    config.replace(config.find("scenario: scenarios/room.yaml"), 29, "scenario: room.yaml");
+    std::ofstream(dir->path() + "/sim.yaml") << config;
+    const CommandResult run = runCommand({USARD_BIN, "--config", dir->path() + "/sim.yaml", "--outputs",
+                                          dir->path() + "/out", "--speed", "0", "--duration", "30"},
+                                         kMissionWait);
+    EXPECT_EQ(run.exit_code, 0) << run.err;
+    return dir;
+  };
+  const auto clean = mission("");
+  const auto stuck = mission("sensors:\n  imu:\n    faults: [{mode: stuck, at_s: 8, duration_s: 3}]\n");
+  const std::string a = clean->path() + "/out/latest", b = stuck->path() + "/out/latest";
+  const double ate_clean = ateAgainstTruth(a), ate_stuck = ateAgainstTruth(b);
+  EXPECT_LT(ate_stuck, 2.0 * ate_clean + 0.05) << "fault-free " << ate_clean;
+  EXPECT_LT(static_cast<double>(occupiedCells(b + "/map.pgm")),
+            1.15 * static_cast<double>(occupiedCells(a + "/map.pgm")))
+      << "the map holds more wall than the fault-free one: a doubled room";
+  // Named while it happened, and in the end-of-mission line.
+  const auto status = nlohmann::json::parse(slurp(b + "/status.json"));
+  const auto& imu = status.at("slam").at("input_health").at("imu");
+  EXPECT_GE(imu.at("suspicions").get<int>(), 1);
+  ASSERT_TRUE(imu.at("first_suspect_s").is_number());
+  EXPECT_GE(imu.at("first_suspect_s").get<double>(), 8.0);
+  EXPECT_LT(imu.at("first_suspect_s").get<double>(), 8.5) << "found within half a second";
+  EXPECT_TRUE(imu.at("trusted_again_s").is_number()) << "trusted again once its samples change";
+  const auto clean_status = nlohmann::json::parse(slurp(a + "/status.json"));
+  const auto& clean_imu = clean_status.at("slam").at("input_health").at("imu");
+  EXPECT_EQ(clean_imu.at("suspicions"), 0) << "a healthy IMU is never suspect";
+}
+
 TEST(DaemonFunctional, SameSeedSameResultsAsFastAsPossible) {
   // Under ASan a simulated second takes about 3 s of this machine (a 20 s
   // mission ran past 60 s in CI), so a sanitizer build runs 8 s missions

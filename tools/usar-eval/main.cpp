@@ -22,6 +22,7 @@
 #include <nlohmann/json.hpp>
 
 #include "detect.hpp"
+#include "faults.hpp"
 #include "usard/core/slam/trajectory_metrics.hpp"
 #include "usard/tools/offline_slam.hpp"
 #include "usard/tools/progress_bar.hpp"
@@ -242,8 +243,35 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 64));
   detect->add_option("--hit-threshold", d.hit_threshold, "SVM score a window needs");
   detect->add_option("--plot", d.plot, "write the precision-recall curves here (PNG)");
+  CLI::App* faults = app.add_subcommand(
+      "faults", "the fault matrix: every fault mode on the laser, the IMU and the wheels, one simulated mission each");
+  usard::tools::FaultMatrixArgs f;
+  f.usard = USARD_BIN;
+  f.source_dir = USARD_SOURCE_DIR;
+  faults->add_option("--usard", f.usard, "the usard binary to run")->capture_default_str();
+  faults->add_option("--source", f.source_dir, "the checkout whose config/ and config/scenarios/ are used")
+      ->capture_default_str();
+  faults->add_option("--out", f.out, "keep every run (config, scenario, log, outputs) under this folder");
+  faults->add_option("--scenarios", f.scenarios, "scenarios (config/scenarios/NAME.yaml)")
+      ->delimiter(',')
+      ->capture_default_str();
+  faults->add_option("--devices", f.devices, "devices to fault")->delimiter(',')->capture_default_str();
+  faults->add_option("--modes", f.modes, "fault modes")
+      ->delimiter(',')
+      ->check(CLI::IsMember({"off", "stuck", "garbage", "slow", "delayed", "intermittent"}))
+      ->capture_default_str();
+  faults->add_option("--at", f.fault_at_fraction, "the fault starts this fraction into the mission")
+      ->check(CLI::Range(0.0, 0.9))
+      ->capture_default_str();
+  faults->add_option("--fault-duration", f.fault_duration_s, "seconds each fault lasts")
+      ->check(CLI::Range(0.1, 600.0))
+      ->capture_default_str();
+  faults->add_option("--seed", f.seed, "simulation seed")->capture_default_str();
+  faults->add_flag("!--no-loop-closure-column", f.without_loop_closure,
+                   "skip the second run of every cell with loop closure off");
   CLI11_PARSE(app, argc, argv);
   if (detect->parsed()) return usard::tools::runDetect(d);
+  if (faults->parsed()) return usard::tools::runFaultMatrix(f);
   if (!suite.empty()) return runSuite(suite, out, cli, logs, seeds);
   if (estimate.empty()) {
     std::cerr << "usar-eval slam: give --estimate and --reference, or --carmen-suite\n";

@@ -336,7 +336,11 @@ FrontEndResult ScanMatchingFrontEnd::addScan(std::span<const Eigen::Vector2d> po
       !last_update_pose_ ||
       std::hypot(pose_.x - last_update_pose_->x, pose_.y - last_update_pose_->y) > options_.update_distance_m ||
       std::fabs(normalizeAngle(pose_.yaw - last_update_pose_->yaw)) > options_.update_angle_rad;
-  if (moved && points_robot.size() >= 3) {
+  const bool confirmed = active_.front()->map.empty() || (out.matched && out.score >= options_.min_insert_score);
+  if (moved && points_robot.size() >= 3 && !confirmed) {
+    out.unconfirmed = true;
+    ++unconfirmed_;
+  } else if (moved && points_robot.size() >= 3) {
     out.inserted_count = insertScan(points_robot, pose_, &out.inserted_into);
     last_update_pose_ = pose_;
     out.map_updated = true;

@@ -20,11 +20,13 @@ bool isAngle(int index) noexcept {
 
 /// The motion model over dt with the gyro reading held: the angular rate is
 /// gyro - bias, Euler angles follow it, the position follows the body
-/// velocity rotated into the map frame; velocity and bias stay.
-StateVector move(const StateVector& x, const Eigen::Vector3d& gyro, double dt, double compass_decay) noexcept {
+/// velocity rotated into the map frame; velocity and bias stay. Without a
+/// gyro reading the angular rate is the state's own, and it stays.
+StateVector move(const StateVector& x, const Eigen::Vector3d& gyro, double dt, double compass_decay,
+                 bool use_gyro) noexcept {
   StateVector n = x;
   n[kCompassBias] = x[kCompassBias] * compass_decay;
-  const Eigen::Vector3d w = gyro - x.segment<3>(kBx);
+  const Eigen::Vector3d w = use_gyro ? Eigen::Vector3d(gyro - x.segment<3>(kBx)) : Eigen::Vector3d(x.segment<3>(kWx));
   n.segment<3>(kWx) = w;
   const double sr = std::sin(x[kRoll]), cr = std::cos(x[kRoll]);
   const double sp = std::sin(x[kPitch]), cp = std::cos(x[kPitch]);
@@ -69,6 +71,8 @@ void RobotStateEkf::reset(double time_s, double x, double y, double yaw) noexcep
   // error is whatever the place's is: the process's own spread.
   p_(kCompassBias, kCompassBias) = sq(options_.compass_bias_sigma);
   gyro_.setZero();
+  gyro_time_ = -1e300;
+  gyro_used_ = false;
   time_ = time_s;
   started_ = true;
   history_size_ = 0;
@@ -76,7 +80,34 @@ void RobotStateEkf::reset(double time_s, double x, double y, double yaw) noexcep
   start_valid_ = true;
   x_start_ = x_;
   p_start_ = p_;
+  gyro_start_ = gyro_;
+  gyro_time_start_ = gyro_time_;
   time_start_ = time_s;
+}
+
+void RobotStateEkf::reanchor(double time_s, double x, double y, double yaw,
+                             const Eigen::Matrix3d& covariance) noexcept {
+  if (!started_ || !std::isfinite(time_s) || !std::isfinite(x) || !std::isfinite(y) || !std::isfinite(yaw)) return;
+  predictTo(time_s);
+  x_[kX] = x;
+  x_[kY] = y;
+  x_[kYaw] = wrap(yaw);
+  const int idx[3] = {kX, kY, kYaw};
+  for (int i : idx) {
+    p_.row(i).setZero();
+    p_.col(i).setZero();
+  }
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) p_(idx[i], idx[j]) = covariance(i, j);
+  // The history was filtered from the pose given up on: start it afresh.
+  history_size_ = 0;
+  history_head_ = 0;
+  start_valid_ = true;
+  x_start_ = x_;
+  p_start_ = p_;
+  gyro_start_ = gyro_;
+  gyro_time_start_ = gyro_time_;
+  time_start_ = time_;
 }
 
 void RobotStateEkf::predictTo(double time_s) noexcept {
@@ -90,26 +121,34 @@ void RobotStateEkf::predictTo(double time_s) noexcept {
     // The compass error decays towards zero over its correlation time.
     const double decay =
         options_.compass_bias_sigma > 0.0 ? std::exp(-dt / std::max(options_.compass_bias_time_s, 1e-3)) : 1.0;
-    const StateVector next = move(x_, gyro_, dt, decay);
+    // The held reading, while it is fresh; the rate state after that.
+    const bool use_gyro = time_ + (s + 0.5) * dt - gyro_time_ <= options_.gyro_timeout_s;
+    gyro_used_ = use_gyro;
+    const StateVector next = move(x_, gyro_, dt, decay, use_gyro);
     StateCovariance f;
     for (int j = 0; j < kStateSize; ++j) {
       StateVector plus = x_, minus = x_;
       plus[j] += kH;
       minus[j] -= kH;
-      StateVector d = move(plus, gyro_, dt, decay) - move(minus, gyro_, dt, decay);
+      StateVector d = move(plus, gyro_, dt, decay, use_gyro) - move(minus, gyro_, dt, decay, use_gyro);
       for (int i : {kRoll, kPitch, kYaw}) d[i] = wrap(d[i]);
       f.col(j) = d / (2.0 * kH);
     }
-    Eigen::Matrix<double, kStateSize, 3> g;
-    for (int j = 0; j < 3; ++j) {
-      Eigen::Vector3d plus = gyro_, minus = gyro_;
-      plus[j] += kH;
-      minus[j] -= kH;
-      StateVector d = move(x_, plus, dt, decay) - move(x_, minus, dt, decay);
-      for (int i : {kRoll, kPitch, kYaw}) d[i] = wrap(d[i]);
-      g.col(j) = d / (2.0 * kH);
+    StateCovariance q = StateCovariance::Zero();
+    if (use_gyro) {
+      Eigen::Matrix<double, kStateSize, 3> g;
+      for (int j = 0; j < 3; ++j) {
+        Eigen::Vector3d plus = gyro_, minus = gyro_;
+        plus[j] += kH;
+        minus[j] -= kH;
+        StateVector d = move(x_, plus, dt, decay, true) - move(x_, minus, dt, decay, true);
+        for (int i : {kRoll, kPitch, kYaw}) d[i] = wrap(d[i]);
+        g.col(j) = d / (2.0 * kH);
+      }
+      q = options_.gyro_noise * options_.gyro_noise * g * g.transpose();
+    } else {
+      for (int i : {kWx, kWy, kWz}) q(i, i) += options_.angular_rate_walk * options_.angular_rate_walk * dt;
     }
-    StateCovariance q = options_.gyro_noise * options_.gyro_noise * g * g.transpose();
     for (int i : {kVx, kVy, kVz}) q(i, i) += options_.velocity_walk * options_.velocity_walk * dt;
     for (int i : {kBx, kBy, kBz}) q(i, i) += options_.gyro_bias_walk * options_.gyro_bias_walk * dt;
     const double sb = options_.compass_bias_sigma;
@@ -173,8 +212,11 @@ void RobotStateEkf::apply(Measurement& m, bool count) noexcept {
   const auto& v = m.values;
   switch (m.kind) {
     case MeasurementKind::kImu: {
-      // The gyro drives the prediction from this sample on.
+      // The gyro drives the prediction from this sample on, for at most
+      // gyro_timeout_s. Coming back after a gap, the rate state is where the
+      // wheels left it: the gyro takes over at once.
       gyro_ = {v[0], v[1], v[2]};
+      gyro_time_ = m.time_s;
       const double z[2] = {v[3], v[4]};
       const int idx[2] = {kRoll, kPitch};
       Eigen::Matrix3d r = Eigen::Matrix3d::Zero();
@@ -217,6 +259,7 @@ void RobotStateEkf::apply(Measurement& m, bool count) noexcept {
   m.x_after = x_;
   m.p_after = p_;
   m.gyro_after = gyro_;
+  m.gyro_time_after = gyro_time_;
   counting_ = true;
 }
 
@@ -252,13 +295,15 @@ void RobotStateEkf::add(const Measurement& incoming) noexcept {
   if (at == 0) {
     x_ = x_start_;
     p_ = p_start_;
-    gyro_.setZero();
+    gyro_ = gyro_start_;
+    gyro_time_ = gyro_time_start_;
     time_ = time_start_;
   } else {
     const Measurement& before = entry(at - 1);
     x_ = before.x_after;
     p_ = before.p_after;
     gyro_ = before.gyro_after;
+    gyro_time_ = before.gyro_time_after;
     time_ = before.time_s;
   }
   for (std::size_t i = history_size_; i > at; --i) entry(i) = entry(i - 1);

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <stop_token>
@@ -10,6 +11,7 @@
 
 #include "usard/core/diff_drive_odometry.hpp"
 #include "usard/core/slam/front_end.hpp"
+#include "usard/core/state/input_consistency.hpp"
 #include "usard/core/state/robot_state_ekf.hpp"
 #include "usard/daemon/config.hpp"
 #include "usard/daemon/loop_closure_worker.hpp"
@@ -85,6 +87,9 @@ class Fusion {
   void initialiseFilter(TimePoint t) noexcept;
   void handOverToLoopClosure(const slam::FrontEndResult& r, double time_s) noexcept;
   void applyLocalization(const slam::FrontEndResult& r, double time_s) noexcept;
+  void checkMotionConsistency(const slam::FrontEndResult& r, double time_s) noexcept;
+  /// Silence of each motion input, by sample time (see FusionSnapshot).
+  void noteInputHealth(TimePoint t, std::size_t input) noexcept;
 
   DiffDriveOdometry odometry_;
   SlamConfig slam_config_;
@@ -94,6 +99,9 @@ class Fusion {
   /// No scan for this long (five scan periods, at least 0.5 s): dead reckoning.
   double no_scan_timeout_s_{0.5};
   std::optional<TimePoint> last_scan_time_;
+  /// Per motion input: no sample for this long while the others go on is silence.
+  std::array<double, 3> silence_after_s_{0.5, 0.5, 0.5};
+  std::array<std::optional<TimePoint>, 3> last_input_time_{};
   FusionSnapshot::Localization localization_before_gap_{FusionSnapshot::Localization::kInitializing};
   Pose2D correction_{};  ///< global = correction_ * front-end (EKF) frame
   std::uint64_t nodes_pushed_{0};
@@ -110,6 +118,22 @@ class Fusion {
   Eigen::Vector2d offset_sum_{Eigen::Vector2d::Zero()};
   double field_reference_ut_{0.0};
   std::uint32_t field_samples_{0};
+  /// The gyro, the wheels and the scans checked against each other; a
+  /// suspect input is left out of the filter (and a suspect laser out of
+  /// SLAM) until it agrees again.
+  state::InputConsistency consistency_;
+  hal::ImuSample last_imu_{};
+  bool imu_seen_{false};
+  std::array<float, hal::LaserScan::kMaxBeams> last_scan_ranges_{};
+  std::uint32_t last_scan_beams_{0};
+  std::optional<Pose2D> last_good_match_;
+  double last_good_match_time_s_{0.0};
+  double gyro_turn_since_scan_{0.0}, wheel_turn_since_scan_{0.0}, wheel_distance_since_scan_{0.0};
+  std::uint32_t imu_since_scan_{0}, wheels_since_scan_{0};
+  /// Good matches in a row the filter's gate rejected; at this many the
+  /// filter is re-anchored on the match (a quarter of a second at 40 Hz).
+  std::uint32_t slam_rejected_in_a_row_{0};
+  static constexpr std::uint32_t kRejectionsBeforeReanchor = 10;
   FusionSnapshot state_{};  ///< the fusion thread's working copy
   std::atomic<std::uint64_t> iterations_{0};
   std::atomic<bool> mission_complete_{false};

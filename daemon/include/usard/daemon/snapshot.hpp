@@ -2,6 +2,7 @@
 
 #include <array>
 #include <atomic>
+#include <cmath>
 #include <cstdint>
 #include <mutex>
 #include <optional>
@@ -80,6 +81,25 @@ struct FusionSnapshot {
   /// because the field's magnitude was off (iron nearby).
   std::array<std::uint64_t, 4> ekf_gated{};
   std::uint64_t compass_disturbed{0};
+  /// Motion inputs fusion leaves out because they disagree with the others
+  /// (state::MotionInput order: imu, wheel_encoders, laser), why, and how
+  /// often each became suspect.
+  std::array<bool, 3> suspect{};
+  std::array<std::array<char, 80>, 3> suspect_reason{};
+  std::array<std::uint64_t, 3> suspicions{};
+  /// Times the filter was put back on the scan matches after rejecting a
+  /// run of good ones; scans matched too poorly to go into the map.
+  std::uint64_t filter_reanchors{0};
+  std::uint64_t unconfirmed_scans{0};
+  /// By sample time, per motion input (the same order): when it first fell
+  /// silent (no sample for five periods, at least 0.5 s, while the others
+  /// went on) and when it last came back; when it first became suspect and
+  /// when it was last trusted again. NaN: never.
+  std::array<double, 3> first_silent_s{NAN, NAN, NAN};
+  std::array<double, 3> resumed_s{NAN, NAN, NAN};
+  std::array<bool, 3> silent{};
+  std::array<double, 3> first_suspect_s{NAN, NAN, NAN};
+  std::array<double, 3> trusted_again_s{NAN, NAN, NAN};
   double map_width_m{0.0}, map_height_m{0.0};
   double map_known_m2{0.0};
   double front_end_ms_last{0.0};

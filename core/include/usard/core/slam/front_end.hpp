@@ -80,6 +80,11 @@ struct FrontEndOptions {
   double search_angular_window_rad{0.45};
   /// Search when the score is below this fraction of the recent mean.
   double search_score_ratio{0.85};
+  /// A scan goes into the map only from a pose its match confirms: a valid
+  /// match scoring at least this (the first scan of an empty map excepted).
+  /// A scan matched worse is matched but not inserted, so that a pose a bad
+  /// prediction led astray does not draw a second copy of the walls.
+  double min_insert_score{0.0};
   /// 0: one map for the whole mission, as hector. N > 0: scans go into two
   /// overlapping submaps of 2N inserted scans each, a new one every N, and
   /// the scan is matched against the older (fuller) one; finished submaps
@@ -116,6 +121,8 @@ struct FrontEndResult {
   bool map_updated{false};
   bool searched{false};
   bool matched{false};  ///< false for the first scan and an empty map
+  /// Matched too poorly (or not at all) to be inserted, though the robot moved.
+  bool unconfirmed{false};
   int iterations{0};
   /// Submaps the scan went into (id, origin); none if the update was gated off.
   std::array<std::pair<int, Pose2D>, 2> inserted_into{};
@@ -161,6 +168,8 @@ class ScanMatchingFrontEnd {
   [[nodiscard]] const FrontEndOptions& options() const noexcept { return options_; }
   /// Scans that needed the correlative search.
   [[nodiscard]] std::size_t searches() const noexcept { return searches_; }
+  /// Scans not inserted because their match did not confirm the pose.
+  [[nodiscard]] std::size_t unconfirmedScans() const noexcept { return unconfirmed_; }
 
   /// Inserts a scan at a given pose into every level (also used when the
   /// map is rebuilt after loop closure).
@@ -186,6 +195,7 @@ class ScanMatchingFrontEnd {
   double mean_score_{0.0};
   std::size_t matched_scans_{0};
   std::size_t searches_{0};
+  std::size_t unconfirmed_{0};
   bool fixed_map_{false};
   LocalizationState state_{LocalizationState::kMapping};
   int poor_in_row_{0};

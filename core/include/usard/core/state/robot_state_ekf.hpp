@@ -42,6 +42,14 @@ struct EkfOptions {
   double velocity_walk{0.5};
   /// Measurements are kept this long so that a late one can be re-filtered.
   double history_s{1.0};
+  /// A gyro reading drives the prediction for at most this long [s]. With
+  /// no newer one (the IMU is off, its samples are corrupt, or fusion stopped
+  /// trusting it), the angular rate becomes a state of its own, a random walk
+  /// that the wheels' yaw rate measures, instead of the last reading held
+  /// for ever.
+  double gyro_timeout_s{0.1};
+  /// That random walk [rad/s/sqrt(s)]: how fast the turn rate may change.
+  double angular_rate_walk{2.0};
   /// Chi-square gates at 99% for 1, 2 and 3 degrees of freedom.
   std::array<double, 3> gate{6.63, 9.21, 11.34};
   /// Compass readings are not used while the field's magnitude is off the
@@ -96,6 +104,15 @@ class RobotStateEkf {
   void addCompass(double time_s, double yaw, double sigma, double field_ratio) noexcept;
   /// The SLAM pose and its covariance over (x, y, yaw).
   void addSlamPose(double time_s, double x, double y, double yaw, const Eigen::Matrix3d& covariance) noexcept;
+  /// Puts the planar pose at (x, y, yaw) with `covariance`, uncorrelated
+  /// with the rest of the state, which is kept: for when the filter has
+  /// rejected a run of good scan matches because a dead-reckoning input led
+  /// it astray. Forgets the history (late measurements before it are
+  /// dropped as too late).
+  void reanchor(double time_s, double x, double y, double yaw, const Eigen::Matrix3d& covariance) noexcept;
+  /// Whether the last prediction step ran on a gyro reading (false: on the
+  /// angular-rate state, see gyro_timeout_s).
+  [[nodiscard]] bool predictingFromGyro() const noexcept { return gyro_used_; }
 
   [[nodiscard]] double time() const noexcept { return time_; }
   [[nodiscard]] const StateVector& state() const noexcept { return x_; }
@@ -114,6 +131,7 @@ class RobotStateEkf {
     StateVector x_after{StateVector::Zero()};
     StateCovariance p_after{StateCovariance::Zero()};
     Eigen::Vector3d gyro_after{Eigen::Vector3d::Zero()};
+    double gyro_time_after{-1e300};
   };
   static constexpr std::size_t kHistory = 256;
 
@@ -129,6 +147,8 @@ class RobotStateEkf {
   StateVector x_{StateVector::Zero()};
   StateCovariance p_{StateCovariance::Identity()};
   Eigen::Vector3d gyro_{Eigen::Vector3d::Zero()};
+  double gyro_time_{-1e300};  ///< when gyro_ was read; none yet: far past
+  bool gyro_used_{false};
   double time_{0.0};
   bool started_{false};
   // Applied measurements in time order, oldest first, in a ring.
@@ -141,6 +161,8 @@ class RobotStateEkf {
   // The state at reset, for re-filtering from before the first measurement.
   StateVector x_start_{StateVector::Zero()};
   StateCovariance p_start_{StateCovariance::Identity()};
+  Eigen::Vector3d gyro_start_{Eigen::Vector3d::Zero()};
+  double gyro_time_start_{-1e300};
   double time_start_{0.0};
   /// False once the history has dropped entries: the start state is stale.
   bool start_valid_{true};
