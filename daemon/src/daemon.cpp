@@ -819,6 +819,7 @@ nlohmann::json Daemon::statusJson() const {
         {"suspect_inputs", suspectInputsJson(s)},
         {"input_health", inputHealthJson(s)},
         {"filter_reanchors", s.filter_reanchors},
+        {"imu_attitude_frozen", s.attitude_frozen},
         {"unconfirmed_scans", s.unconfirmed_scans},
         {"filter_rejections",
          {{"imu_attitude", s.ekf_gated[0]},

@@ -294,6 +294,8 @@ void Fusion::fuse(const hal::ImuSample& s) noexcept {
         ++imu_since_scan_;
       }
     }
+    const bool imu_seen_before = imu_seen_;
+    const auto previous_orientation = last_imu_.orientation_wxyz;
     last_imu_ = s;
     imu_seen_ = true;
     // A suspect IMU is left out: the filter turns on the wheels and the
@@ -304,7 +306,13 @@ void Fusion::fuse(const hal::ImuSample& s) noexcept {
       noteTime(s.header.sample_time, kImuInput);
       return;
     }
-    ekf_->addImu(t, gyro, state_.roll_rad, state_.pitch_rad, 0.02);
+    // An attitude output that freezes while the gyro goes on is not used:
+    // its update is made negligible (sigma 1000 rad) rather than trusted.
+    const bool attitude_same = s.has_orientation && imu_seen_before && same(s.orientation_wxyz, previous_orientation);
+    attitude_frozen_run_ = attitude_same ? attitude_frozen_run_ + 1 : 0;
+    const bool attitude_frozen = attitude_frozen_run_ >= kFrozenAttitudeSamples;
+    state_.attitude_frozen = attitude_frozen;
+    ekf_->addImu(t, gyro, state_.roll_rad, state_.pitch_rad, attitude_frozen ? 1e3 : 0.02);
     if (s.has_magnetic_field) {
       const double field = std::hypot(s.magnetic_field_ut[0], s.magnetic_field_ut[1], s.magnetic_field_ut[2]);
       // The map frame starts at the robot's first pose. The compass's offset
@@ -398,7 +406,8 @@ void Fusion::fuse(const hal::LaserScan& s) noexcept {
           ekf_->reanchor(t, r.pose.pose.x, r.pose.pose.y, r.pose.pose.yaw, c);
           ++state_.filter_reanchors;
           slam_rejected_in_a_row_ = 0;
-          consistency_.restartWindow();
+          // The vote goes on: it compares the scans' own motion with the
+          // inputs', which the re-anchoring does not change.
         }
       } else {
         slam_rejected_in_a_row_ = 0;

@@ -307,7 +307,10 @@ TEST(DaemonFunctional, LocalisesOnTheMapItSavedBeforeFromARoughStartPose) {
 TEST(DaemonFunctional, ALaserThatGoesOffShowsStalledAndTheRestCarriesOn) {
   TempDir dir;
   std::string scenario = slurp(std::string(USARD_SOURCE_DIR) + "/config/scenarios/room.yaml");
-  scenario += "sensors:\n  laser:\n    faults: [{mode: off, at_s: 1.0, duration_s: 600}]\n";
+  // The laser goes off; the IMU sticks (the wheels alone carry the pose).
+  scenario +=
+      "sensors:\n  laser:\n    faults: [{mode: off, at_s: 1.0, duration_s: 600}]\n"
+      "  imu:\n    faults: [{mode: stuck, at_s: 1.0, duration_s: 600}]\n";
   std::ofstream(dir.path() + "/room-faulty.yaml") << scenario;
   std::string config = slurp(std::string(USARD_SOURCE_DIR) + "/config/sim-room.yaml");
   const auto pos = config.find("scenario: scenarios/room.yaml");
@@ -319,14 +322,24 @@ TEST(DaemonFunctional, ALaserThatGoesOffShowsStalledAndTheRestCarriesOn) {
   DaemonProcess d(options);
   ASSERT_TRUE(d.waitForSocket(10s)) << d.stderrText();
   std::this_thread::sleep_for(3s);
-  const auto first = statusViaUsarctl(d);
+  // Fused time lags the clock under a sanitizer: wait until it is 2 s past
+  // the fault (1 s) as well.
+  nlohmann::json first = statusViaUsarctl(d);
+  for (int i = 0; i < 100 && first.at("fusion").at("fused_until_s").get<double>() < 3.0; ++i) {
+    std::this_thread::sleep_for(100ms);
+    first = statusViaUsarctl(d);
+  }
   const auto& laser = first.at("devices").at("laser");
   EXPECT_EQ(laser.at("state"), "stalled");
   EXPECT_EQ(laser.at("injected_fault"), "off");
   EXPECT_EQ(laser.at("rate_hz"), 0.0) << "a stalled device's rate falls to 0, not its last rate";
   EXPECT_EQ(first.at("devices").at("imu").at("state"), "streaming");
   EXPECT_EQ(first.at("slam").at("localization"), "dead-reckoning") << "no scans: SLAM does not say tracking";
-  EXPECT_GT(first.at("slam").at("scan_age_s").get<double>(), 1.0);
+  EXPECT_GT(first.at("slam").at("scan_age_s").get<double>(), 1.0)
+      << "no scan since 1 s, fused until " << first.at("fusion").at("fused_until_s");
+  ASSERT_TRUE(first.at("slam").at("suspect_inputs").at("imu").is_string()) << first.at("slam").dump();
+  EXPECT_NE(first.at("slam").at("suspect_inputs").at("imu").get<std::string>().find("stuck"), std::string::npos);
+  EXPECT_TRUE(first.at("slam").at("suspect_inputs").at("wheel_encoders").is_null());
   std::this_thread::sleep_for(1s);
   const auto second = statusViaUsarctl(d);
   EXPECT_GT(second.at("fusion").at("imu_samples").get<int>(),
@@ -338,6 +351,7 @@ TEST(DaemonFunctional, ALaserThatGoesOffShowsStalledAndTheRestCarriesOn) {
   EXPECT_NE(human.out.find("fault: off (injected)"), std::string::npos) << "the formatted status names the fault\n"
                                                                         << human.out;
   EXPECT_NE(human.out.find("dead-reckoning"), std::string::npos) << human.out;
+  EXPECT_NE(human.out.find("suspect: stuck"), std::string::npos) << "a detected fault is shown too\n" << human.out;
   d.sendSignal(SIGTERM);
   EXPECT_EQ(d.waitExit(5s), 0);
   // The log said so when it happened, and the last word names what went wrong.
@@ -345,6 +359,9 @@ TEST(DaemonFunctional, ALaserThatGoesOffShowsStalledAndTheRestCarriesOn) {
   EXPECT_NE(log.find("laser: stalled"), std::string::npos) << log;
   EXPECT_NE(log.find("laser: injected fault 'off' begins"), std::string::npos) << log;
   EXPECT_NE(log.find("slam: tracking -> dead-reckoning"), std::string::npos) << log;
+  EXPECT_NE(log.find("fusion: imu is suspect: stuck"), std::string::npos) << log;
+  EXPECT_NE(log.find("during the mission: laser: injected 'off'"), std::string::npos) << log;
+  EXPECT_EQ(log.find("nothing went wrong"), std::string::npos) << log;
   EXPECT_NE(log.find("shutting down (SIGTERM from pid"), std::string::npos) << log;
 }
 

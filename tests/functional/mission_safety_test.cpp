@@ -387,6 +387,26 @@ TEST(MissionSafety, SixtyFourIdleClientsDoNotLockTheOperatorOut) {
   EXPECT_NE(log.find("refused 1 connection"), std::string::npos) << log;
 }
 
+TEST(MissionSafety, EveryThreadIsNamedForPsTopPerfAndGdb) {
+  DaemonProcess d(DaemonProcess::Options::withArgs({"--duration", "0"}));
+  ASSERT_TRUE(d.waitForSocket(10s)) << d.stderrText();
+  std::this_thread::sleep_for(500ms);
+  std::multiset<std::string> names;
+  for (const auto& task : fs::directory_iterator("/proc/" + std::to_string(d.pid()) + "/task")) {
+    std::string comm = slurp(task.path().string() + "/comm");
+    if (!comm.empty() && comm.back() == '\n') comm.pop_back();
+    names.insert(comm);
+  }
+  // The kernel keeps 15 characters: usard-wheel_encoders is usard-wheel_enc.
+  for (const char* expected : {"usard-fusion", "usard-laser", "usard-imu", "usard-wheel_enc", "usard-visual_ca",
+                               "usard-thermal_c", "usard-detect", "usard-status", "usard-loopclose"}) {
+    EXPECT_EQ(names.count(expected), 1U) << expected;
+  }
+  EXPECT_EQ(names.count("usard"), 1U) << "only the main thread keeps the process name";
+  d.sendSignal(SIGTERM);
+  EXPECT_EQ(d.waitExit(10s), 0);
+}
+
 TEST(MissionSafety, ADuplicateKeyRequestIsRefusedAndNamesWhoAskedForAShutdown) {
   DaemonProcess d(DaemonProcess::Options::withArgs({"--duration", "0"}));
   ASSERT_TRUE(d.waitForSocket(10s)) << d.stderrText();

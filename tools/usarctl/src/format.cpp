@@ -128,6 +128,11 @@ std::string formatStatus(const nlohmann::json& s, bool color) {
                          num(*device_clock, "jitter_ms"), num(*device_clock, "latency_ms"),
                          str(*device_clock, "source"), count(*device_clock, "jumps"));
     }
+    // Detected by fusion: an input that disagrees with the others is left out.
+    const auto suspects = s.value("slam", nlohmann::json::object()).value("suspect_inputs", nlohmann::json::object());
+    if (const auto it = suspects.find(name); it != suspects.end() && it->is_string()) {
+      out << "      " << red << "suspect: " << it->get<std::string>() << "; left out of the filter" << reset << "\n";
+    }
     if (const std::string fault = str(d, "injected_fault"); !fault.empty() && fault != "none") {
       out << "      " << red << "fault: " << fault << " (injected)" << reset << "\n";
     }

@@ -133,6 +133,10 @@ class Fusion {
   /// Good matches in a row the filter's gate rejected; at this many the
   /// filter is re-anchored on the match (a quarter of a second at 40 Hz).
   std::uint32_t slam_rejected_in_a_row_{0};
+  /// Identical attitude outputs in a row while the gyro changes; at half a
+  /// second of them (100 Hz) the attitude is frozen and not used.
+  std::uint32_t attitude_frozen_run_{0};
+  static constexpr std::uint32_t kFrozenAttitudeSamples = 50;
   static constexpr std::uint32_t kRejectionsBeforeReanchor = 10;
   FusionSnapshot state_{};  ///< the fusion thread's working copy
   std::atomic<std::uint64_t> iterations_{0};

@@ -90,6 +90,7 @@ struct FusionSnapshot {
   /// Times the filter was put back on the scan matches after rejecting a
   /// run of good ones; scans matched too poorly to go into the map.
   std::uint64_t filter_reanchors{0};
+  bool attitude_frozen{false};  ///< the IMU's roll and pitch have not changed for 0.5 s: not used
   std::uint64_t unconfirmed_scans{0};
   /// By sample time, per motion input (the same order): when it first fell
   /// silent (no sample for five periods, at least 0.5 s, while the others
