@@ -383,7 +383,10 @@ std::size_t occupiedCells(const std::string& pgm_path) {
 TEST(DaemonFunctional, AStuckImuDoesNotBendThePoseOrTheMapAndIsNamed) {
   // The case from the issue: the room, the IMU stuck from 8 s for 3 s, a
   // 30 s mission. It gave an ATE of 1.28 m and a second, rotated room.
-  const auto mission = [](const std::string& faults) {
+  // Under a sanitizer 16 s (the fault and 5 s after it): each 30 s mission
+  // took 37 s of ASan there.
+  const std::string duration = kSanitizedBuild ? "16" : "30";
+  const auto mission = [&duration](const std::string& faults) {
     auto dir = std::make_unique<TempDir>();
     std::string scenario = slurp(std::string(USARD_SOURCE_DIR) + "/config/scenarios/room.yaml") + faults;
     std::ofstream(dir->path() + "/room.yaml") << scenario;
@@ -391,7 +394,7 @@ TEST(DaemonFunctional, AStuckImuDoesNotBendThePoseOrTheMapAndIsNamed) {
     config.replace(config.find("scenario: scenarios/room.yaml"), 29, "scenario: room.yaml");
     std::ofstream(dir->path() + "/sim.yaml") << config;
     const CommandResult run = runCommand({USARD_BIN, "--config", dir->path() + "/sim.yaml", "--outputs",
-                                          dir->path() + "/out", "--speed", "0", "--duration", "30"},
+                                          dir->path() + "/out", "--speed", "0", "--duration", duration},
                                          kMissionWait);
     EXPECT_EQ(run.exit_code, 0) << run.err;
     return dir;
