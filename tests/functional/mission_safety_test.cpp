@@ -400,7 +400,7 @@ TEST(MissionSafety, EveryThreadIsNamedForPsTopPerfAndGdb) {
   // The kernel keeps 15 characters: usard-wheel_encoders is usard-wheel_enc.
   for (const char* expected : {"usard-fusion", "usard-laser", "usard-imu", "usard-wheel_enc", "usard-visual_ca",
                                "usard-thermal_c", "usard-detect", "usard-status", "usard-loopclose"}) {
-    EXPECT_EQ(names.count(expected), 1U) << expected;
+    EXPECT_GE(names.count(expected), 1U) << expected;  // library pools inherit their creator's name
   }
   EXPECT_EQ(names.count("usard"), 1U) << "only the main thread keeps the process name";
   d.sendSignal(SIGTERM);
