@@ -75,6 +75,10 @@ void RobotStateEkf::reset(double time_s, double x, double y, double yaw) noexcep
   gyro_used_ = false;
   time_ = time_s;
   started_ = true;
+  restartHistory();
+}
+
+void RobotStateEkf::restartHistory() noexcept {
   history_size_ = 0;
   history_head_ = 0;
   start_valid_ = true;
@@ -82,7 +86,7 @@ void RobotStateEkf::reset(double time_s, double x, double y, double yaw) noexcep
   p_start_ = p_;
   gyro_start_ = gyro_;
   gyro_time_start_ = gyro_time_;
-  time_start_ = time_s;
+  time_start_ = time_;
 }
 
 void RobotStateEkf::reanchor(double time_s, double x, double y, double yaw,
@@ -100,14 +104,7 @@ void RobotStateEkf::reanchor(double time_s, double x, double y, double yaw,
   for (int i = 0; i < 3; ++i)
     for (int j = 0; j < 3; ++j) p_(idx[i], idx[j]) = covariance(i, j);
   // The history was filtered from the pose given up on: start it afresh.
-  history_size_ = 0;
-  history_head_ = 0;
-  start_valid_ = true;
-  x_start_ = x_;
-  p_start_ = p_;
-  gyro_start_ = gyro_;
-  gyro_time_start_ = gyro_time_;
-  time_start_ = time_;
+  restartHistory();
 }
 
 void RobotStateEkf::predictTo(double time_s) noexcept {

@@ -154,6 +154,8 @@ class RobotStateEkf {
   // Applied measurements in time order, oldest first, in a ring.
   [[nodiscard]] Measurement& entry(std::size_t i) noexcept { return history_[(history_head_ + i) % kHistory]; }
   void dropOldest() noexcept;
+  /// Empties the history; the state now is the one to re-filter from.
+  void restartHistory() noexcept;
   std::array<Measurement, kHistory> history_{};
   std::size_t history_head_{0};
   std::size_t history_size_{0};
