@@ -127,7 +127,7 @@ usard_add_test(functional_daemon LABELS functional TIMEOUT 300 RUN_SERIAL
     functional/status_socket_test.cpp
     functional/record_replay_test.cpp
     functional/mission_safety_test.cpp
-  LIBS usard_test_process usard::slam usard::emulators)
+  LIBS usard_test_process usard::slam usard::emulators usard::tools_common)
 
 # The systemd unit must pass systemd-analyze verify.
 add_test(NAME systemd_unit_verify

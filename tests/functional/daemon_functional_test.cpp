@@ -18,7 +18,7 @@
 #include <thread>
 
 #include "daemon_process.hpp"
-#include "usard/core/slam/trajectory_metrics.hpp"
+#include "usard/tools/mission_outputs.hpp"
 
 namespace usard::testing {
 namespace {
@@ -209,26 +209,11 @@ TEST(DaemonFunctional, MissionEndStopsTheDaemonByItself) {
 /// RMSE of the daemon's trajectory.csv against the simulator's truth.json
 /// in `outputs`, after a rigid fit.
 double ateAgainstTruth(const std::string& outputs) {
-  const auto truth = nlohmann::json::parse(slurp(outputs + "/truth.json"));
-  std::map<long, Pose2D> truth_at;
-  for (const auto& row : truth.at("trajectory").at("rows")) {
-    truth_at[std::lround(row[0].get<double>() * 100)] = {row[1].get<double>(), row[2].get<double>(),
-                                                         row[3].get<double>()};
-  }
-  std::vector<Pose2D> estimate, reference;
-  std::istringstream csv(slurp(outputs + "/trajectory.csv"));
-  std::string line;
-  std::getline(csv, line);  // header
-  while (std::getline(csv, line)) {
-    double t = 0, x = 0, y = 0, yaw = 0;
-    if (std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf", &t, &x, &y, &yaw) != 4) continue;
-    const auto it = truth_at.find(std::lround(t * 100));
-    if (it == truth_at.end()) continue;
-    estimate.push_back({x, y, yaw});
-    reference.push_back(it->second);
-  }
-  EXPECT_GT(estimate.size(), 150U);
-  return slam::absoluteTrajectoryError(estimate, reference).rmse_m;
+  const auto truth = tools::compareWithTruth(outputs);
+  EXPECT_TRUE(truth.has_value()) << outputs;
+  if (!truth) return INFINITY;
+  EXPECT_GT(truth->pairs, 150U);
+  return truth->ate.rmse_m;
 }
 
 TEST(DaemonFunctional, RunsAScenarioFileToTheEnd) {
@@ -365,21 +350,6 @@ TEST(DaemonFunctional, ALaserThatGoesOffShowsStalledAndTheRestCarriesOn) {
   EXPECT_NE(log.find("shutting down (SIGTERM from pid"), std::string::npos) << log;
 }
 
-/// Occupied cells (value 0) of a map.pgm: a second copy of the room adds many.
-std::size_t occupiedCells(const std::string& pgm_path) {
-  const std::string data = slurp(pgm_path);
-  std::istringstream in(data);
-  std::string magic, comment;
-  int width = 0, height = 0, maxval = 0;
-  in >> magic >> std::ws;
-  while (in.peek() == '#') std::getline(in, comment);
-  in >> width >> height >> maxval;
-  in.get();
-  std::size_t n = 0;
-  for (auto i = static_cast<std::size_t>(in.tellg()); i < data.size(); ++i) n += data[i] == 0 ? 1 : 0;
-  return n;
-}
-
 TEST(DaemonFunctional, AStuckImuDoesNotBendThePoseOrTheMapAndIsNamed) {
   // The case from the issue: the room, the IMU stuck from 8 s for 3 s, a
   // 30 s mission. It gave an ATE of 1.28 m and a second, rotated room.
@@ -404,8 +374,10 @@ TEST(DaemonFunctional, AStuckImuDoesNotBendThePoseOrTheMapAndIsNamed) {
   const std::string a = clean->path() + "/out/latest", b = stuck->path() + "/out/latest";
   const double ate_clean = ateAgainstTruth(a), ate_stuck = ateAgainstTruth(b);
   EXPECT_LT(ate_stuck, 2.0 * ate_clean + 0.05) << "fault-free " << ate_clean;
-  EXPECT_LT(static_cast<double>(occupiedCells(b + "/map.pgm")),
-            1.15 * static_cast<double>(occupiedCells(a + "/map.pgm")))
+  const auto walls_clean = tools::occupiedMapCells(a), walls_stuck = tools::occupiedMapCells(b);
+  ASSERT_TRUE(walls_clean && walls_stuck) << "both runs save a map";
+  EXPECT_GT(*walls_clean, 100U);
+  EXPECT_LT(static_cast<double>(*walls_stuck), 1.15 * static_cast<double>(*walls_clean))
       << "the map holds more wall than the fault-free one: a doubled room";
   // Named while it happened, and in the end-of-mission line.
   const auto status = nlohmann::json::parse(slurp(b + "/status.json"));

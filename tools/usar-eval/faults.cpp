@@ -27,8 +27,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include "usard/core/pose.hpp"
-#include "usard/core/slam/trajectory_metrics.hpp"
+#include "usard/tools/mission_outputs.hpp"
 
 extern char** environ;  // NOLINT: POSIX
 
@@ -127,66 +126,11 @@ int runUsard(const std::string& usard, const std::vector<std::string>& args, con
 struct Outcome {
   int exit_code{-1};
   double ate_m{NAN}, max_m{NAN};
-  std::size_t occupied_cells{0};
-  std::optional<double> detected_s;   ///< when usard first said something of the device
-  std::optional<double> recovered_s;  ///< when it trusted it again
+  std::optional<std::size_t> occupied_cells;  ///< none: no map was saved
+  std::optional<double> detected_s;           ///< when usard first said something of the device
+  std::optional<double> recovered_s;          ///< when it trusted it again
   std::string first_event;
 };
-
-/// ATE of trajectory.csv against truth.json (paired by time, rigid fit).
-void scoreTrajectory(const fs::path& run, Outcome& o) {
-  const auto truth = nlohmann::json::parse(slurp(run / "truth.json"), nullptr, false);
-  if (truth.is_discarded()) return;
-  std::map<long, Pose2D> truth_at;
-  for (const auto& row : truth.at("trajectory").at("rows")) {
-    truth_at[std::lround(row[0].get<double>() * 100)] = {row[1].get<double>(), row[2].get<double>(),
-                                                         row[3].get<double>()};
-  }
-  std::vector<Pose2D> estimate, reference;
-  std::istringstream csv(slurp(run / "trajectory.csv"));
-  std::string line;
-  std::getline(csv, line);
-  while (std::getline(csv, line)) {
-    double t = 0, x = 0, y = 0, yaw = 0;
-    if (std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf", &t, &x, &y, &yaw) != 4) continue;
-    const auto it = truth_at.find(std::lround(t * 100));
-    if (it == truth_at.end()) continue;
-    estimate.push_back({x, y, yaw});
-    reference.push_back(it->second);
-  }
-  if (estimate.size() < 10) return;
-  const auto ate = slam::absoluteTrajectoryError(estimate, reference);
-  o.ate_m = ate.rmse_m;
-  o.max_m = ate.max_m;
-}
-
-/// Occupied cells of map.pgm (value 0): a second copy of a wall adds them.
-std::size_t occupiedCells(const fs::path& pgm) {
-  const std::string data = slurp(pgm);
-  // P5 header: magic, optional comments, width, height, maxval.
-  std::istringstream in(data);
-  std::string magic;
-  in >> magic;
-  int width = 0, height = 0, maxval = 0;
-  auto next = [&](int& v) {
-    in >> std::ws;
-    while (in.peek() == '#') {
-      std::string comment;
-      std::getline(in, comment);
-      in >> std::ws;
-    }
-    in >> v;
-  };
-  next(width);
-  next(height);
-  next(maxval);
-  in.get();
-  if (magic != "P5" || width <= 0 || height <= 0) return 0;
-  const auto start = static_cast<std::size_t>(in.tellg());
-  std::size_t n = 0;
-  for (std::size_t i = start; i < data.size(); ++i) n += data[i] == 0 ? 1 : 0;
-  return n;
-}
 
 /// When fusion noticed `device` (fell silent or turned suspect, by sample
 /// time) at or after `from_s`, and when it last came back, from the final
@@ -230,8 +174,11 @@ Outcome runCell(const FaultMatrixArgs& args, const Mission& mission, const Fault
                           fmt::format("{}", mission.duration_s)},
                          dir / "usard.log");
   const fs::path run = dir / "out" / "latest";
-  scoreTrajectory(run, o);
-  o.occupied_cells = occupiedCells(run / "map.pgm");
+  if (const auto truth = compareWithTruth(run.string())) {
+    o.ate_m = truth->ate.rmse_m;
+    o.max_m = truth->ate.max_m;
+  }
+  o.occupied_cells = occupiedMapCells(run.string());
   if (!fault.device.empty()) readInputHealth(run / "status.json", fault.device, fault.at_s, o);
   return o;
 }
@@ -278,9 +225,11 @@ int runFaultMatrix(const FaultMatrixArgs& args) {
         if (args.without_loop_closure) without = runCell(args, mission, fault, false, cell / "nolc");
         const double bound = 2.0 * base[true].ate_m + 0.05;
         const double bound_nolc = args.without_loop_closure ? 2.0 * base[false].ate_m + 0.05 : INFINITY;
-        const double map_ratio = base[true].occupied_cells > 0 ? static_cast<double>(with.occupied_cells) /
-                                                                     static_cast<double>(base[true].occupied_cells)
-                                                               : NAN;
+        // NaN (no map in either run) fails the cell.
+        const double map_ratio =
+            with.occupied_cells && base[true].occupied_cells.value_or(0) > 0
+                ? static_cast<double>(*with.occupied_cells) / static_cast<double>(*base[true].occupied_cells)
+                : NAN;
         const bool ok = with.exit_code == 0 && with.ate_m <= bound && (!without || without->ate_m <= bound_nolc) &&
                         map_ratio <= 1.25;
         all_ok = all_ok && ok;
