@@ -16,6 +16,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 include(GNUInstallDirs)
 include(cmake/UsardWarnings.cmake)
+include(cmake/UsardFuzz.cmake)
 
 option(USARD_BUILD_TESTS "Build the test suite" ON)
 option(USARD_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)

@@ -34,6 +34,7 @@ usard_add_library(slam
   PRIVATE_DEPS fmt::fmt Ceres::ceres)
 target_sources(usard_slam PRIVATE src/state/robot_state_ekf.cpp src/state/input_consistency.cpp)
 target_compile_options(usard_slam PRIVATE $<$<CONFIG:Release,RelWithDebInfo>:-O3 -fno-math-errno>)
+usard_fuzz_coverage(src/slam/carmen_log.cpp)
 
 # HOG+SVM detection with cv::HOGDescriptor's numerics (the image pyramid
 # and cartToPolar come from OpenCV itself). Its inner loops are the hot path

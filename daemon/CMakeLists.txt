@@ -22,6 +22,7 @@ usard_add_library(daemon
 target_include_directories(usard_daemon PRIVATE ${GEOTIFF_INCLUDE_DIR})
 target_compile_definitions(usard_daemon PRIVATE USARD_VERSION="${PROJECT_VERSION}")
 target_link_libraries(usard_daemon PUBLIC fmt::fmt)
+usard_fuzz_coverage(src/config.cpp src/status_protocol.cpp)
 
 add_executable(usard main.cpp)
 target_link_libraries(usard PRIVATE usard::daemon)

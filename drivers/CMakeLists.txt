@@ -11,6 +11,7 @@ add_library(usard::canopen_codec ALIAS usard_canopen_codec)
 target_include_directories(usard_canopen_codec PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(usard_canopen_codec PUBLIC usard::hal)
 usard_target_warnings(usard_canopen_codec)
+usard_fuzz_coverage(src/canopen/codec.cpp)
 
 add_library(usard_drivers
   src/driver_backends.cpp
@@ -34,3 +35,4 @@ pkg_check_modules(LIBUVC REQUIRED IMPORTED_TARGET libuvc libusb-1.0)
 target_link_libraries(usard_drivers PUBLIC usard::hal usard::canopen_codec
   PRIVATE PkgConfig::LIBUVC opencv_core opencv_imgproc opencv_videoio fmt::fmt)
 usard_target_warnings(usard_drivers)
+usard_fuzz_coverage(src/hokuyo/scip_codec.cpp src/xsens/xbus_codec.cpp src/lepton/lepton_codec.cpp)

@@ -10,12 +10,16 @@ set(USARD_TEST_DEFINITIONS
   USARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # Each CI stage builds only what it runs (tools/test):
-#   usard_unit_tests  the unit and stress tests (the tsan stage),
-#   usard_tests       every test and the programs the tests start (asan),
-#   usard_fuzzers     the libFuzzer binaries (tests/fuzz, the fuzz preset).
-add_custom_target(usard_unit_tests)
+#   usard_threaded_tests  the unit and stress tests of code that runs threads
+#                         (the tsan stage),
+#   usard_tests           every test and the programs the tests start (asan),
+#   usard_fuzzers         the libFuzzer binaries (tests/fuzz, asan preset).
+# A test labelled no_threads checks code that runs on one thread (core/
+# algorithms and parsers): ThreadSanitizer has nothing to look at there, so
+# the tsan stage neither builds nor runs it.
+add_custom_target(usard_threaded_tests)
 add_custom_target(usard_tests)
-add_dependencies(usard_tests usard_unit_tests usard usarctl usar-bag usar-sim usar-slam usar-eval usar-train-hog
+add_dependencies(usard_tests usard_threaded_tests usard usarctl usar-bag usar-sim usar-slam usar-eval usar-train-hog
                  usar-emulate)
 
 # usard_add_test(NAME SOURCES... LIBS... LABELS... [PCH header...]): every
@@ -28,8 +32,8 @@ function(usard_add_test name)
   target_compile_definitions(${name} PRIVATE ${USARD_TEST_DEFINITIONS})
   target_precompile_headers(${name} PRIVATE <gtest/gtest.h> ${ARG_PCH})
   usard_target_warnings(${name})
-  if("unit" IN_LIST ARG_LABELS OR "stress" IN_LIST ARG_LABELS)
-    add_dependencies(usard_unit_tests ${name})
+  if(("unit" IN_LIST ARG_LABELS OR "stress" IN_LIST ARG_LABELS) AND NOT "no_threads" IN_LIST ARG_LABELS)
+    add_dependencies(usard_threaded_tests ${name})
   else()
     add_dependencies(usard_tests ${name})
   endif()
@@ -56,7 +60,8 @@ usard_add_test(unit_core LABELS unit
     unit/device_clock_test.cpp
   LIBS usard::core)
 
-usard_add_test(unit_slam LABELS unit
+# Core algorithms on one thread (core/ starts none).
+usard_add_test(unit_slam LABELS unit no_threads
   SOURCES
     unit/slam_grid_test.cpp
     unit/slam_matcher_test.cpp
@@ -113,7 +118,7 @@ usard_add_test(stress_rings LABELS stress TIMEOUT 600
 
 add_library(usard_test_process STATIC functional/daemon_process.cpp)
 target_include_directories(usard_test_process PUBLIC functional)
-target_link_libraries(usard_test_process PUBLIC usard::usarctl_client)
+target_link_libraries(usard_test_process PUBLIC usard::usarctl_client usard::core)
 target_compile_definitions(usard_test_process PUBLIC ${USARD_TEST_DEFINITIONS})
 usard_target_warnings(usard_test_process)
 

@@ -24,6 +24,7 @@ usard_add_library(bag_file
                ${ROSTIME_LIBRARY} ${CPP_COMMON_LIBRARY} ${CONSOLE_BRIDGE_LIBRARY} Boost::headers)
 set_target_properties(usard_bag_file PROPERTIES CXX_STANDARD 17)
 target_include_directories(usard_bag_file SYSTEM PRIVATE ${USARD_ROS_SYSTEM_INCLUDES})
+usard_fuzz_coverage(src/bag_file.cpp)
 
 usard_add_library(hal_replay
   SOURCES src/replay_backends.cpp

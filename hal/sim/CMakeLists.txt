@@ -14,3 +14,4 @@ usard_add_library(hal_sim
 
 # The renderer's per-pixel loops: errno-free sqrt/floor lets them inline.
 set_source_files_properties(src/renderer.cpp PROPERTIES COMPILE_OPTIONS "-O3;-fno-math-errno")
+usard_fuzz_coverage(src/scenario.cpp src/sim_world.cpp)

@@ -245,10 +245,18 @@ TEST(DaemonFunctional, TheSameScenarioAndSeedGiveTheSameTrajectoryAndMap) {
     DaemonProcess::Options options =
         DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "20", "--seed", "7"});
     options.config = std::string(USARD_SOURCE_DIR) + "/config/sim-room.yaml";
+    options.slow_cameras_under_sanitizer = true;
     DaemonProcess d(options);
     ASSERT_EQ(d.waitExit(kMissionWait), std::optional<int>(0)) << d.stderrText();
     const auto status = nlohmann::json::parse(slurp(d.outputs() + "/status.json"));
     EXPECT_GT(status.at("slam").at("loop_closure").at("optimizations").get<int>(), 0);
+    // 15 Hz for 20 s; 1 Hz under a sanitizer (slow_cameras_under_sanitizer).
+    const auto frames = status.at("detection").at("visual_frames").get<int>();
+    if (kSanitizedBuild) {
+      EXPECT_LE(frames, 21);
+    } else {
+      EXPECT_GE(frames, 300);
+    }
     trajectories[run] = slurp(d.outputs() + "/trajectory.csv");
     maps[run] = slurp(d.outputs() + "/map.pgm");
   }
@@ -262,6 +270,7 @@ TEST(DaemonFunctional, LocalisesOnTheMapItSavedBeforeFromARoughStartPose) {
   // 30 cm and 8 degrees off, and must never change it.
   DaemonProcess::Options mapping = DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "20"});
   mapping.config = std::string(USARD_SOURCE_DIR) + "/config/sim-room.yaml";
+  mapping.slow_cameras_under_sanitizer = true;
   DaemonProcess first(mapping);
   ASSERT_EQ(first.waitExit(kMissionWait), std::optional<int>(0)) << first.stderrText();
   const std::string map_yaml = first.outputs() + "/map.yaml";
@@ -279,6 +288,7 @@ TEST(DaemonFunctional, LocalisesOnTheMapItSavedBeforeFromARoughStartPose) {
   std::ofstream(dir.path() + "/localize.yaml") << config;
   DaemonProcess::Options localizing = DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "20"});
   localizing.config = dir.path() + "/localize.yaml";
+  localizing.slow_cameras_under_sanitizer = true;
   DaemonProcess second(localizing);
   ASSERT_EQ(second.waitExit(kMissionWait), std::optional<int>(0)) << second.stderrText();
   const auto status = nlohmann::json::parse(slurp(second.outputs() + "/status.json"));
@@ -353,14 +363,14 @@ TEST(DaemonFunctional, ALaserThatGoesOffShowsStalledAndTheRestCarriesOn) {
 TEST(DaemonFunctional, AStuckImuDoesNotBendThePoseOrTheMapAndIsNamed) {
   // The case from the issue: the room, the IMU stuck from 8 s for 3 s, a
   // 30 s mission. It gave an ATE of 1.28 m and a second, rotated room.
-  // Under a sanitizer 16 s (the fault and 5 s after it): each 30 s mission
-  // took 37 s of ASan there.
+  // Under a sanitizer 16 s (the fault and 5 s after it), cameras at 1 Hz:
+  // each 30 s mission took 37 s of ASan there.
   const std::string duration = kSanitizedBuild ? "16" : "30";
   const auto mission = [&duration](const std::string& faults) {
     auto dir = std::make_unique<TempDir>();
     std::string scenario = slurp(std::string(USARD_SOURCE_DIR) + "/config/scenarios/room.yaml") + faults;
     std::ofstream(dir->path() + "/room.yaml") << scenario;
-    std::string config = slurp(std::string(USARD_SOURCE_DIR) + "/config/sim-room.yaml");
+    std::string config = camerasSlowedUnderSanitizer(slurp(std::string(USARD_SOURCE_DIR) + "/config/sim-room.yaml"));
     config.replace(config.find("scenario: scenarios/room.yaml"), 29, "scenario: room.yaml");
     std::ofstream(dir->path() + "/sim.yaml") << config;
     const CommandResult run = runCommand({USARD_BIN, "--config", dir->path() + "/sim.yaml", "--outputs",
@@ -398,9 +408,16 @@ TEST(DaemonFunctional, SameSeedSameResultsAsFastAsPossible) {
   // and waits longer.
   const std::string duration = kSanitizedBuild ? "8" : "20";
   const auto limit = kSanitizedBuild ? 120s : 60s;
+  const auto options = [&duration](std::vector<std::string> more) {
+    std::vector<std::string> args{"--speed", "0", "--duration", duration};
+    args.insert(args.end(), more.begin(), more.end());
+    DaemonProcess::Options o = DaemonProcess::Options::withArgs(std::move(args));
+    o.slow_cameras_under_sanitizer = true;
+    return o;
+  };
   std::string first;
   for (int run = 0; run < 2; ++run) {
-    DaemonProcess d(DaemonProcess::Options::withArgs({"--speed", "0", "--duration", duration}));
+    DaemonProcess d(options({}));
     const auto rc = d.waitExit(limit);
     ASSERT_TRUE(rc.has_value());
     ASSERT_EQ(*rc, 0) << d.stderrText();
@@ -411,7 +428,7 @@ TEST(DaemonFunctional, SameSeedSameResultsAsFastAsPossible) {
     else
       EXPECT_TRUE(csv == first) << "the trajectory differs between two runs with the same seed";
   }
-  DaemonProcess other(DaemonProcess::Options::withArgs({"--speed", "0", "--duration", duration, "--seed", "43"}));
+  DaemonProcess other(options({"--seed", "43"}));
   ASSERT_TRUE(other.waitExit(limit).has_value());
   EXPECT_FALSE(slurp(other.outputs() + "/trajectory.csv") == first) << "another seed gives other wheel slip";
 }

@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -97,31 +98,67 @@ CommandResult runCommand(const std::vector<std::string>& argv, std::chrono::mill
 }
 
 namespace {
+/// The end of the block that starts at `begin`: the next line indented by
+/// `indent` spaces or fewer.
+std::size_t blockEnd(const std::string& text, std::size_t begin, std::size_t indent) {
+  for (std::size_t line = text.find('\n', begin); line != std::string::npos; line = text.find('\n', line + 1)) {
+    const auto first = text.find_first_not_of(' ', line + 1);
+    if (first == std::string::npos) return text.size();
+    if (text[first] == '\n' || text[first] == '#') continue;
+    if (first - (line + 1) <= indent) return line;
+  }
+  return text.size();
+}
+}  // namespace
+
+std::string withCameraRate(std::string config_text, double hz) {
+  for (const std::string camera : {"\n  visual_camera:\n", "\n  thermal_camera:\n"}) {
+    const auto section = config_text.find(camera);
+    const auto end = section == std::string::npos ? section : blockEnd(config_text, section + 1, 2);
+    const std::string key = "\n    rate_hz: ";
+    const auto rate = section == std::string::npos ? section : config_text.find(key, section);
+    if (rate == std::string::npos || rate >= end) {
+      std::fprintf(stderr, "withCameraRate: no rate_hz under '%s' in the config\n", camera.c_str() + 1);
+      std::abort();
+    }
+    const auto value = rate + key.size();
+    const auto value_end = config_text.find_first_of(" #\n", value);
+    config_text.replace(value, value_end - value, std::to_string(hz));
+  }
+  return config_text;
+}
+
+std::string camerasSlowedUnderSanitizer(std::string config_text) {
+  return kSanitizedBuild ? withCameraRate(std::move(config_text), 1.0) : config_text;
+}
+
+namespace {
 /// Under a sanitizer the people detector takes about 0.8 s a frame (ASan,
 /// -O1, no vector clones), which would make every mission here several
 /// times slower than its timeout; these tests run without it there. The
 /// detection stage itself runs under the sanitizers in unit_daemon.
-std::string configForThisBuild(const std::string& config, const std::string& dir) {
-  if (!kSanitizedBuild) return config;
-  std::string text = slurp(config);
+std::string configForThisBuild(const DaemonProcess::Options& options, const std::string& dir) {
+  if (!kSanitizedBuild) return options.config;
+  std::string text = slurp(options.config);
   const std::string enabled = "  people:\n    enabled: true";
   const auto at = text.find(enabled);
-  if (at == std::string::npos) return config;
-  text.replace(at, enabled.size(), "  people:\n    enabled: false");
+  if (at == std::string::npos && !options.slow_cameras_under_sanitizer) return options.config;
+  if (at != std::string::npos) text.replace(at, enabled.size(), "  people:\n    enabled: false");
+  if (options.slow_cameras_under_sanitizer) text = withCameraRate(std::move(text), 1.0);
   // The copy lives elsewhere: its scenario path must not be relative.
   const std::string key = "scenario: ";
   const auto s = text.find(key);
   if (s != std::string::npos && text.compare(s + key.size(), 8, "builtin:") != 0 && text[s + key.size()] != '/') {
-    text.insert(s + key.size(), std::filesystem::path(config).parent_path().string() + "/");
+    text.insert(s + key.size(), std::filesystem::path(options.config).parent_path().string() + "/");
   }
-  const std::string copy = dir + "/config-without-people.yaml";
+  const std::string copy = dir + "/config-for-this-build.yaml";
   std::ofstream(copy) << text;
   return copy;
 }
 }  // namespace
 
 DaemonProcess::DaemonProcess(Options options) {
-  const std::string config = configForThisBuild(options.config, dir_.path());
+  const std::string config = configForThisBuild(options, dir_.path());
   std::vector<std::string> argv{USARD_BIN, "--config", config, "--outputs", dir_.path()};
   argv.insert(argv.end(), options.extra_args.begin(), options.extra_args.end());
   pid_ = spawn(argv, options.env, dir_.path() + "/stdout.log", dir_.path() + "/stderr.log");

@@ -13,16 +13,12 @@
 
 #include <nlohmann/json.hpp>
 
+#include "usard/core/sanitizers.hpp"
+
 namespace usard::testing {
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#if defined(USARD_SANITIZED)
 inline constexpr bool kSanitizedBuild = true;
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
-inline constexpr bool kSanitizedBuild = true;
-#else
-inline constexpr bool kSanitizedBuild = false;
-#endif
 #else
 inline constexpr bool kSanitizedBuild = false;
 #endif
@@ -32,6 +28,19 @@ inline constexpr bool kSanitizedBuild = false;
 /// (sim_bench: the visual camera at about 1x), so rates and queue overflows
 /// at speed 1 say nothing there; the release build asserts them.
 inline constexpr bool kRealTimeCapable = !kSanitizedBuild;
+
+/// The config text with the visual and thermal cameras at `hz`, for a
+/// mission that checks SLAM, the filter or the outputs but not the cameras.
+/// Under ASan rendering takes most of a simulated mission (sim-room, 20 s at
+/// speed 0: 51 s with the cameras at 15 and 8.7 Hz, 19 s at 1 Hz); the
+/// renderer is still run under the sanitizer by these missions at 1 Hz and
+/// by RunsAScenarioFileToTheEnd at full rate. Aborts if a camera or its
+/// rate is missing, so that a changed config cannot make it a no-op.
+std::string withCameraRate(std::string config_text, double hz);
+
+/// withCameraRate(config_text, 1) in a sanitizer build, the text unchanged
+/// otherwise (the release build runs every mission at the configured rates).
+std::string camerasSlowedUnderSanitizer(std::string config_text);
 
 struct CommandResult {
   int exit_code{-1};  ///< -1: killed by a signal or timed out
@@ -63,6 +72,8 @@ class DaemonProcess {
     std::string config = USARD_SOURCE_DIR "/config/sim.yaml";  // literal concatenation (GCC 12 warns on operator+ here)
     std::vector<std::string> extra_args;
     std::map<std::string, std::string> env;
+    /// camerasSlowedUnderSanitizer on the config (see there).
+    bool slow_cameras_under_sanitizer = false;
 
     static Options withArgs(std::vector<std::string> args) {
       Options o;

@@ -1,9 +1,9 @@
 # Fuzz targets for the parsers that take outside input. Each target is built
 # twice: always as a replay test that runs its seed corpus (plain CTest, any
-# compiler), and with USARD_BUILD_FUZZERS=ON (the fuzz preset, clang 14) as a
-# libFuzzer binary. The fuzz preset compiles everything with
-# -fsanitize=fuzzer-no-link, so the libraries a target calls give coverage
-# feedback too, not only the target's own file.
+# compiler), and with USARD_BUILD_FUZZERS=ON (the asan preset, clang 14) as a
+# libFuzzer binary. The parsers' own files carry libFuzzer's coverage
+# instrumentation (usard_fuzz_coverage, cmake/UsardFuzz.cmake), so a target
+# is steered by the branches of the code it feeds, not only its own file.
 if(USARD_BUILD_FUZZERS)
   add_custom_target(usard_fuzzers)
 endif()
@@ -14,10 +14,8 @@ function(usard_add_fuzz_target name)
   target_link_libraries(replay_${name} PRIVATE ${ARG_LIBS})
   usard_target_warnings(replay_${name})
   add_test(NAME fuzz_replay_${name} COMMAND replay_${name} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
-  set_tests_properties(fuzz_replay_${name} PROPERTIES LABELS unit TIMEOUT 120)
-  if(TARGET usard_unit_tests)
-    add_dependencies(usard_unit_tests replay_${name})
-  endif()
+  set_tests_properties(fuzz_replay_${name} PROPERTIES LABELS "unit;no_threads" TIMEOUT 120)
+  add_dependencies(usard_tests replay_${name})
   if(USARD_BUILD_FUZZERS)
     add_executable(fuzz_${name} ${name}.cpp)
     target_compile_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)

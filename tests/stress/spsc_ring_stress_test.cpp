@@ -8,12 +8,13 @@
 #include <cstdint>
 #include <thread>
 
+#include "usard/core/sanitizers.hpp"
 #include "usard/core/spsc_ring.hpp"
 
 namespace usard {
 namespace {
 
-#if defined(__SANITIZE_THREAD__)
+#if defined(USARD_TSAN)
 constexpr std::uint64_t kItems = 2'000'000;  // TSAN runs ~10x slower
 #else
 constexpr std::uint64_t kItems = 20'000'000;

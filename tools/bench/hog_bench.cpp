@@ -26,6 +26,7 @@
 #include "usard/core/detection/hog.hpp"
 #include "usard/core/detection/hog_engine.hpp"
 #include "usard/core/detection/hog_opencv.hpp"
+#include "usard/core/sanitizers.hpp"
 #include "usard/daemon/task_pool.hpp"
 
 namespace {
@@ -183,7 +184,7 @@ void BM_UsardCuda(benchmark::State& state, bool daimler) {
 // the engine's kernels are (with the same AVX2 clone on x86-64): the
 // denominator of the lower bound below.
 #if defined(__x86_64__) && defined(__has_attribute)
-#if __has_attribute(target_clones) && !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+#if __has_attribute(target_clones) && !defined(USARD_SANITIZED)
 __attribute__((target_clones("avx2", "default")))
 #endif
 #endif

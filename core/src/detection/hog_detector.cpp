@@ -18,6 +18,7 @@
 
 #include "usard/core/detection/hog.hpp"
 #include "usard/core/detection/resize.hpp"
+#include "usard/core/sanitizers.hpp"
 
 namespace usard::detection {
 
@@ -74,7 +75,7 @@ void lap(bool on, StageClock::time_point& since, double& total) noexcept {
 // NEON by default, and on x86-64 an AVX2 clone chosen at load time where
 // the CPU has it (not in sanitizer builds).
 #if defined(__x86_64__) && defined(__has_attribute)
-#if __has_attribute(target_clones) && !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+#if __has_attribute(target_clones) && !defined(USARD_SANITIZED)
 #define USARD_HOG_CLONES __attribute__((target_clones("avx2", "default")))
 #endif
 #endif
@@ -797,8 +798,11 @@ USARD_HOG_CLONES void voteRow(const float* grad, const std::uint8_t* bins, int x
       cv::v_float32x4 a = cv::v_load_low(grad + 2 * x), a_hi;
       cv::v_zip(a, a, a, a_hi);
       const std::size_t bin = 2 * static_cast<std::size_t>(bins[2 * x]);
-      float* left = left_sums + column + bin;                    // this column's left half
-      float* right = right_sums + (column - column_size) + bin;  // the previous column's right half
+      float* left = left_sums + column + bin;  // this column's left half
+      // The previous column's right half; in column 0 that is the spare column
+      // in front (right_sums - column_size is in the buffer, column - column_size
+      // would wrap).
+      float* right = right_sums - column_size + column + bin;
       cv::v_store(left, cv::v_load(left) + a * lw);
       cv::v_store(right, cv::v_load(right) + a * rw);
     }

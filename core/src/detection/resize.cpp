@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstddef>
 
+#include "usard/core/sanitizers.hpp"
+
 #if defined(__x86_64__)
 #include <immintrin.h>
 #endif
@@ -12,7 +14,7 @@ namespace usard::detection {
 namespace {
 
 #if defined(__x86_64__) && defined(__has_attribute)
-#if __has_attribute(target_clones) && !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+#if __has_attribute(target_clones) && !defined(USARD_SANITIZED)
 #define USARD_RESIZE_CLONES __attribute__((target_clones("avx2", "default")))
 #endif
 #endif
@@ -54,7 +56,7 @@ void blendPairs(const std::uint32_t* __restrict pairs, const int* __restrict fir
   }
 }
 
-#if defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+#if defined(__x86_64__) && !defined(USARD_SANITIZED)
 /// blendPairs eight values at a time with AVX2; the portable loop above is
 /// the path everywhere else (ARM, old x86). Where a group's eight taps lie
 /// within 16 pairs of its first (`span[g]`, the usual case for pyramid
@@ -96,7 +98,7 @@ const bool kHasAvx2 = __builtin_cpu_supports("avx2");
 void blendColumnsFast(const std::uint32_t* pairs, const int* first, const std::uint16_t* first_weight,
                       const std::uint16_t* second_weight, [[maybe_unused]] const std::uint8_t* near,
                       [[maybe_unused]] const int* group_base, std::uint8_t* out, int n) noexcept {
-#if defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+#if defined(__x86_64__) && !defined(USARD_SANITIZED)
   if (kHasAvx2) {
     blendPairsAvx2(pairs, first, first_weight, second_weight, near, group_base, out, n);
     return;
