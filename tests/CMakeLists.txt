@@ -16,7 +16,9 @@ set(USARD_TEST_DEFINITIONS
 #   usard_fuzzers         the libFuzzer binaries (tests/fuzz, asan preset).
 # A test labelled no_threads checks code that runs on one thread (core/
 # algorithms and parsers): ThreadSanitizer has nothing to look at there, so
-# the tsan stage neither builds nor runs it.
+# the tsan stage neither builds nor runs it. Nor one labelled own_allocator:
+# it replaces the global operator new, which clang's static TSan runtime
+# defines too (the link fails); its code runs under TSan in other tests.
 add_custom_target(usard_threaded_tests)
 add_custom_target(usard_tests)
 add_dependencies(usard_tests usard_threaded_tests usard usarctl usar-bag usar-sim usar-slam usar-eval usar-train-hog
@@ -32,7 +34,8 @@ function(usard_add_test name)
   target_compile_definitions(${name} PRIVATE ${USARD_TEST_DEFINITIONS})
   target_precompile_headers(${name} PRIVATE <gtest/gtest.h> ${ARG_PCH})
   usard_target_warnings(${name})
-  if(("unit" IN_LIST ARG_LABELS OR "stress" IN_LIST ARG_LABELS) AND NOT "no_threads" IN_LIST ARG_LABELS)
+  if(("unit" IN_LIST ARG_LABELS OR "stress" IN_LIST ARG_LABELS) AND NOT "no_threads" IN_LIST ARG_LABELS
+     AND NOT "own_allocator" IN_LIST ARG_LABELS)
     add_dependencies(usard_threaded_tests ${name})
   else()
     add_dependencies(usard_tests ${name})
@@ -107,8 +110,9 @@ usard_add_test(unit_daemon LABELS unit
     unit/daemon_lifecycle_test.cpp
   LIBS usard::daemon opencv_videoio)
 
-# Its own binary: it replaces the global operator new.
-usard_add_test(unit_fusion_nomalloc LABELS unit
+# Its own binary: it replaces the global operator new. (Not under TSan:
+# FusionTest and DaemonLifecycle run the fusion thread there.)
+usard_add_test(unit_fusion_nomalloc LABELS unit own_allocator
   SOURCES unit/fusion_nomalloc_test.cpp
   LIBS usard::daemon)
 
