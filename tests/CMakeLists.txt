@@ -32,6 +32,7 @@ function(usard_add_test name)
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main GTest::gmock)
   target_compile_definitions(${name} PRIVATE ${USARD_TEST_DEFINITIONS})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
   target_precompile_headers(${name} PRIVATE <gtest/gtest.h> ${ARG_PCH})
   usard_target_warnings(${name})
   if(("unit" IN_LIST ARG_LABELS OR "stress" IN_LIST ARG_LABELS) AND NOT "no_threads" IN_LIST ARG_LABELS
@@ -121,7 +122,7 @@ usard_add_test(stress_rings LABELS stress TIMEOUT 600
   LIBS usard::core)
 
 add_library(usard_test_process STATIC functional/daemon_process.cpp)
-target_include_directories(usard_test_process PUBLIC functional)
+target_include_directories(usard_test_process PUBLIC functional support)
 target_link_libraries(usard_test_process PUBLIC usard::usarctl_client usard::core)
 target_compile_definitions(usard_test_process PUBLIC ${USARD_TEST_DEFINITIONS})
 usard_target_warnings(usard_test_process)

@@ -13,7 +13,7 @@
 
 namespace usard::daemon {
 namespace {
-constexpr auto kIdleWait = std::chrono::milliseconds(20);
+constexpr auto kFusionIdleWait = std::chrono::milliseconds(20);
 /// Samples fused between two looks at the snapshot clock when busy.
 constexpr int kBatch = 64;
 }  // namespace
@@ -126,7 +126,7 @@ void Fusion::run(const std::stop_token& stop) noexcept {
       ++fused;
     }
     if (state_.fused_until >= next_snapshot_ || fused == 0) publishSnapshot();
-    if (fused == 0) doorbell_.waitFor(ticket, kIdleWait);
+    if (fused == 0) doorbell_.waitFor(ticket, kFusionIdleWait);
   }
   map_pause_.setRunning(false);
 }

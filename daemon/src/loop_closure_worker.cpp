@@ -16,7 +16,7 @@
 
 namespace usard::daemon {
 namespace {
-constexpr auto kIdleWait = std::chrono::milliseconds(50);
+constexpr auto kLoopClosureIdleWait = std::chrono::milliseconds(50);
 }  // namespace
 
 LoopClosureWorker::LoopClosureWorker(const Options& options)
@@ -104,7 +104,7 @@ void LoopClosureWorker::run(const std::stop_token& stop) noexcept {
       processed_.store(nodes_received_, std::memory_order_release);
       continue;
     }
-    bell_.waitFor(ticket, kIdleWait);
+    bell_.waitFor(ticket, kLoopClosureIdleWait);
   }
   while (drainOnce()) {
   }

@@ -13,8 +13,7 @@
 
 namespace usard::daemon {
 namespace {
-
-constexpr auto kIdleWait = std::chrono::milliseconds(100);
+constexpr auto kRecorderIdleWait = std::chrono::milliseconds(100);
 constexpr auto kRoomPoll = std::chrono::microseconds(50);
 
 std::int64_t realtimeNs() {
@@ -22,6 +21,11 @@ std::int64_t realtimeNs() {
   clock_gettime(CLOCK_REALTIME, &ts);
   return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000LL + ts.tv_nsec;
 }
+}  // namespace
+
+// Named rather than anonymous: Recorder::Queues, a member of a class with
+// external linkage, holds them.
+namespace recorder_queues {
 
 /// One device's samples on their way to the file.
 template <typename Msg>
@@ -124,7 +128,7 @@ class FrameQueue final : public hal::FrameTap {
   std::atomic<std::uint64_t> dropped_{0};
 };
 
-}  // namespace
+}  // namespace recorder_queues
 
 struct Recorder::Queues {
   Queues(const Options& o, bool free_running, hal::Doorbell& bell)
@@ -133,11 +137,11 @@ struct Recorder::Queues {
         wheels(o.sample_queue, free_running, bell),
         visual(o.frame_queue, o.visual_frame_bytes, free_running, bell),
         thermal(o.frame_queue, o.thermal_frame_bytes, free_running, bell) {}
-  SampleQueue<hal::LaserScan> laser;
-  SampleQueue<hal::ImuSample> imu;
-  SampleQueue<hal::WheelEncoderSample> wheels;
-  FrameQueue visual;
-  FrameQueue thermal;
+  recorder_queues::SampleQueue<hal::LaserScan> laser;
+  recorder_queues::SampleQueue<hal::ImuSample> imu;
+  recorder_queues::SampleQueue<hal::WheelEncoderSample> wheels;
+  recorder_queues::FrameQueue visual;
+  recorder_queues::FrameQueue thermal;
 };
 
 Expected<std::unique_ptr<Recorder>> Recorder::create(const Options& options, const hal::Clock& clock) {
@@ -217,10 +221,12 @@ std::size_t Recorder::drainOnce(std::size_t max_per_queue) noexcept {
         [this](const hal::WheelEncoderSample& s) { return writer_->write(s, options_.ticks_per_revolution); });
   drain(queues_->imu, [this](const hal::ImuSample& s) { return writer_->write(s); });
   drain(queues_->laser, [this](const hal::LaserScan& s) { return writer_->write(s); });
-  drain(queues_->visual,
-        [this](const FrameQueue::Queued& q) { return writer_->write(q.frame, queues_->visual.pixels(q.slot)); });
-  drain(queues_->thermal,
-        [this](const FrameQueue::Queued& q) { return writer_->write(q.frame, queues_->thermal.pixels(q.slot)); });
+  drain(queues_->visual, [this](const recorder_queues::FrameQueue::Queued& q) {
+    return writer_->write(q.frame, queues_->visual.pixels(q.slot));
+  });
+  drain(queues_->thermal, [this](const recorder_queues::FrameQueue::Queued& q) {
+    return writer_->write(q.frame, queues_->thermal.pixels(q.slot));
+  });
   if (n > 0) bytes_.store(writer_->bytesWritten(), std::memory_order_relaxed);
   return n;
 }
@@ -230,7 +236,7 @@ void Recorder::run(const std::stop_token& stop) noexcept {
   // catches what it throws.
   while (!stop.stop_requested()) {
     const std::uint32_t ticket = doorbell_.ticket();
-    if (drainOnce(64) == 0) doorbell_.waitFor(ticket, kIdleWait);
+    if (drainOnce(64) == 0) doorbell_.waitFor(ticket, kRecorderIdleWait);
   }
   while (drainOnce(1024) > 0) {
   }

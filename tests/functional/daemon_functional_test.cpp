@@ -18,6 +18,7 @@
 #include <thread>
 
 #include "daemon_process.hpp"
+#include "usard/testing/files.hpp"
 #include "usard/tools/mission_outputs.hpp"
 
 namespace usard::testing {
@@ -29,20 +30,13 @@ using namespace std::chrono_literals;
 // machine needs 45-52 s of the 60 s for some of them.
 constexpr auto kMissionWait = kSanitizedBuild ? std::chrono::seconds(150) : std::chrono::seconds(60);
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 /// config/sim.yaml with its scenario path made absolute, for copies elsewhere.
 std::string simYamlText() {
-  std::string text = slurp(std::string(USARD_SOURCE_DIR) + "/config/sim.yaml");
+  std::string text = readWholeFile(sourcePath("config/sim.yaml"));
   const std::string from = "scenario: scenarios/";
   const auto pos = text.find(from);
   if (pos != std::string::npos) {
-    text.replace(pos, from.size(), "scenario: " + std::string(USARD_SOURCE_DIR) + "/config/scenarios/");
+    text.replace(pos, from.size(), "scenario: " + sourcePath("config/scenarios/").string());
   }
   return text;
 }
@@ -137,7 +131,7 @@ TEST(DaemonFunctional, SigtermSavesOutputsAndExitsZeroWithinTwoSeconds) {
   ASSERT_TRUE(rc.has_value());
   EXPECT_EQ(*rc, 0) << d.stderrText();
   EXPECT_LT(std::chrono::steady_clock::now() - start, 2s);
-  const std::string csv = slurp(d.outputs() + "/trajectory.csv");
+  const std::string csv = readWholeFile(d.outputs() + "/trajectory.csv");
   EXPECT_EQ(csv.rfind("time_s,x_m,y_m,yaw_rad,var_x,cov_xy,cov_x_yaw,var_y,cov_y_yaw,var_yaw\n", 0), 0U);
   {
     // Every row carries the EKF's covariance: positive variances.
@@ -181,7 +175,7 @@ TEST(DaemonFunctional, MissionEndStopsTheDaemonByItself) {
   ASSERT_TRUE(rc.has_value());
   EXPECT_EQ(*rc, 0) << d.stderrText();
   EXPECT_NE(d.stderrText().find("mission complete"), std::string::npos);
-  const auto status = nlohmann::json::parse(slurp(d.outputs() + "/status.json"));
+  const auto status = nlohmann::json::parse(readWholeFile(d.outputs() + "/status.json"));
   EXPECT_TRUE(status.at("mission_complete").get<bool>());
   EXPECT_EQ(status.at("fusion").at("laser_scans"), 200);  // 40 Hz x 5 s
   EXPECT_EQ(status.at("fusion").at("imu_samples"), 500);
@@ -218,12 +212,12 @@ double ateAgainstTruth(const std::string& outputs) {
 
 TEST(DaemonFunctional, RunsAScenarioFileToTheEnd) {
   DaemonProcess::Options options = DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "20"});
-  options.config = std::string(USARD_SOURCE_DIR) + "/config/sim-room.yaml";
+  options.config = sourcePath("config/sim-room.yaml").string();
   DaemonProcess d(options);
   const auto rc = d.waitExit(kMissionWait);
   ASSERT_TRUE(rc.has_value());
   EXPECT_EQ(*rc, 0) << d.stderrText();
-  const auto status = nlohmann::json::parse(slurp(d.outputs() + "/status.json"));
+  const auto status = nlohmann::json::parse(readWholeFile(d.outputs() + "/status.json"));
   EXPECT_EQ(status.at("fusion").at("laser_scans"), 800);
   EXPECT_GT(status.at("distance_travelled_m").get<double>(), 7.0) << "the robot drove the room's loop";
   EXPECT_LT(status.at("fusion").at("nearest_obstacle_m").get<double>(), 3.0);
@@ -244,11 +238,11 @@ TEST(DaemonFunctional, TheSameScenarioAndSeedGiveTheSameTrajectoryAndMap) {
   for (int run = 0; run < 2; ++run) {
     DaemonProcess::Options options =
         DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "20", "--seed", "7"});
-    options.config = std::string(USARD_SOURCE_DIR) + "/config/sim-room.yaml";
+    options.config = sourcePath("config/sim-room.yaml").string();
     options.slow_cameras_under_sanitizer = true;
     DaemonProcess d(options);
     ASSERT_EQ(d.waitExit(kMissionWait), std::optional<int>(0)) << d.stderrText();
-    const auto status = nlohmann::json::parse(slurp(d.outputs() + "/status.json"));
+    const auto status = nlohmann::json::parse(readWholeFile(d.outputs() + "/status.json"));
     EXPECT_GT(status.at("slam").at("loop_closure").at("optimizations").get<int>(), 0);
     // 15 Hz for 20 s; 1 Hz under a sanitizer (slow_cameras_under_sanitizer).
     const auto frames = status.at("detection").at("visual_frames").get<int>();
@@ -257,8 +251,8 @@ TEST(DaemonFunctional, TheSameScenarioAndSeedGiveTheSameTrajectoryAndMap) {
     } else {
       EXPECT_GE(frames, 300);
     }
-    trajectories[run] = slurp(d.outputs() + "/trajectory.csv");
-    maps[run] = slurp(d.outputs() + "/map.pgm");
+    trajectories[run] = readWholeFile(d.outputs() + "/trajectory.csv");
+    maps[run] = readWholeFile(d.outputs() + "/map.pgm");
   }
   EXPECT_GT(trajectories[0].size(), 1000U);
   EXPECT_TRUE(trajectories[0] == trajectories[1]) << "trajectory.csv differs between two runs";
@@ -269,7 +263,7 @@ TEST(DaemonFunctional, LocalisesOnTheMapItSavedBeforeFromARoughStartPose) {
   // Mission 1 maps the room; mission 2 localises on that map, started
   // 30 cm and 8 degrees off, and must never change it.
   DaemonProcess::Options mapping = DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "20"});
-  mapping.config = std::string(USARD_SOURCE_DIR) + "/config/sim-room.yaml";
+  mapping.config = sourcePath("config/sim-room.yaml").string();
   mapping.slow_cameras_under_sanitizer = true;
   DaemonProcess first(mapping);
   ASSERT_EQ(first.waitExit(kMissionWait), std::optional<int>(0)) << first.stderrText();
@@ -277,10 +271,10 @@ TEST(DaemonFunctional, LocalisesOnTheMapItSavedBeforeFromARoughStartPose) {
   ASSERT_TRUE(std::filesystem::exists(map_yaml));
 
   TempDir dir;
-  std::string config = slurp(std::string(USARD_SOURCE_DIR) + "/config/sim-room.yaml");
+  std::string config = readWholeFile(sourcePath("config/sim-room.yaml"));
   const auto pos = config.find("scenario: scenarios/room.yaml");
   ASSERT_NE(pos, std::string::npos);
-  config.replace(pos, 29, "scenario: " + std::string(USARD_SOURCE_DIR) + "/config/scenarios/room.yaml");
+  config.replace(pos, 29, "scenario: " + sourcePath("config/scenarios/room.yaml").string());
   const auto slam = config.find("slam:\n");
   ASSERT_NE(slam, std::string::npos);
   config.insert(slam + 6, "  mode: localization\n  map_file: " + map_yaml +
@@ -291,7 +285,7 @@ TEST(DaemonFunctional, LocalisesOnTheMapItSavedBeforeFromARoughStartPose) {
   localizing.slow_cameras_under_sanitizer = true;
   DaemonProcess second(localizing);
   ASSERT_EQ(second.waitExit(kMissionWait), std::optional<int>(0)) << second.stderrText();
-  const auto status = nlohmann::json::parse(slurp(second.outputs() + "/status.json"));
+  const auto status = nlohmann::json::parse(readWholeFile(second.outputs() + "/status.json"));
   EXPECT_TRUE(status.at("slam").at("localization_only").get<bool>());
   EXPECT_EQ(status.at("slam").at("localization"), "tracking");
   EXPECT_EQ(status.at("map").at("updates"), 0) << "localisation never writes the map";
@@ -301,13 +295,13 @@ TEST(DaemonFunctional, LocalisesOnTheMapItSavedBeforeFromARoughStartPose) {
 
 TEST(DaemonFunctional, ALaserThatGoesOffShowsStalledAndTheRestCarriesOn) {
   TempDir dir;
-  std::string scenario = slurp(std::string(USARD_SOURCE_DIR) + "/config/scenarios/room.yaml");
+  std::string scenario = readWholeFile(sourcePath("config/scenarios/room.yaml"));
   // The laser goes off; the IMU sticks (the wheels alone carry the pose).
   scenario +=
       "sensors:\n  laser:\n    faults: [{mode: off, at_s: 1.0, duration_s: 600}]\n"
       "  imu:\n    faults: [{mode: stuck, at_s: 1.0, duration_s: 600}]\n";
   std::ofstream(dir.path() + "/room-faulty.yaml") << scenario;
-  std::string config = slurp(std::string(USARD_SOURCE_DIR) + "/config/sim-room.yaml");
+  std::string config = readWholeFile(sourcePath("config/sim-room.yaml"));
   const auto pos = config.find("scenario: scenarios/room.yaml");
   ASSERT_NE(pos, std::string::npos);
   config.replace(pos, 29, "scenario: room-faulty.yaml");
@@ -368,9 +362,9 @@ TEST(DaemonFunctional, AStuckImuDoesNotBendThePoseOrTheMapAndIsNamed) {
   const std::string duration = kSanitizedBuild ? "16" : "30";
   const auto mission = [&duration](const std::string& faults) {
     auto dir = std::make_unique<TempDir>();
-    std::string scenario = slurp(std::string(USARD_SOURCE_DIR) + "/config/scenarios/room.yaml") + faults;
+    std::string scenario = readWholeFile(sourcePath("config/scenarios/room.yaml")) + faults;
     std::ofstream(dir->path() + "/room.yaml") << scenario;
-    std::string config = camerasSlowedUnderSanitizer(slurp(std::string(USARD_SOURCE_DIR) + "/config/sim-room.yaml"));
+    std::string config = camerasSlowedUnderSanitizer(readWholeFile(sourcePath("config/sim-room.yaml")));
     config.replace(config.find("scenario: scenarios/room.yaml"), 29, "scenario: room.yaml");
     std::ofstream(dir->path() + "/sim.yaml") << config;
     const CommandResult run = runCommand({USARD_BIN, "--config", dir->path() + "/sim.yaml", "--outputs",
@@ -390,14 +384,14 @@ TEST(DaemonFunctional, AStuckImuDoesNotBendThePoseOrTheMapAndIsNamed) {
   EXPECT_LT(static_cast<double>(*walls_stuck), 1.15 * static_cast<double>(*walls_clean))
       << "the map holds more wall than the fault-free one: a doubled room";
   // Named while it happened, and in the end-of-mission line.
-  const auto status = nlohmann::json::parse(slurp(b + "/status.json"));
+  const auto status = nlohmann::json::parse(readWholeFile(b + "/status.json"));
   const auto& imu = status.at("slam").at("input_health").at("imu");
   EXPECT_GE(imu.at("suspicions").get<int>(), 1);
   ASSERT_TRUE(imu.at("first_suspect_s").is_number());
   EXPECT_GE(imu.at("first_suspect_s").get<double>(), 8.0);
   EXPECT_LT(imu.at("first_suspect_s").get<double>(), 8.5) << "found within half a second";
   EXPECT_TRUE(imu.at("trusted_again_s").is_number()) << "trusted again once its samples change";
-  const auto clean_status = nlohmann::json::parse(slurp(a + "/status.json"));
+  const auto clean_status = nlohmann::json::parse(readWholeFile(a + "/status.json"));
   const auto& clean_imu = clean_status.at("slam").at("input_health").at("imu");
   EXPECT_EQ(clean_imu.at("suspicions"), 0) << "a healthy IMU is never suspect";
 }
@@ -421,7 +415,7 @@ TEST(DaemonFunctional, SameSeedSameResultsAsFastAsPossible) {
     const auto rc = d.waitExit(limit);
     ASSERT_TRUE(rc.has_value());
     ASSERT_EQ(*rc, 0) << d.stderrText();
-    const std::string csv = slurp(d.outputs() + "/trajectory.csv");
+    const std::string csv = readWholeFile(d.outputs() + "/trajectory.csv");
     ASSERT_GT(csv.size(), 1000U);
     if (run == 0)
       first = csv;
@@ -430,7 +424,7 @@ TEST(DaemonFunctional, SameSeedSameResultsAsFastAsPossible) {
   }
   DaemonProcess other(options({"--seed", "43"}));
   ASSERT_TRUE(other.waitExit(limit).has_value());
-  EXPECT_FALSE(slurp(other.outputs() + "/trajectory.csv") == first) << "another seed gives other wheel slip";
+  EXPECT_FALSE(readWholeFile(other.outputs() + "/trajectory.csv") == first) << "another seed gives other wheel slip";
 }
 
 TEST(DaemonFunctional, BadConfigExits78NamingKeyAndLine) {
@@ -451,8 +445,7 @@ TEST(DaemonFunctional, BadConfigExits78NamingKeyAndLine) {
 
   const CommandResult check = runCommand({USARD_BIN, "--check-config", bad}, 10s);
   EXPECT_EQ(check.exit_code, 78);
-  const CommandResult good =
-      runCommand({USARD_BIN, "--check-config", std::string(USARD_SOURCE_DIR) + "/config/robot.yaml"}, 10s);
+  const CommandResult good = runCommand({USARD_BIN, "--check-config", sourcePath("config/robot.yaml").string()}, 10s);
   EXPECT_EQ(good.exit_code, 0) << good.err;
   EXPECT_NE(good.out.find("valid"), std::string::npos);
 }
@@ -461,7 +454,7 @@ TEST(DaemonFunctional, TheRobotConfigWithNoDeviceAttachedRunsDegradedAndSaysWhy)
   // config/robot.yaml drives every device for real and marks none required:
   // on a machine without them each is retried with backoff and reported.
   DaemonProcess::Options options;
-  options.config = std::string(USARD_SOURCE_DIR) + "/config/robot.yaml";
+  options.config = sourcePath("config/robot.yaml").string();
   DaemonProcess d(options);
   ASSERT_TRUE(d.waitForSocket(10s)) << d.stderrText();
   std::this_thread::sleep_for(1500ms);
@@ -600,8 +593,7 @@ TEST(DaemonFunctional, ASecondDaemonDoesNotStealTheSocket) {
   DaemonProcess first({});
   ASSERT_TRUE(first.waitForSocket(10s));
   const CommandResult second = runCommand(
-      {USARD_BIN, "--config", std::string(USARD_SOURCE_DIR) + "/config/sim.yaml", "--outputs", first.outputsRoot()},
-      10s);
+      {USARD_BIN, "--config", sourcePath("config/sim.yaml").string(), "--outputs", first.outputsRoot()}, 10s);
   EXPECT_NE(second.exit_code, 0);
   EXPECT_NE(second.err.find("another daemon"), std::string::npos) << second.err;
   EXPECT_TRUE(first.request({{"cmd", "status"}}).has_value()) << "the first daemon still answers";

@@ -15,19 +15,13 @@
 #include <sstream>
 #include <thread>
 
+#include "usard/testing/files.hpp"
 #include "usard/usarctl/client.hpp"
 
 namespace usard::testing {
 namespace {
 
 std::atomic<int> g_counter{0};
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 /// fork + exec with stdout/stderr redirected to files.
 pid_t spawn(const std::vector<std::string>& argv, const std::map<std::string, std::string>& env,
@@ -92,8 +86,8 @@ CommandResult runCommand(const std::vector<std::string>& argv, std::chrono::mill
   } else {
     r.exit_code = *status;
   }
-  r.out = slurp(out);
-  r.err = slurp(err);
+  r.out = readWholeFile(out);
+  r.err = readWholeFile(err);
   return r;
 }
 
@@ -139,7 +133,7 @@ namespace {
 /// detection stage itself runs under the sanitizers in unit_daemon.
 std::string configForThisBuild(const DaemonProcess::Options& options, const std::string& dir) {
   if (!kSanitizedBuild) return options.config;
-  std::string text = slurp(options.config);
+  std::string text = readWholeFile(options.config);
   const std::string enabled = "  people:\n    enabled: true";
   const auto at = text.find(enabled);
   if (at == std::string::npos && !options.slow_cameras_under_sanitizer) return options.config;
@@ -207,7 +201,7 @@ std::optional<nlohmann::json> DaemonProcess::request(const nlohmann::json& req) 
 }
 
 std::string DaemonProcess::stderrText() const {
-  return slurp(dir_.path() + "/stderr.log");
+  return readWholeFile(dir_.path() + "/stderr.log");
 }
 
 }  // namespace usard::testing

@@ -9,6 +9,7 @@
 #include "daemon_process.hpp"
 #include "usard/emulators/emulator_host.hpp"
 #include "usard/emulators/scip_device.hpp"
+#include "usard/testing/files.hpp"
 
 namespace usard::testing {
 namespace {
@@ -17,17 +18,14 @@ using namespace std::chrono_literals;
 
 // config/sim.yaml in real mode with the laser on a Hokuyo driver.
 std::string benchConfig(const std::string& laser_block) {
-  std::ifstream in(std::string(USARD_SOURCE_DIR) + "/config/sim.yaml");
-  std::stringstream text;
-  text << in.rdbuf();
-  std::string s = text.str();
+  std::string s = readWholeFile(sourcePath("config/sim.yaml"));
   const auto replace = [&](const std::string& from, const std::string& to) {
     const auto pos = s.find(from);
     if (pos == std::string::npos) throw std::runtime_error("config/sim.yaml lacks: " + from);
     s.replace(pos, from.size(), to);
   };
   replace("mode: sim", "mode: real");
-  replace("scenario: scenarios/", "scenario: " + std::string(USARD_SOURCE_DIR) + "/config/scenarios/");
+  replace("scenario: scenarios/", "scenario: " + sourcePath("config/scenarios/").string());
   replace("duration_s: 225", "duration_s: 0");
   replace("  laser:\n    backend: sim\n    id: laser0\n    rate_hz: 40\n", laser_block);
   return s;

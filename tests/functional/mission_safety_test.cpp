@@ -22,6 +22,7 @@
 #include <thread>
 
 #include "daemon_process.hpp"
+#include "usard/testing/files.hpp"
 
 namespace usard::testing {
 namespace {
@@ -29,18 +30,11 @@ namespace {
 using namespace std::chrono_literals;
 namespace fs = std::filesystem;
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 /// config/sim-room.yaml with its scenario made absolute and `insertions`
 /// (section header -> lines to add under it) applied; written into `dir`.
 std::string roomConfig(const TempDir& dir, const std::vector<std::pair<std::string, std::string>>& insertions,
                        const std::string& name = "sim.yaml") {
-  std::string config = slurp(USARD_SOURCE_DIR "/config/sim-room.yaml");
+  std::string config = readWholeFile(sourcePath("config/sim-room.yaml"));
   const std::string relative = "scenario: scenarios/room.yaml";
   config.replace(config.find(relative), relative.size(), "scenario: " USARD_SOURCE_DIR "/config/scenarios/room.yaml");
   for (const auto& [header, lines] : insertions) {
@@ -150,7 +144,7 @@ TEST(MissionSafety, TwoRunsKeepTwoFoldersAndLatestNamesTheNewest) {
   const CommandResult first = runOnce();
   ASSERT_EQ(first.exit_code, 0) << first.err;
   const std::string first_run = fs::canonical(root.path() + "/latest").string();
-  const std::string first_trajectory = slurp(first_run + "/trajectory.csv");
+  const std::string first_trajectory = readWholeFile(first_run + "/trajectory.csv");
   ASSERT_FALSE(first_trajectory.empty());
   const CommandResult second = runOnce();
   ASSERT_EQ(second.exit_code, 0) << second.err;
@@ -160,13 +154,13 @@ TEST(MissionSafety, TwoRunsKeepTwoFoldersAndLatestNamesTheNewest) {
   const std::string second_run = fs::canonical(root.path() + "/latest").string();
   EXPECT_NE(first_run, second_run);
   EXPECT_TRUE(runs.count(first_run) == 1 && runs.count(second_run) == 1);
-  EXPECT_EQ(slurp(first_run + "/trajectory.csv"), first_trajectory) << "the second run overwrote the first";
+  EXPECT_EQ(readWholeFile(first_run + "/trajectory.csv"), first_trajectory) << "the second run overwrote the first";
   for (const auto& run : runs) {
     expectEveryOutput(run);
-    const auto info = nlohmann::json::parse(slurp(run + "/run.json"));
+    const auto info = nlohmann::json::parse(readWholeFile(run + "/run.json"));
     EXPECT_EQ(fs::path(run).filename().string(), info.at("run_id").get<std::string>());
     EXPECT_EQ(info.at("started_utc").get<std::string>().size(), 24U) << "ISO 8601 with milliseconds and Z";
-    const auto status = nlohmann::json::parse(slurp(run + "/status.json"));
+    const auto status = nlohmann::json::parse(readWholeFile(run + "/status.json"));
     EXPECT_EQ(status.at("run").at("id"), info.at("run_id"));
   }
 }
@@ -236,7 +230,7 @@ TEST(MissionSafety, AutosaveAndKeepRunningWriteEverythingWithoutBeingAsked) {
 
   // keep-running: the outputs at the mission's end, while status is served.
   TempDir dir2;
-  std::string keep = slurp(roomConfig(dir2, {}));
+  std::string keep = readWholeFile(roomConfig(dir2, {}));
   const std::string at_end = "at_mission_end: exit";
   keep.replace(keep.find(at_end), at_end.size(), "at_mission_end: keep-running");
   std::ofstream(dir2.path() + "/keep.yaml") << keep;
@@ -393,7 +387,7 @@ TEST(MissionSafety, EveryThreadIsNamedForPsTopPerfAndGdb) {
   std::this_thread::sleep_for(500ms);
   std::multiset<std::string> names;
   for (const auto& task : fs::directory_iterator("/proc/" + std::to_string(d.pid()) + "/task")) {
-    std::string comm = slurp(task.path().string() + "/comm");
+    std::string comm = readWholeFile(task.path().string() + "/comm");
     if (!comm.empty() && comm.back() == '\n') comm.pop_back();
     names.insert(comm);
   }

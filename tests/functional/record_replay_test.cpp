@@ -14,25 +14,19 @@
 #include <nlohmann/json.hpp>
 
 #include "daemon_process.hpp"
+#include "usard/testing/files.hpp"
 
 namespace usard::testing {
 namespace {
 
 using namespace std::chrono_literals;
 
-const std::string kSimConfig = std::string(USARD_SOURCE_DIR) + "/config/sim.yaml";
-const std::string kPublicBag = std::string(USARD_SOURCE_DIR) + "/../shared/data/rosbag/laser_scan_matcher_demo.bag";
+const std::string kSimConfig = sourcePath("config/sim.yaml").string();
+const std::string kPublicBag = sourcePath("../shared/data/rosbag/laser_scan_matcher_demo.bag").string();
 constexpr auto kRunTimeout = kSanitizedBuild ? 600s : 180s;
 
-std::string readFile(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-
 nlohmann::json statusOf(const std::string& outputs) {
-  return nlohmann::json::parse(readFile(outputs + "/status.json"));
+  return nlohmann::json::parse(readWholeFile(outputs + "/status.json"));
 }
 
 CommandResult runUsard(const TempDir& dir, const std::string& name, std::vector<std::string> args) {
@@ -68,9 +62,9 @@ TEST(RecordReplay, ASimulatedMissionRoundTripsBitExactly) {
   // And the world model built from them is the same.
   const std::string a = dir.path() + "/live/latest/", b = dir.path() + "/replay/latest/";
   for (const char* f : {"map.pgm", "map.yaml", "trajectory.csv", "victims.json", "hazmats.json"}) {
-    const std::string live_file = readFile(a + f);
+    const std::string live_file = readWholeFile(a + f);
     EXPECT_FALSE(live_file.empty()) << f;
-    EXPECT_TRUE(live_file == readFile(b + f)) << f << " differs between the live mission and its replay";
+    EXPECT_TRUE(live_file == readWholeFile(b + f)) << f << " differs between the live mission and its replay";
   }
   EXPECT_TRUE(std::filesystem::exists(a + "truth.json"));
   EXPECT_FALSE(std::filesystem::exists(b + "truth.json")) << "a replay has no ground truth to write";
@@ -146,7 +140,8 @@ TEST(RecordReplay, ThePublicRosbagReplaysThroughSlam) {
   // Replay is deterministic: again, the same map.
   const CommandResult second = runUsard(dir, "second", {"--replay", kPublicBag});
   ASSERT_EQ(second.exit_code, 0) << second.err;
-  EXPECT_TRUE(readFile(dir.path() + "/first/latest/map.pgm") == readFile(dir.path() + "/second/latest/map.pgm"));
+  EXPECT_TRUE(readWholeFile(dir.path() + "/first/latest/map.pgm") ==
+              readWholeFile(dir.path() + "/second/latest/map.pgm"));
 }
 
 TEST(RecordReplay, AnUnreadableRecordingIsAClearErrorAtStart) {

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "usard/hal/replay/bag_file.hpp"
+#include "usard/testing/files.hpp"
 
 namespace usard::hal::replay {
 namespace {
@@ -243,7 +244,7 @@ TEST(BagFile, EverySensorClassRoundTripsBitExactly) {
 }
 
 TEST(BagFile, ReadsThePublicHokuyoBag) {
-  const std::string path = std::string(USARD_SOURCE_DIR) + "/../shared/data/rosbag/laser_scan_matcher_demo.bag";
+  const std::string path = usard::testing::sourcePath("../shared/data/rosbag/laser_scan_matcher_demo.bag").string();
   BagReader::Selection s;
   s.sensor = SensorClass::kLaser;
   s.device_id = "laser0";

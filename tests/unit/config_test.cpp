@@ -10,19 +10,13 @@
 
 #include "usard/daemon/config.hpp"
 #include "usard/daemon/map_export.hpp"
+#include "usard/testing/files.hpp"
 
 namespace usard::daemon {
 namespace {
 
-std::string readFile(const std::string& path) {
-  std::ifstream in(path);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 std::string simYaml() {
-  return readFile(std::string(USARD_SOURCE_DIR) + "/config/sim.yaml");
+  return usard::testing::readWholeFile(usard::testing::sourcePath("config/sim.yaml"));
 }
 
 /// Replaces the first line that starts with `prefix` (after indentation).
@@ -56,14 +50,14 @@ int lineOf(const std::string& text, const std::string& prefix) {
 
 std::vector<ConfigIssue> issuesOf(const std::string& text) {
   // Named as if in config/, so the scenario path in sim.yaml resolves.
-  auto r = loadConfigText(text, std::string(USARD_SOURCE_DIR) + "/config/test.yaml");
+  auto r = loadConfigText(text, usard::testing::sourcePath("config/test.yaml").string());
   EXPECT_FALSE(r.has_value()) << "expected the config to be rejected";
   return r ? std::vector<ConfigIssue>{} : r.error();
 }
 
 TEST(Config, EveryShippedConfigLoads) {
   int files = 0;
-  for (const auto& entry : std::filesystem::directory_iterator(std::string(USARD_SOURCE_DIR) + "/config")) {
+  for (const auto& entry : std::filesystem::directory_iterator(usard::testing::sourcePath("config").string())) {
     if (entry.path().extension() != ".yaml") continue;
     ++files;
     auto r = loadConfigFile(entry.path().string());
@@ -76,7 +70,7 @@ TEST(Config, EveryShippedConfigLoads) {
 }
 
 TEST(Config, SimYamlHasTheDefaultRates) {
-  auto r = loadConfigText(simYaml(), std::string(USARD_SOURCE_DIR) + "/config/sim.yaml");
+  auto r = loadConfigText(simYaml(), usard::testing::sourcePath("config/sim.yaml").string());
   ASSERT_TRUE(r.has_value());
   EXPECT_EQ(r->mode, RunMode::kSimulated);
   EXPECT_EQ(r->laser.rate_hz, 40);
@@ -95,7 +89,7 @@ TEST(Config, UnknownKeyIsNamedWithItsLine) {
   EXPECT_NE(issues[0].message.find("unknown key"), std::string::npos);
   EXPECT_NE(issues[0].message.find("beams"), std::string::npos) << "lists the allowed keys";
   EXPECT_EQ(issues[0].format().rfind(
-                std::string(USARD_SOURCE_DIR) + "/config/test.yaml:" + std::to_string(issues[0].line) + ":", 0),
+                usard::testing::sourcePath("config/test.yaml:").string() + std::to_string(issues[0].line) + ":", 0),
             0U);
 }
 
@@ -206,7 +200,7 @@ TEST(Config, DriverOptionsAndRequiredDevicesAreReadAndChecked) {
                   "id: wheels0\n    canopen:\n      left_node: 5\n      right_node: 6\n      left_sign: -1\n"
                   "      right_sign: 1\n      heartbeat_ms: 50");
   text = editLine(text, "id: imu0", "id: imu0\n    xsens:\n      baud: 115200\n      magnetic_field_ut_per_unit: 48");
-  auto r = loadConfigText(text, std::string(USARD_SOURCE_DIR) + "/config/test.yaml");
+  auto r = loadConfigText(text, usard::testing::sourcePath("config/test.yaml").string());
   ASSERT_TRUE(r.has_value()) << (r ? "" : r.error().front().key + ": " + r.error().front().message);
   EXPECT_TRUE(r->laser.required);
   EXPECT_FALSE(r->imu.required);
@@ -250,7 +244,7 @@ TEST(Config, DuplicateDeviceIds) {
 }
 
 TEST(Config, RealModeRefusesSimulationSpeed) {
-  std::string robot = readFile(std::string(USARD_SOURCE_DIR) + "/config/robot.yaml");
+  std::string robot = usard::testing::readWholeFile(usard::testing::sourcePath("config/robot.yaml"));
   robot += "simulation:\n  speed: 0\n";
   const auto issues = issuesOf(robot);
   ASSERT_EQ(issues.size(), 1U);
@@ -271,7 +265,7 @@ TEST(Config, MissingFile) {
 }
 
 TEST(Config, AMissingScenarioNamesTheResolvedPathAndTheLine) {
-  std::string text = readFile(USARD_SOURCE_DIR "/config/sim-room.yaml");
+  std::string text = usard::testing::readWholeFile(usard::testing::sourcePath("config/sim-room.yaml"));
   const std::string key = "scenario: scenarios/room.yaml";
   const auto at = text.find(key);
   ASSERT_NE(at, std::string::npos);
@@ -306,7 +300,7 @@ TEST(Config, LocalizationLoadsTheSavedMapAndStartPose) {
   const std::string text = editLine(simYaml(), "mode: mapping",
                                     "mode: localization\n  map_file: " + (dir / "map.yaml").string() +
                                         "\n  start_position: [1.5, -2.0]\n  start_yaw_deg: 90");
-  auto c = loadConfigText(text, std::string(USARD_SOURCE_DIR) + "/config/test.yaml");
+  auto c = loadConfigText(text, usard::testing::sourcePath("config/test.yaml").string());
   ASSERT_TRUE(c.has_value()) << (c ? "" : c.error()[0].message);
   EXPECT_TRUE(c->slam.localization_only);
   ASSERT_NE(c->slam.map, nullptr);
@@ -319,7 +313,7 @@ TEST(Config, LocalizationLoadsTheSavedMapAndStartPose) {
 
 TEST(Config, PeopleDetectorLoadsItsModelAndRejectsBadOnes) {
   // The shipped sim.yaml: OpenCV's 64x128 model on the auto backend.
-  auto c = loadConfigText(simYaml(), std::string(USARD_SOURCE_DIR) + "/config/test.yaml");
+  auto c = loadConfigText(simYaml(), usard::testing::sourcePath("config/test.yaml").string());
   ASSERT_TRUE(c.has_value()) << (c ? "" : c.error()[0].message);
   const PeopleDetectionConfig& people = c->detection.people;
   EXPECT_TRUE(people.enabled);
@@ -352,7 +346,7 @@ TEST(Config, PeopleDetectorLoadsItsModelAndRejectsBadOnes) {
   trained.calibration = detection::PlattCalibration{-2.0, 0.5};
   std::ofstream(dir / "trained.yml") << detection::serializeHogModel(trained);
   c = loadConfigText(editLine(simYaml(), "model: default", "model: " + (dir / "trained.yml").string()),
-                     std::string(USARD_SOURCE_DIR) + "/config/test.yaml");
+                     usard::testing::sourcePath("config/test.yaml").string());
   ASSERT_TRUE(c.has_value()) << (c ? "" : c.error()[0].message);
   ASSERT_NE(c->detection.people.loaded, nullptr);
   EXPECT_EQ(c->detection.people.loaded->parameters.window, cv::Size(48, 96));

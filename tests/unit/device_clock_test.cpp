@@ -1,4 +1,5 @@
 #include "usard/core/device_clock.hpp"
+#include "usard/testing/files.hpp"
 
 #include <gtest/gtest.h>
 
@@ -14,7 +15,7 @@
 namespace usard {
 namespace {
 
-const std::string kTimestampLogs = std::string(USARD_SOURCE_DIR) + "/../shared/data/hokuyo-timestamps/";
+const std::string kTimestampLogs = usard::testing::sourcePath("../shared/data/hokuyo-timestamps/").string();
 
 constexpr std::int64_t kMs = 1'000'000;
 

@@ -5,7 +5,7 @@
 namespace usard {
 namespace {
 
-Duration sec(double s) {
+Duration secondsSpan(double s) {
   return durationFromSeconds(s);
 }
 
@@ -18,16 +18,16 @@ TEST(FaultSchedule, FixedWindows) {
   slow.mode = FaultMode::kSlow;
   slow.at_s = 1.0;
   slow.duration_s = 1.0;
-  const FaultSchedule s({off, slow}, 1, sec(100));
+  const FaultSchedule s({off, slow}, 1, secondsSpan(100));
   ASSERT_EQ(s.windows().size(), 2U);
   EXPECT_EQ(s.windows()[0].mode, FaultMode::kSlow) << "sorted by start";
-  EXPECT_EQ(s.activeAt(sec(0.5)), nullptr);
-  ASSERT_NE(s.activeAt(sec(1.5)), nullptr);
-  EXPECT_EQ(s.activeAt(sec(1.5))->mode, FaultMode::kSlow);
-  EXPECT_EQ(s.activeAt(sec(2.0)), nullptr) << "the end is exclusive";
-  ASSERT_NE(s.activeAt(sec(11.9)), nullptr);
-  EXPECT_EQ(s.activeAt(sec(11.9))->mode, FaultMode::kOff);
-  EXPECT_EQ(s.activeAt(sec(12.1)), nullptr);
+  EXPECT_EQ(s.activeAt(secondsSpan(0.5)), nullptr);
+  ASSERT_NE(s.activeAt(secondsSpan(1.5)), nullptr);
+  EXPECT_EQ(s.activeAt(secondsSpan(1.5))->mode, FaultMode::kSlow);
+  EXPECT_EQ(s.activeAt(secondsSpan(2.0)), nullptr) << "the end is exclusive";
+  ASSERT_NE(s.activeAt(secondsSpan(11.9)), nullptr);
+  EXPECT_EQ(s.activeAt(secondsSpan(11.9))->mode, FaultMode::kOff);
+  EXPECT_EQ(s.activeAt(secondsSpan(12.1)), nullptr);
 }
 
 TEST(FaultSchedule, RandomFaultsFollowTheRateAndTheSeed) {

@@ -22,6 +22,7 @@
 #include "usard/daemon/fusion.hpp"
 #include "usard/hal/sim/sim_backends.hpp"
 #include "usard/hal/sim/sim_world.hpp"
+#include "usard/testing/files.hpp"
 
 namespace usard::daemon {
 namespace {
@@ -99,7 +100,7 @@ Mission runMission(const DaemonConfig& config, const std::shared_ptr<const hal::
 }
 
 TEST(FusionNees, DeadReckoningOnTheSimulatorsStreamsStaysInItsNinetyFivePercentBand) {
-  auto config = loadConfigFile(std::string(USARD_SOURCE_DIR) + "/config/sim.yaml");
+  auto config = loadConfigFile(usard::testing::sourcePath("config/sim.yaml").string());
   ASSERT_TRUE(config.has_value());
   ASSERT_NE(config->simulation.scenario_file, nullptr);
   constexpr double kSeconds = 60.0;

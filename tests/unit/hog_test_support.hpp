@@ -14,10 +14,11 @@
 #include <vector>
 
 #include "usard/core/detection/hog.hpp"
+#include "usard/testing/files.hpp"
 
 namespace usard::detection::testing {
 
-inline const std::string kPetsVideo = std::string(USARD_SOURCE_DIR) + "/../shared/data/pets09-s2l1/vtest.avi";
+inline const std::string kPetsVideo = usard::testing::sourcePath("../shared/data/pets09-s2l1/vtest.avi").string();
 
 /// Every `spacing`-th frame of the PETS video (768x576 BGR), at most `count`.
 inline std::vector<cv::Mat> petsFrames(int count, int spacing) {

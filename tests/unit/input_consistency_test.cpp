@@ -13,11 +13,11 @@ namespace {
 /// and `wheel_turn` / `wheel_speed` (nullopt: silent).
 void drive(InputConsistency& c, double seconds, double turn, double speed, std::optional<double> gyro,
            std::optional<double> wheel_turn, std::optional<double> wheel_speed) {
-  constexpr double kDt = 0.025;
-  for (double t = 0; t < seconds; t += kDt) {
-    c.addInterval(kDt, turn * kDt, speed * kDt, gyro ? std::optional<double>(*gyro * kDt) : std::nullopt,
-                  wheel_turn ? std::optional<double>(*wheel_turn * kDt) : std::nullopt,
-                  wheel_speed ? std::optional<double>(*wheel_speed * kDt) : std::nullopt);
+  constexpr double kStepS = 0.025;
+  for (double t = 0; t < seconds; t += kStepS) {
+    c.addInterval(kStepS, turn * kStepS, speed * kStepS, gyro ? std::optional<double>(*gyro * kStepS) : std::nullopt,
+                  wheel_turn ? std::optional<double>(*wheel_turn * kStepS) : std::nullopt,
+                  wheel_speed ? std::optional<double>(*wheel_speed * kStepS) : std::nullopt);
   }
 }
 

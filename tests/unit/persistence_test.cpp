@@ -7,16 +7,10 @@
 #include <sstream>
 
 #include "usard/daemon/persistence.hpp"
+#include "usard/testing/files.hpp"
 
 namespace usard::daemon {
 namespace {
-
-std::string slurp(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 class PersistenceTest : public ::testing::Test {
  protected:
@@ -37,7 +31,7 @@ TEST_F(PersistenceTest, WritesAndReplaces) {
   const auto file = dir_ / "status.json";
   ASSERT_TRUE(writeFileAtomically(file.string(), "one").has_value());
   ASSERT_TRUE(writeFileAtomically(file.string(), "two").has_value());
-  EXPECT_EQ(slurp(file), "two");
+  EXPECT_EQ(usard::testing::readWholeFile(file), "two");
   for (const auto& e : std::filesystem::directory_iterator(dir_)) {
     EXPECT_EQ(e.path().filename(), "status.json") << "no temporary file is left behind";
   }
@@ -59,7 +53,7 @@ TEST_F(PersistenceTest, AFailedWriteKeepsTheOldFile) {
     ASSERT_FALSE(r.error().message.empty());
     std::filesystem::permissions(dir_, std::filesystem::perms::owner_all);
   }
-  EXPECT_EQ(slurp(file), "known victims");
+  EXPECT_EQ(usard::testing::readWholeFile(file), "known victims");
 }
 
 TEST_F(PersistenceTest, MissingDirectoryIsAClearError) {

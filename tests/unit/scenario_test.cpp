@@ -7,15 +7,13 @@
 
 #include "usard/hal/sim/scenario.hpp"
 #include "usard/hal/sim/sim_world.hpp"
+#include "usard/testing/files.hpp"
 
 namespace usard::hal::sim {
 namespace {
 
 std::string roomYaml() {
-  std::ifstream in(std::string(USARD_SOURCE_DIR) + "/config/scenarios/room.yaml");
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
+  return usard::testing::readWholeFile(usard::testing::sourcePath("config/scenarios/room.yaml"));
 }
 
 std::string replace(std::string text, const std::string& from, const std::string& to) {
@@ -33,7 +31,7 @@ std::vector<schema::Issue> issuesOf(const std::string& text) {
 
 TEST(Scenario, ShippedScenariosLoad) {
   for (const char* name : {"room", "corridor"}) {
-    auto r = loadScenarioFile(std::string(USARD_SOURCE_DIR) + "/config/scenarios/" + name + ".yaml");
+    auto r = loadScenarioFile(usard::testing::sourcePath("config/scenarios/").string() + name + ".yaml");
     std::string why;
     if (!r)
       for (const auto& i : r.error()) why += i.format() + "\n";

@@ -20,6 +20,7 @@
 #include "usard/hal/sim/sign_images.hpp"
 #include "usard/hal/sim/sim_world.hpp"
 #include "usard/hal/sim/truth.hpp"
+#include "usard/testing/files.hpp"
 
 namespace usard::hal::sim {
 namespace {
@@ -61,7 +62,7 @@ SimWorld testRoom(const std::string& extra = "") {
 }
 
 SimWorld officeLoop() {
-  auto sc = loadScenarioFile(std::string(USARD_SOURCE_DIR) + "/config/scenarios/office-loop.yaml");
+  auto sc = loadScenarioFile(usard::testing::sourcePath("config/scenarios/office-loop.yaml").string());
   EXPECT_TRUE(sc.has_value());
   return *SimWorld::fromScenario(*sc, std::chrono::minutes(10));
 }
@@ -337,7 +338,7 @@ TEST(SignImages, PlacardsHaveTheirClassColoursAndDiffer) {
 }
 
 TEST(OfficeLoop, HasWhatTheIssueAsksAndTheRobotClosesTheLoop) {
-  auto sc = loadScenarioFile(std::string(USARD_SOURCE_DIR) + "/config/scenarios/office-loop.yaml");
+  auto sc = loadScenarioFile(usard::testing::sourcePath("config/scenarios/office-loop.yaml").string());
   ASSERT_TRUE(sc.has_value());
   EXPECT_EQ(sc->victims.size(), 10U);
   int postures[3] = {0, 0, 0};

@@ -11,21 +11,15 @@
 #include "usard/core/slam/carmen_log.hpp"
 #include "usard/core/slam/front_end.hpp"
 #include "usard/core/slam/trajectory_metrics.hpp"
+#include "usard/testing/files.hpp"
 
 namespace usard::slam {
 namespace {
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-const std::string kSnippet = std::string(USARD_SOURCE_DIR) + "/../shared/data/carmen/raw-snippet.clf";
+const std::string kSnippet = usard::testing::sourcePath("../shared/data/carmen/raw-snippet.clf").string();
 
 TEST(CarmenLog, ReadsTheRawSnippet) {
-  const std::string text = slurp(kSnippet);
+  const std::string text = usard::testing::readWholeFile(kSnippet);
   ASSERT_FALSE(text.empty()) << kSnippet;
   const auto log = parseCarmenLog(text, "raw-snippet.clf");
   ASSERT_TRUE(log.has_value()) << log.error().message;

@@ -19,7 +19,7 @@ using testing::mapOf;
 using testing::roomWorld;
 using testing::scanFrom;
 
-constexpr double kDeg = std::numbers::pi / 180.0;
+constexpr double kOneDegree = std::numbers::pi / 180.0;
 
 LogOddsGrid roomMap() {
   return mapOf(roomWorld(), {{0, 0, 0}, {3, 1, 1.0}, {-3, -1, -1.0}, {-3, 2, 2.5}, {4, -2, -2.0}});
@@ -28,7 +28,7 @@ LogOddsGrid roomMap() {
 /// A straight drive through the room, 10 cm and 1 degree per scan.
 std::vector<Pose2D> drive(int n) {
   std::vector<Pose2D> p;
-  for (int i = 0; i < n; ++i) p.push_back({-3.0 + 0.1 * i, -1.5 + 0.02 * i, 0.2 + i * kDeg});
+  for (int i = 0; i < n; ++i) p.push_back({-3.0 + 0.1 * i, -1.5 + 0.02 * i, 0.2 + i * kOneDegree});
   return p;
 }
 
@@ -63,7 +63,7 @@ TEST(Localization, RelocalisesFromARoughStartAndTracksWithoutChangingTheMap) {
   ScanMatchingFrontEnd front_end(o);
   const auto path = drive(20);
   // 0.8 m and 25 degrees off: far outside Gauss-Newton's basin.
-  front_end.useFixedMap(map, {path[0].x + 0.6, path[0].y - 0.5, path[0].yaw + 25 * kDeg});
+  front_end.useFixedMap(map, {path[0].x + 0.6, path[0].y - 0.5, path[0].yaw + 25 * kOneDegree});
   EXPECT_TRUE(front_end.localizationOnly());
   EXPECT_EQ(front_end.localizationState(), LocalizationState::kRelocalizing);
   const std::size_t known_before = front_end.map(0).knownCells();
@@ -77,7 +77,7 @@ TEST(Localization, RelocalisesFromARoughStartAndTracksWithoutChangingTheMap) {
     EXPECT_FALSE(r.map_updated);
     EXPECT_NEAR(r.pose.pose.x, path[i].x, 0.03) << "scan " << i;
     EXPECT_NEAR(r.pose.pose.y, path[i].y, 0.03) << "scan " << i;
-    EXPECT_NEAR(r.pose.pose.yaw, path[i].yaw, 0.5 * kDeg) << "scan " << i;
+    EXPECT_NEAR(r.pose.pose.yaw, path[i].yaw, 0.5 * kOneDegree) << "scan " << i;
     if (i >= 1) {
       EXPECT_EQ(front_end.localizationState(), LocalizationState::kTracking) << "scan " << i;
     }
@@ -133,7 +133,7 @@ TEST(Localization, RefusesToRelocaliseWhereTheMapLooksTheSameInTwoPlaces) {
 TEST(BranchAndBound, ReportsARunnerUpWhereTheMapRepeatsItself) {
   BranchAndBoundOptions o;
   o.linear_window_m = 1.5;
-  o.angular_window_rad = 5 * kDeg;
+  o.angular_window_rad = 5 * kOneDegree;
   o.min_score = 0.3;
   o.ambiguity_radius_m = 0.5;
   o.ambiguity_floor = 0.5;

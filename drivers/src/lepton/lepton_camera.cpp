@@ -5,7 +5,6 @@
 
 namespace usard::drivers::lepton {
 namespace {
-constexpr std::size_t kMaxFrameBytes = 2 * kWidth * (kImageRows + kTelemetryRows);
 constexpr std::size_t kImageBytes = 2 * kWidth * kImageRows;
 }  // namespace
 

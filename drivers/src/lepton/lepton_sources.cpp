@@ -10,7 +10,6 @@
 namespace usard::drivers::lepton {
 namespace {
 
-constexpr std::size_t kMaxFrameBytes = 2 * kWidth * (kImageRows + kTelemetryRows);
 constexpr int kFps = 9;
 
 std::string uvcError(int code) {

@@ -24,6 +24,8 @@ namespace usard::drivers::lepton {
 inline constexpr int kWidth = 160;
 inline constexpr int kImageRows = 120;
 inline constexpr int kTelemetryRows = 2;
+/// One frame as the camera sends it: 16-bit pixels, image and telemetry rows.
+inline constexpr std::size_t kMaxFrameBytes = 2 * kWidth * (kImageRows + kTelemetryRows);
 inline constexpr std::uint16_t kVendorId = 0x1e4e;  ///< PureThermal
 inline constexpr std::uint16_t kProductId = 0x0100;
 
