@@ -32,9 +32,21 @@ usard_add_library(slam
     src/slam/trajectory_metrics.cpp
   PUBLIC_DEPS usard::core
   PRIVATE_DEPS fmt::fmt Ceres::ceres)
-target_sources(usard_slam PRIVATE src/state/robot_state_ekf.cpp src/state/input_consistency.cpp)
+target_sources(usard_slam PRIVATE src/state/robot_state_ekf.cpp src/state/input_consistency.cpp src/state/pose_history.cpp)
 target_compile_options(usard_slam PRIVATE $<$<CONFIG:Release,RelWithDebInfo>:-O3 -fno-math-errno>)
 usard_fuzz_coverage(src/slam/carmen_log.cpp)
+
+# The semantic world model (the Hector paper's section 4): objects from the
+# detections' hypotheses, joint association, confidence-weighted Kalman
+# updates, label confidence with negative evidence.
+usard_add_library(worldmodel
+  SOURCES
+    src/worldmodel/assignment.cpp
+    src/worldmodel/camera_model.cpp
+    src/worldmodel/hypothesis_builder.cpp
+    src/worldmodel/measurement.cpp
+    src/worldmodel/world_model.cpp
+  PUBLIC_DEPS usard::core)
 
 # HOG+SVM detection with cv::HOGDescriptor's numerics (the image pyramid
 # and cartToPolar come from OpenCV itself). Its inner loops are the hot path

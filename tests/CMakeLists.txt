@@ -74,7 +74,18 @@ usard_add_test(unit_slam LABELS unit no_threads
     unit/slam_localization_test.cpp
     unit/robot_state_ekf_test.cpp
     unit/input_consistency_test.cpp
+    unit/pose_history_test.cpp
   LIBS usard::slam)
+
+# The world model's algorithms (core/worldmodel), on one thread.
+usard_add_test(unit_worldmodel LABELS unit no_threads
+  SOURCES
+    unit/worldmodel_measurement_test.cpp
+    unit/worldmodel_assignment_test.cpp
+    unit/world_model_test.cpp
+    unit/worldmodel_camera_test.cpp
+    unit/worldmodel_hypothesis_test.cpp
+  LIBS usard::worldmodel opencv_calib3d)
 
 usard_add_test(unit_hal LABELS unit
   SOURCES
