@@ -213,6 +213,7 @@ double ateAgainstTruth(const std::string& outputs) {
 TEST(DaemonFunctional, RunsAScenarioFileToTheEnd) {
   DaemonProcess::Options options = DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "20"});
   options.config = sourcePath("config/sim-room.yaml").string();
+  options.slow_cameras_under_sanitizer = true;  // it checks SLAM: 42 s under ASan at full camera rates
   DaemonProcess d(options);
   const auto rc = d.waitExit(kMissionWait);
   ASSERT_TRUE(rc.has_value());

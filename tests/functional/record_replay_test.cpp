@@ -29,10 +29,26 @@ nlohmann::json statusOf(const std::string& outputs) {
   return nlohmann::json::parse(readWholeFile(outputs + "/status.json"));
 }
 
+/// config/sim.yaml; under a sanitizer a copy in `dir` with the cameras at
+/// 1 Hz (rendering office-loop and the people detector under ASan took 89 s
+/// of this test at their configured rates).
+std::string configFor(const TempDir& dir) {
+  if (!kSanitizedBuild) return kSimConfig;
+  std::string text = camerasSlowedUnderSanitizer(readWholeFile(kSimConfig));
+  const std::string relative = "scenario: scenarios/";
+  const auto at = text.find(relative);
+  if (at != std::string::npos) {
+    text.replace(at, relative.size(), "scenario: " + sourcePath("config/scenarios/").string());
+  }
+  const std::string path = dir.path() + "/sim.yaml";
+  std::ofstream(path) << text;
+  return path;
+}
+
 CommandResult runUsard(const TempDir& dir, const std::string& name, std::vector<std::string> args) {
   std::vector<std::string> argv{USARD_BIN,
                                 "-c",
-                                kSimConfig,
+                                configFor(dir),
                                 "--speed",
                                 "0",
                                 "--outputs",
