@@ -284,7 +284,6 @@ void readDocument(const YAML::Node& root, DaemonConfig& c, Context& ctx) {
     s.number("snapshot_rate_hz", c.fusion.snapshot_rate_hz, {1, 200, "Hz"});
     s.number("wheel_noise_per_m", c.fusion.wheel_noise_per_m, {0, 1, "1/m"});
     s.number("max_sensor_latency_s", c.fusion.max_sensor_latency_s, {0.001, 5, "s"});
-    s.number("max_detection_latency_s", c.fusion.max_detection_latency_s, {0.001, 5, "s"});
     s.number("wheel_speed_sigma_m_s", c.fusion.wheel_speed_sigma_m_s, {1e-4, 10, "m/s"});
     s.number("wheel_yaw_rate_sigma_rad_s", c.fusion.wheel_yaw_rate_sigma_rad_s, {1e-4, 10, "rad/s"});
     s.number("compass_bias_deg", c.fusion.compass_bias_deg, {0, 45, "deg"});

@@ -168,7 +168,7 @@ struct Daemon::Parts {
   hal::SensorPublisher<hal::DetectionBatch> detection_pub;
   hal::DeviceOptions detector_options;
 
-  SnapshotMailbox<FusionSnapshot> snapshots;
+  SharedSnapshots<FusionSnapshot> snapshots;
   TrajectoryLog trajectory;
   std::vector<std::unique_ptr<DeviceRunner>> runners;
   std::unique_ptr<DetectionStage> detection;
@@ -665,8 +665,8 @@ nlohmann::json Daemon::detectionJson() const {
 }
 
 nlohmann::json Daemon::poseJson() const {
-  FusionSnapshot s;
-  parts_->snapshots.read(s);
+  const auto snapshot = parts_->snapshots.read();
+  const FusionSnapshot& s = *snapshot;
   const auto& c = s.pose.covariance;
   return {{"frame", "map"},
           {"time_s", toSeconds(s.fused_until)},
@@ -681,8 +681,8 @@ nlohmann::json Daemon::poseJson() const {
 }
 
 nlohmann::json Daemon::victimsJson() const {
-  FusionSnapshot s;
-  parts_->snapshots.read(s);
+  const auto snapshot = parts_->snapshots.read();
+  const FusionSnapshot& s = *snapshot;
   nlohmann::json list = nlohmann::json::array();
   for (std::uint32_t i = 0; i < s.victim_count && i < FusionSnapshot::kMaxVictims; ++i) {
     const auto& v = s.victims[i];
@@ -692,8 +692,8 @@ nlohmann::json Daemon::victimsJson() const {
 }
 
 nlohmann::json Daemon::hazmatsJson() const {
-  FusionSnapshot s;
-  parts_->snapshots.read(s);
+  const auto snapshot = parts_->snapshots.read();
+  const FusionSnapshot& s = *snapshot;
   nlohmann::json list = nlohmann::json::array();
   for (std::uint32_t i = 0; i < s.hazmat_count && i < FusionSnapshot::kMaxHazmats; ++i) {
     const auto& h = s.hazmats[i];
@@ -709,8 +709,8 @@ nlohmann::json Daemon::hazmatsJson() const {
 
 nlohmann::json Daemon::statusJson() const {
   const Parts& p = *parts_;
-  FusionSnapshot s;
-  p.snapshots.read(s);
+  const auto snapshot = p.snapshots.read();
+  const FusionSnapshot& s = *snapshot;
   const TimePoint now = p.clock->now();
   // With loop closure the front end holds only its latest submaps; the
   // map is the finished submaps at their optimised poses.
@@ -789,6 +789,11 @@ nlohmann::json Daemon::statusJson() const {
         {"imu_samples", s.imu_samples},
         {"wheel_samples", s.wheel_samples},
         {"detection_batches", s.detection_batches},
+        // Detections placed from the pose at their frame's time, those with
+        // no pose there, and those their batch had no room for.
+        {"detections_placed", s.detections_placed},
+        {"detections_unplaced", s.detections_unplaced},
+        {"detections_overflow", s.detections_overflow},
         {"late_samples", s.late_samples},
         {"late_by_input", lateByInputJson(s)},
         {"worst_lateness_ms", s.worst_lateness_ms},
@@ -863,8 +868,8 @@ nlohmann::json Daemon::statusJson() const {
 
 std::string Daemon::statusLine() const {
   const Parts& p = *parts_;
-  FusionSnapshot s;
-  p.snapshots.read(s);
+  const auto snapshot = p.snapshots.read();
+  const FusionSnapshot& s = *snapshot;
   std::string degraded;
   for (const auto& d : p.devices) {
     const auto state = reportedState(*d.health, d.options->rate_hz, p.clock->now());
@@ -939,8 +944,8 @@ void Daemon::watchHealth() {
     grew(h.reconnects, r.reconnects, "reconnects");
     if (logged_counter) r.counters_logged = now;
   }
-  FusionSnapshot s;
-  p.snapshots.read(s);
+  const auto snapshot = p.snapshots.read();
+  const FusionSnapshot& s = *snapshot;
   static constexpr const char* kFilterInputs[] = {"IMU attitude", "wheel", "compass", "SLAM pose"};
   for (std::size_t k = 0; k < s.ekf_gated.size(); ++k) {
     if (s.ekf_gated[k] > p.ekf_gated_seen[k]) {
@@ -1002,8 +1007,8 @@ std::string Daemon::missionSummary() const {
       if (!what.empty()) problems.push_back(fmt::format("{}: {}", p.devices[i].name, fmt::join(what, ", ")));
     }
   }
-  FusionSnapshot s;
-  p.snapshots.read(s);
+  const auto snapshot = p.snapshots.read();
+  const FusionSnapshot& s = *snapshot;
   std::uint64_t rejected = 0;
   for (auto g : s.ekf_gated) rejected += g;
   if (rejected > 0) {

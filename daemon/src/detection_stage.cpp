@@ -77,6 +77,15 @@ DetectionStage::DetectionStage(hal::FrameExchange& visual, hal::FrameExchange& t
 
 DetectionStage::~DetectionStage() = default;
 
+void DetectionStage::startBatch(hal::DetectionBatch& batch, hal::DetectionBatch::Source source,
+                                const hal::FrameRef& frame) noexcept {
+  batch.source = source;
+  batch.camera = frame.header.device;
+  batch.frame_sequence = frame.header.sequence;
+  batch.image_width = frame.width;
+  batch.image_height = frame.height;
+}
+
 void DetectionStage::analyseVisual(const hal::FrameRef& frame, const std::stop_token& stop) noexcept {
   if (!people_ || frame.format != hal::PixelFormat::kRgb8) return;
   // Rate limit by sample time, so that a simulated run skips the same frames
@@ -110,19 +119,25 @@ void DetectionStage::analyseVisual(const hal::FrameRef& frame, const std::stop_t
   }
   if (failed) people_errors_.fetch_add(1, std::memory_order_relaxed);
   hal::DetectionBatch& batch = out_.draft();
-  batch.source = hal::DetectionBatch::Source::kVisual;
-  batch.hotspot_count = 0;
+  startBatch(batch, hal::DetectionBatch::Source::kVisual, frame);
   // NMS leaves the windows best first: the batch keeps the best ones.
-  batch.person_count = static_cast<std::uint32_t>(windows_.size());
-  const std::size_t kept = std::min(windows_.size(), batch.people.size());
-  for (std::size_t i = 0; i < kept; ++i) {
+  batch.found = static_cast<std::uint32_t>(windows_.size());
+  batch.count = static_cast<std::uint32_t>(std::min(windows_.size(), batch.detections.size()));
+  for (std::size_t i = 0; i < batch.count; ++i) {
     const detection::HogWindow& w = windows_[i];
-    batch.people[i] = {static_cast<float>(w.box.x),
-                       static_cast<float>(w.box.y),
-                       static_cast<float>(w.box.width),
-                       static_cast<float>(w.box.height),
-                       static_cast<float>(w.score),
-                       people_calibration_ ? static_cast<float>(people_calibration_->probability(w.score)) : -1.0F};
+    hal::Detection& d = batch.detections[i];
+    d = {};
+    d.object_class = hal::ObjectClass::kVictim;
+    d.kind = hal::Detection::Kind::kPerson;
+    d.x_px = static_cast<float>(w.box.x);
+    d.y_px = static_cast<float>(w.box.y);
+    d.width_px = static_cast<float>(w.box.width);
+    d.height_px = static_cast<float>(w.box.height);
+    d.center_x_px = d.x_px + 0.5F * d.width_px;
+    d.center_y_px = d.y_px + 0.5F * d.height_px;
+    d.score = static_cast<float>(w.score);
+    d.probability = people_calibration_ ? static_cast<float>(people_calibration_->probability(w.score)) : -1.0F;
+    if (d.probability >= 0.0F) d.visual_score = d.probability;
   }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   batch.processing_time_s = static_cast<float>(seconds);
@@ -135,18 +150,29 @@ void DetectionStage::analyseThermal(const hal::FrameRef& frame, const std::stop_
   const auto started = std::chrono::steady_clock::now();
   const auto* pixels = reinterpret_cast<const std::uint16_t*>(  // NOLINT: the pool buffer holds Y16 pixels
       inputs_[1].exchange.pixels(frame.buffer));
-  std::array<ThermalBlob, hal::DetectionBatch::kMaxHotspots> blobs{};
+  std::array<ThermalBlob, hal::DetectionBatch::kMaxDetections> blobs{};
   const std::size_t found =
       thermal_detector_.detect({pixels, frame.width, frame.height, frame.stride_bytes / 2}, blobs);
   hal::DetectionBatch& batch = out_.draft();
-  batch.source = hal::DetectionBatch::Source::kThermal;
-  batch.person_count = 0;
-  batch.hotspot_count = static_cast<std::uint32_t>(found);
-  const std::size_t kept = std::min(found, blobs.size());
-  for (std::size_t i = 0; i < kept; ++i) {
-    batch.hotspots[i] = {static_cast<float>(blobs[i].centroid_x), static_cast<float>(blobs[i].centroid_y),
-                         static_cast<float>(blobs[i].area_px), static_cast<float>(blobs[i].mean_celsius),
-                         static_cast<float>(blobs[i].max_celsius)};
+  startBatch(batch, hal::DetectionBatch::Source::kThermal, frame);
+  batch.found = static_cast<std::uint32_t>(found);
+  batch.count = static_cast<std::uint32_t>(std::min(found, blobs.size()));
+  for (std::size_t i = 0; i < batch.count; ++i) {
+    const ThermalBlob& b = blobs[i];
+    hal::Detection& d = batch.detections[i];
+    d = {};
+    d.object_class = hal::ObjectClass::kVictim;
+    d.kind = hal::Detection::Kind::kHotspot;
+    d.x_px = static_cast<float>(b.min_x);
+    d.y_px = static_cast<float>(b.min_y);
+    d.width_px = static_cast<float>(b.max_x - b.min_x + 1);
+    d.height_px = static_cast<float>(b.max_y - b.min_y + 1);
+    d.center_x_px = static_cast<float>(b.centroid_x);
+    d.center_y_px = static_cast<float>(b.centroid_y);
+    d.score = static_cast<float>(b.max_celsius);
+    d.area_px = static_cast<float>(b.area_px);
+    d.mean_celsius = static_cast<float>(b.mean_celsius);
+    d.max_celsius = static_cast<float>(b.max_celsius);
   }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   batch.processing_time_s = static_cast<float>(seconds);

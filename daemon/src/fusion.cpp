@@ -14,12 +14,19 @@
 namespace usard::daemon {
 namespace {
 constexpr auto kFusionIdleWait = std::chrono::milliseconds(20);
+/// A simulation fuses each detection batch this long after its frame, in
+/// lockstep with the other inputs (so that the same seed gives the same
+/// world model): the poses on both sides of the frame's time are then known.
+constexpr auto kSimulatedPlacementDelay = std::chrono::milliseconds(50);
+/// How far past the newest pose a detection is still placed from it (a
+/// real robot whose motion inputs are silent for a moment).
+constexpr double kMaxPoseExtrapolationS = 0.25;
 /// Samples fused between two looks at the snapshot clock when busy.
 constexpr int kBatch = 64;
 }  // namespace
 
 Fusion::Fusion(const DaemonConfig& config, hal::Clock& clock, FusionInputs inputs, hal::Doorbell& doorbell,
-               SnapshotMailbox<FusionSnapshot>& snapshots, TrajectoryLog& trajectory, LoopClosureWorker* loop_closure)
+               SharedSnapshots<FusionSnapshot>& snapshots, TrajectoryLog& trajectory, LoopClosureWorker* loop_closure)
     : clock_(clock),
       inputs_(inputs),
       doorbell_(doorbell),
@@ -27,7 +34,6 @@ Fusion::Fusion(const DaemonConfig& config, hal::Clock& clock, FusionInputs input
       trajectory_(trajectory),
       real_time_(!clock.isSimulated()),
       max_latency_(durationFromSeconds(config.fusion.max_sensor_latency_s)),
-      max_detection_latency_(durationFromSeconds(config.fusion.max_detection_latency_s)),
       snapshot_period_(durationFromSeconds(1.0 / config.fusion.snapshot_rate_hz)),
       trajectory_period_(durationFromSeconds(1.0 / config.outputs.trajectory_rate_hz)),
       odometry_(config.diffDrive()),
@@ -98,14 +104,21 @@ void Fusion::run(const std::stop_token& stop) noexcept {
     while (fused < kBatch) {
       std::array<MergeSource, 4> views{inputs_.wheels.mergeView(), inputs_.imu.mergeView(), inputs_.laser.mergeView(),
                                        inputs_.detections.mergeView()};
+      MergeSource& detections = views[kDetectionInput];
       if (real_time_) {
         // A real sensor that is late (or gone) must not hold up the others
         // for longer than its latency bound.
         const TimePoint now = clock_.now();
-        for (std::size_t i = 0; i < views.size(); ++i) {
-          const Duration bound = i == kDetectionInput ? max_detection_latency_ : max_latency_;
-          views[i].watermark = std::max(views[i].watermark, now - bound);
+        for (std::size_t i = 0; i < kDetectionInput; ++i) {
+          views[i].watermark = std::max(views[i].watermark, now - max_latency_);
         }
+        // The detections never hold the pose back. A batch goes once the
+        // motion inputs have passed its frame's time, so that the pose
+        // history holds the pose the frame was taken from.
+        detections.watermark = TimePoint::max();
+      } else {
+        if (detections.head) *detections.head += kSimulatedPlacementDelay;
+        detections.watermark += kSimulatedPlacementDelay;
       }
       std::size_t blocker = std::numeric_limits<std::size_t>::max();
       const auto next = selectNextSource(views, &blocker);
@@ -116,7 +129,9 @@ void Fusion::run(const std::stop_token& stop) noexcept {
             std::all_of(views.begin(), views.end(), [](const MergeSource& v) { return v.finished && !v.head; });
         if (all_done && !mission_complete_.load(std::memory_order_relaxed)) {
           state_.mission_complete = true;
-          publishSnapshot();
+          // Readers hold a version for microseconds: the last one goes out
+          // before the flag does.
+          for (int tries = 0; tries < 10'000 && !publishSnapshot(); ++tries) std::this_thread::yield();
           // release: the final snapshot is published before anyone sees the flag.
           mission_complete_.store(true, std::memory_order_release);
         }
@@ -183,6 +198,7 @@ void Fusion::noteTime(TimePoint t, std::size_t input) noexcept {
     }
     state_.compass_disturbed = ekf_->counters(state::MeasurementKind::kCompass).disturbed;
   }
+  pose_history_.add(toSeconds(t), state_.pose);
   noteInputHealth(t, input);
   for (std::size_t i = 0; i < state::kMotionInputs; ++i) {
     const auto motion = static_cast<state::MotionInput>(i);
@@ -510,20 +526,40 @@ void Fusion::handOverToLoopClosure(const slam::FrontEndResult& r, double time_s)
 }
 
 void Fusion::fuse(const hal::DetectionBatch& s) noexcept {
-  if (s.source == hal::DetectionBatch::Source::kThermal) {
-    state_.latest_hotspots = s.hotspot_count;
-    state_.hotspots_seen += s.hotspot_count;
-  } else {
-    state_.latest_people = s.person_count;
-    state_.people_seen += s.person_count;
+  // Not noteTime: a batch does not move the fused time. It is placed from
+  // the pose the robot had when its frame was taken.
+  const TimePoint frame_time = s.header.sample_time;
+  if (frame_time < state_.fused_until - (real_time_ ? max_latency_ : Duration(kSimulatedPlacementDelay))) {
+    ++state_.late_samples;
+    ++state_.late_by_input[kDetectionInput];
+    state_.worst_lateness_ms = std::max(state_.worst_lateness_ms, toSeconds(state_.fused_until - frame_time) * 1e3);
   }
+  const std::uint32_t count = std::min<std::uint32_t>(s.count, hal::DetectionBatch::kMaxDetections);
+  if (s.source == hal::DetectionBatch::Source::kThermal) {
+    state_.latest_hotspots = s.found;
+    state_.hotspots_seen += s.found;
+  } else {
+    state_.latest_people = s.found;
+    state_.people_seen += s.found;
+  }
+  state_.detections_overflow += s.overflow();
   ++state_.detection_batches;
-  noteTime(s.header.sample_time, kDetectionInput);
+  const auto pose = pose_history_.at(toSeconds(frame_time), kMaxPoseExtrapolationS);
+  if (!pose) {
+    state_.detections_unplaced += count;
+    return;
+  }
+  state_.detections_placed += count;
 }
 
-void Fusion::publishSnapshot() noexcept {
+bool Fusion::publishSnapshot() noexcept {
   state_.loop_iterations = iterations_.load(std::memory_order_relaxed);
-  if (snapshots_.tryPublish(state_)) next_snapshot_ = state_.fused_until + snapshot_period_;
+  FusionSnapshot* draft = snapshots_.draft();
+  if (draft == nullptr) return false;
+  *draft = state_;
+  if (!snapshots_.publish()) return false;
+  next_snapshot_ = state_.fused_until + snapshot_period_;
+  return true;
 }
 
 }  // namespace usard::daemon

@@ -8,6 +8,7 @@
 #include <opencv2/videoio.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <memory>
 #include <thread>
@@ -40,6 +41,7 @@ struct Rig {
   hal::DeviceHealth health;
   testing::ManualClock clock;
   hal::SensorPublisher<hal::DetectionBatch> out{hal::DeviceId::fromString("detector"), stream, health, clock, 10.0};
+  std::uint64_t next_sequence{0};
 
   void sendVisual(const cv::Mat& rgb, double t_s) {
     const auto buffer = visual.acquire();
@@ -52,6 +54,8 @@ struct Rig {
     f.stride_bytes = static_cast<std::int32_t>(rgb.step);
     f.format = hal::PixelFormat::kRgb8;
     f.header.sample_time = TimePoint{} + durationFromSeconds(t_s);
+    f.header.device = hal::DeviceId::fromString("visual0");
+    f.header.sequence = next_sequence++;
     EXPECT_FALSE(visual.publish(f));
   }
   /// Runs the stage until both cameras have finished and everything went.
@@ -105,10 +109,18 @@ TEST(DetectionStage, PeopleAreTheDetectorsGroupedWindowsWithTheModelsProbability
   ASSERT_EQ(batches.size(), 2U);
   for (const hal::DetectionBatch& b : batches) {
     EXPECT_EQ(b.source, hal::DetectionBatch::Source::kVisual);
-    ASSERT_EQ(b.person_count, expected.size());
-    const std::size_t kept = std::min<std::size_t>(expected.size(), hal::DetectionBatch::kMaxPeople);
+    EXPECT_EQ(b.camera.view(), "visual0");
+    EXPECT_EQ(b.image_width, rgb.cols);
+    EXPECT_EQ(b.image_height, rgb.rows);
+    ASSERT_EQ(b.found, expected.size());
+    const std::size_t kept = std::min<std::size_t>(expected.size(), hal::DetectionBatch::kMaxDetections);
+    ASSERT_EQ(b.count, kept);
+    EXPECT_EQ(b.overflow(), expected.size() - kept);
     for (std::size_t i = 0; i < kept; ++i) {
-      const hal::PersonDetection& p = b.people[i];
+      const hal::Detection& p = b.detections[i];
+      EXPECT_EQ(p.object_class, hal::ObjectClass::kVictim);
+      EXPECT_EQ(p.kind, hal::Detection::Kind::kPerson);
+      EXPECT_FLOAT_EQ(p.center_x_px, p.x_px + p.width_px / 2);
       EXPECT_EQ(p.x_px, static_cast<float>(expected[i].box.x));
       EXPECT_EQ(p.y_px, static_cast<float>(expected[i].box.y));
       EXPECT_EQ(p.width_px, static_cast<float>(expected[i].box.width));
@@ -117,9 +129,13 @@ TEST(DetectionStage, PeopleAreTheDetectorsGroupedWindowsWithTheModelsProbability
       EXPECT_FLOAT_EQ(p.probability, static_cast<float>(model.calibration->probability(expected[i].score)));
       EXPECT_GT(p.probability, 0.0F);
       EXPECT_LT(p.probability, 1.0F);
+      EXPECT_EQ(p.visual_score, p.probability);
+      EXPECT_TRUE(std::isnan(p.thermal_score));
     }
   }
   EXPECT_EQ(toSeconds(batches[1].header.sample_time), 0.2);
+  EXPECT_EQ(batches[0].frame_sequence, 0U) << "the camera's own frame numbers";
+  EXPECT_EQ(batches[1].frame_sequence, 3U);
 }
 
 TEST(DetectionStage, AnUncalibratedModelSaysSoAndADisabledDetectorOnlyCounts) {
@@ -130,8 +146,9 @@ TEST(DetectionStage, AnUncalibratedModelSaysSoAndADisabledDetectorOnlyCounts) {
     rig.sendVisual(rgb, 0.0);
     const auto batches = rig.run(peopleConfig(detection::HogModel::openCvDefaultPeople(), 0.0));
     ASSERT_EQ(batches.size(), 1U);
-    ASSERT_GT(batches[0].person_count, 0U);
-    EXPECT_EQ(batches[0].people[0].probability, -1.0F);
+    ASSERT_GT(batches[0].count, 0U);
+    EXPECT_EQ(batches[0].detections[0].probability, -1.0F);
+    EXPECT_TRUE(std::isnan(batches[0].detections[0].visual_score)) << "no calibrated score to fuse";
   }
   Rig rig;
   rig.sendVisual(rgb, 0.0);

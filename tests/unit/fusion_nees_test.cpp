@@ -73,7 +73,7 @@ Mission runMission(const DaemonConfig& config, const std::shared_ptr<const hal::
   streams->laser.progress.finish();
   streams->detections.progress.finish();
 
-  SnapshotMailbox<FusionSnapshot> snapshots;
+  SharedSnapshots<FusionSnapshot> snapshots;
   TrajectoryLog trajectory(static_cast<std::size_t>(seconds) + 8);
   DaemonConfig c = config;
   c.outputs.trajectory_rate_hz = 1.0;

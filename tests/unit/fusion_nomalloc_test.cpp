@@ -53,7 +53,7 @@ TEST(FusionNoMalloc, SteadyStateFusionDoesNotAllocate) {
   hal::SensorStream<hal::ImuSample> imu(4096, bell);
   hal::SensorStream<hal::LaserScan> laser(1024, bell);
   hal::SensorStream<hal::DetectionBatch> detections(256, bell);
-  SnapshotMailbox<FusionSnapshot> snapshots;
+  SharedSnapshots<FusionSnapshot> snapshots;
   TrajectoryLog trajectory(10000);
   Fusion fusion(*config, clock, {wheels, imu, laser, detections}, bell, snapshots, trajectory);
   std::jthread thread([&](const std::stop_token& st) { fusion.run(st); });
@@ -69,7 +69,7 @@ TEST(FusionNoMalloc, SteadyStateFusionDoesNotAllocate) {
       const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
       do {
         std::this_thread::sleep_for(std::chrono::milliseconds(1));
-        snapshots.read(now);
+        now = *snapshots.read();
       } while (now.imu_samples + 5 < static_cast<std::uint64_t>(kWarmUp) &&
                std::chrono::steady_clock::now() < deadline);
       ASSERT_GE(now.imu_samples + 5, static_cast<std::uint64_t>(kWarmUp));
@@ -103,7 +103,7 @@ TEST(FusionNoMalloc, SteadyStateFusionDoesNotAllocate) {
       hal::DetectionBatch b;
       b.header.sample_time = t;
       b.source = hal::DetectionBatch::Source::kThermal;
-      b.hotspot_count = 1;
+      b.found = b.count = 1;
       while (!detections.ring.tryPush(b)) std::this_thread::yield();
     }
     for (auto* p : {&wheels.progress, &imu.progress, &laser.progress, &detections.progress}) p->advanceWatermark(t);
@@ -115,8 +115,7 @@ TEST(FusionNoMalloc, SteadyStateFusionDoesNotAllocate) {
   g_counting = false;
   const std::uint64_t allocations = g_allocations.load();
 
-  FusionSnapshot snap;
-  snapshots.read(snap);
+  const FusionSnapshot snap = *snapshots.read();
   EXPECT_EQ(snap.imu_samples, 2400U) << "the window covered real work";
   EXPECT_EQ(snap.laser_scans, 600U);
   EXPECT_GT(snap.map_updates, 0U) << "SLAM ran: the scans built a map";

@@ -40,7 +40,7 @@ struct RigOn {
   hal::SensorStream<hal::ImuSample> imu{256, bell};
   hal::SensorStream<hal::LaserScan> laser{16, bell};
   hal::SensorStream<hal::DetectionBatch> detections{16, bell};
-  SnapshotMailbox<FusionSnapshot> snapshots;
+  SharedSnapshots<FusionSnapshot> snapshots;
   TrajectoryLog trajectory{1000};
   Fusion fusion{config, clock, {wheels, imu, laser, detections}, bell, snapshots, trajectory};
 
@@ -53,9 +53,7 @@ struct RigOn {
     EXPECT_TRUE(fusion.missionComplete());
     t.request_stop();
     t.join();
-    FusionSnapshot s;
-    snapshots.read(s);
-    return s;
+    return *snapshots.read();
   }
 };
 struct Rig : RigOn<hal::SimClock> {
@@ -102,8 +100,7 @@ TEST(Fusion, WaitsForAStreamThatHasNotCaughtUp) {
   rig->detections.progress.finish();
   std::jthread t([&](const std::stop_token& st) { rig->fusion.run(st); });
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  FusionSnapshot s;
-  rig->snapshots.read(s);
+  FusionSnapshot s = *rig->snapshots.read();
   EXPECT_EQ(s.wheel_samples, 0U) << "the wheel sample must wait for the IMU";
   EXPECT_EQ(s.blocking_stream, 1) << "and the IMU is named as the blocker";
   hal::ImuSample imu;
@@ -118,24 +115,23 @@ TEST(Fusion, WaitsForAStreamThatHasNotCaughtUp) {
   }
   t.request_stop();
   t.join();
-  rig->snapshots.read(s);
+  s = *rig->snapshots.read();
   EXPECT_EQ(s.imu_samples, 1U);
   EXPECT_EQ(s.wheel_samples, 1U);
   EXPECT_EQ(s.late_samples, 0U) << "the IMU sample at 60 ms went before the wheels at 100 ms";
 }
 
-TEST(Fusion, InRealTimeWaitsForEachInputAtMostItsLatencyBoundAndCountsLateOnesByInput) {
+TEST(Fusion, InRealTimeTheDetectionsNeverHoldThePoseBackAndArePlacedFromThePoseAtTheirFrame) {
   auto rig = std::make_unique<RigOn<SteppedClock>>(ms(10'000));
-  // The default bounds, which the times below are chosen around.
-  ASSERT_EQ(rig->config.fusion.max_sensor_latency_s, 0.1);
-  ASSERT_EQ(rig->config.fusion.max_detection_latency_s, 0.5);
+  ASSERT_EQ(rig->config.fusion.max_sensor_latency_s, 0.1) << "the default bound, which the times below use";
   auto& clock = rig->clock;
   auto& bell = rig->bell;
   auto& wheels = rig->wheels;
   auto& detections = rig->detections;
   auto& snapshots = rig->snapshots;
-  // Nothing from the IMU, the laser or the detection stage, which have not
-  // finished: they hold the wheels back to 9.9 s and 9.5 s.
+  // Nothing from the IMU and the laser, which have not finished: they hold
+  // the wheels back to 9.9 s. The detection stage has sent nothing either,
+  // and holds nothing back.
   ASSERT_TRUE(wheels.ring.tryPush(wheel(9'450, 0, 0)));
   ASSERT_TRUE(wheels.ring.tryPush(wheel(9'600, 0, 0)));
   std::jthread t([&](const std::stop_token& st) { rig->fusion.run(st); });
@@ -145,37 +141,70 @@ TEST(Fusion, InRealTimeWaitsForEachInputAtMostItsLatencyBoundAndCountsLateOnesBy
     do {
       bell.ring();
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
-      snapshots.read(s);
+      s = *snapshots.read();
     } while (!done(s) && std::chrono::steady_clock::now() < deadline);
     return s;
   };
-  FusionSnapshot s = waitFor([](const FusionSnapshot& v) { return v.wheel_samples >= 1; });
-  EXPECT_EQ(s.wheel_samples, 1U) << "9.6 s waits for the detection stage, which may still send 9.5 s";
-  EXPECT_EQ(s.fused_until, ms(9'450));
-  EXPECT_EQ(s.blocking_stream, static_cast<int>(kDetectionInput));
+  FusionSnapshot s = waitFor([](const FusionSnapshot& v) { return v.wheel_samples >= 2; });
+  EXPECT_EQ(s.wheel_samples, 2U) << "the detection stage, silent, does not hold the wheels";
+  EXPECT_EQ(s.fused_until, ms(9'600));
 
-  hal::DetectionBatch batch;
-  batch.header.sample_time = ms(9'550);  // in time
-  ASSERT_TRUE(detections.ring.tryPush(batch));
-  s = waitFor([](const FusionSnapshot& v) { return v.detection_batches >= 1; });
-  EXPECT_EQ(s.detection_batches, 1U);
-  EXPECT_EQ(s.wheel_samples, 1U) << "the detection stage may still send (9.55, 9.6)";
-  clock.set(ms(10'200));  // and now it has had its 500 ms
-  s = waitFor([](const FusionSnapshot& v) { return v.wheel_samples >= 2; });
-  EXPECT_EQ(s.wheel_samples, 2U);
-  EXPECT_EQ(s.late_samples, 0U);
-
-  batch.header.sample_time = ms(9'400);  // 200 ms behind the wheels at 9.6 s
-  ASSERT_TRUE(detections.ring.tryPush(batch));
+  auto push = [&](int frame_ms) {
+    hal::DetectionBatch batch;
+    batch.header.sample_time = ms(frame_ms);
+    batch.found = batch.count = 1;
+    ASSERT_TRUE(detections.ring.tryPush(batch));
+  };
+  push(9'550);  // between two poses
+  push(9'700);  // after the newest pose, while the motion inputs are past it (9.9 s)
   s = waitFor([](const FusionSnapshot& v) { return v.detection_batches >= 2; });
+  EXPECT_EQ(s.detections_placed, 2U);
+  EXPECT_EQ(s.late_samples, 0U);
+  EXPECT_EQ(s.fused_until, ms(9'600)) << "a detection does not move the fused time";
+
+  push(9'950);  // the motion inputs may still send samples before it
+  ASSERT_TRUE(wheels.ring.tryPush(wheel(9'850, 0, 0)));
+  s = waitFor([](const FusionSnapshot& v) { return v.wheel_samples >= 3; });
+  EXPECT_EQ(s.wheel_samples, 3U) << "the wheels go on past a waiting detection";
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  s = *snapshots.read();
+  EXPECT_EQ(s.detection_batches, 2U) << "the batch at 9.95 s waits for the pose at 9.95 s";
+  clock.set(ms(10'100));  // the IMU and the laser have had their 100 ms
+  s = waitFor([](const FusionSnapshot& v) { return v.detection_batches >= 3; });
+  EXPECT_EQ(s.detections_placed, 3U) << "from the newest pose, 100 ms before the frame";
+
+  push(9'000);  // older than every pose fusion keeps: late, and not placed
+  s = waitFor([](const FusionSnapshot& v) { return v.detection_batches >= 4; });
   t.request_stop();
   bell.ring();
   t.join();
-  EXPECT_EQ(s.late_samples, 1U);
+  EXPECT_EQ(s.detections_unplaced, 1U);
   EXPECT_EQ(s.late_by_input[kDetectionInput], 1U);
   EXPECT_EQ(s.late_by_input[kWheelInput] + s.late_by_input[kImuInput] + s.late_by_input[kLaserInput], 0U);
-  EXPECT_NEAR(s.worst_lateness_ms, 200.0, 1e-6);
-  EXPECT_EQ(s.fused_until, ms(9'600)) << "a late sample does not move time back";
+  EXPECT_NEAR(s.worst_lateness_ms, 850.0, 1e-6);
+  EXPECT_EQ(s.fused_until, ms(9'850));
+}
+
+TEST(Fusion, ASimulationFusesEachDetectionBatchInLockstepFiftyMillisecondsAfterItsFrame) {
+  auto rig = std::make_unique<Rig>();
+  for (int i = 0; i <= 20; ++i) ASSERT_TRUE(rig->wheels.ring.tryPush(wheel(i * 10, 0, 0)));
+  hal::DetectionBatch batch;
+  batch.header.sample_time = ms(100);
+  batch.found = 70;
+  batch.count = hal::DetectionBatch::kMaxDetections;
+  ASSERT_TRUE(rig->detections.ring.tryPush(batch));
+  batch.header.sample_time = ms(190);  // its 50 ms reach past the last pose: placed from it
+  batch.found = batch.count = 1;
+  ASSERT_TRUE(rig->detections.ring.tryPush(batch));
+  for (auto* p : {&rig->wheels.progress, &rig->imu.progress, &rig->laser.progress, &rig->detections.progress}) {
+    p->finish();
+  }
+  const FusionSnapshot s = rig->runToEnd();
+  EXPECT_EQ(s.detection_batches, 2U);
+  EXPECT_EQ(s.detections_placed, hal::DetectionBatch::kMaxDetections + 1);
+  EXPECT_EQ(s.detections_overflow, 70U - hal::DetectionBatch::kMaxDetections) << "counted, not lost silently";
+  EXPECT_EQ(s.late_samples, 0U);
+  EXPECT_EQ(s.fused_until, ms(200));
 }
 
 }  // namespace

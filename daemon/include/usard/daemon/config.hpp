@@ -91,10 +91,6 @@ struct FusionConfig {
   /// Real mode: how long fusion waits for a late sensor before it processes
   /// newer samples from the others.
   double max_sensor_latency_s{0.1};
-  /// The same for the detection stage's results, which come a frame's
-  /// analysis after the frame (HOG: tens of ms, more on a loaded computer).
-  /// The sensor queues must hold this long of samples.
-  double max_detection_latency_s{0.5};
   /// The compass's heading error near iron and steel, as the EKF models it:
   /// standard deviation and correlation time (see EkfOptions).
   /// The noise of one wheel-odometry velocity sample, as the EKF takes it.

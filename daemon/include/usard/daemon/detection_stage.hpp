@@ -66,6 +66,8 @@ class DetectionStage {
   };
   void analyseThermal(const hal::FrameRef& frame, const std::stop_token& stop) noexcept;
   void analyseVisual(const hal::FrameRef& frame, const std::stop_token& stop) noexcept;
+  static void startBatch(hal::DetectionBatch& batch, hal::DetectionBatch::Source source,
+                         const hal::FrameRef& frame) noexcept;
 
   Input inputs_[2];  // 0: visual, 1: thermal
   hal::SensorPublisher<hal::DetectionBatch>& out_;

@@ -12,10 +12,12 @@
 #include "usard/core/diff_drive_odometry.hpp"
 #include "usard/core/slam/front_end.hpp"
 #include "usard/core/state/input_consistency.hpp"
+#include "usard/core/state/pose_history.hpp"
 #include "usard/core/state/robot_state_ekf.hpp"
 #include "usard/daemon/config.hpp"
 #include "usard/daemon/loop_closure_worker.hpp"
 #include "usard/daemon/owner_pause.hpp"
+#include "usard/daemon/shared_snapshots.hpp"
 #include "usard/daemon/snapshot.hpp"
 #include "usard/daemon/trajectory_log.hpp"
 #include "usard/hal/clock.hpp"
@@ -45,7 +47,7 @@ class Fusion {
   /// `loop_closure` (may be null) is the loop-closure thread's worker that
   /// scan nodes and finished submaps go to, and corrections come from.
   Fusion(const DaemonConfig& config, hal::Clock& clock, FusionInputs inputs, hal::Doorbell& doorbell,
-         SnapshotMailbox<FusionSnapshot>& snapshots, TrajectoryLog& trajectory,
+         SharedSnapshots<FusionSnapshot>& snapshots, TrajectoryLog& trajectory,
          LoopClosureWorker* loop_closure = nullptr);
 
   /// Thread body: runs until stopped. Real-time: no allocation, no I/O.
@@ -69,16 +71,16 @@ class Fusion {
   void fuse(const hal::LaserScan& s) noexcept;
   void fuse(const hal::DetectionBatch& s) noexcept;
   void noteTime(TimePoint t, std::size_t input) noexcept;
-  void publishSnapshot() noexcept;
+  /// False when no version could be published this time (see SharedSnapshots).
+  bool publishSnapshot() noexcept;
 
   hal::Clock& clock_;
   FusionInputs inputs_;
   hal::Doorbell& doorbell_;
-  SnapshotMailbox<FusionSnapshot>& snapshots_;
+  SharedSnapshots<FusionSnapshot>& snapshots_;
   TrajectoryLog& trajectory_;
   bool real_time_;
   Duration max_latency_;
-  Duration max_detection_latency_;
   Duration snapshot_period_;
   Duration trajectory_period_;
   TimePoint next_snapshot_{};
@@ -138,6 +140,8 @@ class Fusion {
   std::uint32_t attitude_frozen_run_{0};
   static constexpr std::uint32_t kFrozenAttitudeSamples = 50;
   static constexpr std::uint32_t kRejectionsBeforeReanchor = 10;
+  /// The published poses of the last seconds, which detections are placed from.
+  state::PoseHistory pose_history_;
   FusionSnapshot state_{};  ///< the fusion thread's working copy
   std::atomic<std::uint64_t> iterations_{0};
   std::atomic<bool> mission_complete_{false};

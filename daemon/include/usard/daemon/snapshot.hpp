@@ -53,6 +53,12 @@ struct FusionSnapshot {
   std::uint64_t hotspots_seen{0};
   std::uint32_t latest_people{0};  ///< people in the latest visual frame (after NMS)
   std::uint64_t people_seen{0};
+  /// Detections placed from the pose at their frame's time; without one (the
+  /// frame is older than the pose history, or far newer than its newest
+  /// pose); found but not carried by their batch (more than it holds).
+  std::uint64_t detections_placed{0};
+  std::uint64_t detections_unplaced{0};
+  std::uint64_t detections_overflow{0};
 
   std::uint32_t victim_count{0};
   std::uint32_t hazmat_count{0};

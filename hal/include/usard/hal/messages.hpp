@@ -8,9 +8,11 @@
 #include <array>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <string_view>
 
 #include "usard/core/time.hpp"
+#include "usard/core/worldmodel/object_class.hpp"
 
 namespace usard::hal {
 
@@ -96,39 +98,60 @@ struct FrameRef {
   std::uint32_t telemetry_frame_counter{0};  ///< thermal: Lepton telemetry counter
 };
 
-/// The thermal camera's hot spots in one frame, from the detection stage.
-struct ThermalHotspot {
-  float centroid_x_px{0};
-  float centroid_y_px{0};
-  float area_px{0};
-  float mean_celsius{0};
-  float max_celsius{0};
-};
+/// What a detection is a candidate for (the world model keeps one object
+/// list per class).
+using worldmodel::ObjectClass;
 
-/// A person (upper body or whole) found by the visual camera's HOG detector:
-/// its window in image pixels, after non-maximum suppression.
-struct PersonDetection {
-  float x_px{0};
-  float y_px{0};
-  float width_px{0};
-  float height_px{0};
-  float score{0};  ///< the SVM's margin
-  /// The model's Platt-calibrated probability, or -1 for an uncalibrated
-  /// model (OpenCV's built-in ones).
+/// One candidate object in one camera frame, as a detector reports it.
+struct Detection {
+  enum class Kind : std::uint8_t {
+    kPerson,   ///< the visual camera's HOG people detector (upper or full body)
+    kHotspot,  ///< a body-temperature blob in the thermal image
+    kSign,     ///< a hazmat sign (the hazmat detector)
+  };
+  ObjectClass object_class{ObjectClass::kVictim};
+  Kind kind{Kind::kPerson};
+  /// The box in image pixels (top-left corner, size); a hot spot's is its
+  /// blob's bounding box. The centre is where the object is placed from: a
+  /// hot spot's centroid, the box's centre otherwise.
+  float x_px{0}, y_px{0}, width_px{0}, height_px{0};
+  float center_x_px{0}, center_y_px{0};
+  /// The detector's own score: the SVM margin, or a hot spot's peak °C.
+  float score{0};
+  /// P(object | detection), calibrated on validation data (Platt's sigmoid),
+  /// or -1 where the detector is not calibrated (OpenCV's built-in models).
   float probability{-1};
+  /// Each sensor's calibrated score for this object in [0, 1], for explicit
+  /// fusion (the paper's Eq. 11, in the detector issue); NaN where that
+  /// sensor gave none or its detector is not calibrated.
+  float visual_score{std::numeric_limits<float>::quiet_NaN()};
+  float thermal_score{std::numeric_limits<float>::quiet_NaN()};
+  float laser_score{std::numeric_limits<float>::quiet_NaN()};
+  /// Hot spots: the blob's size and temperatures.
+  float area_px{0}, mean_celsius{0}, max_celsius{0};
+  /// Hazmat signs: the label the classifier gave and its share of the votes.
+  std::array<char, 32> label{};
+  float label_confidence{0};
 };
 
-/// What the detection stage found in one frame.
+/// What one detector found in one frame. Bounded: a frame with more than
+/// kMaxDetections keeps the best ones and says how many it found.
 struct DetectionBatch {
-  static constexpr std::size_t kMaxHotspots = 16;
-  static constexpr std::size_t kMaxPeople = 16;
-  SampleHeader header;  ///< the analysed frame's header; sample_time orders the batch
+  static constexpr std::size_t kMaxDetections = 64;
+  /// Stamped by the detection stage (its device is the stage); sample_time
+  /// is the analysed frame's time and orders the batch.
+  SampleHeader header;
   enum class Source : std::uint8_t { kVisual, kThermal } source{Source::kVisual};
+  DeviceId camera{};                ///< the camera that took the frame
+  std::uint64_t frame_sequence{0};  ///< that camera's sequence number of the frame
+  std::int32_t image_width{0}, image_height{0};
   float processing_time_s{0};
-  std::uint32_t hotspot_count{0};  ///< total found; the first kMaxHotspots are below
-  std::array<ThermalHotspot, kMaxHotspots> hotspots{};
-  std::uint32_t person_count{0};  ///< total found; the best kMaxPeople by score are below
-  std::array<PersonDetection, kMaxPeople> people{};
+  std::uint32_t found{0};  ///< detections in the frame; the first `count` are below, best first
+  std::uint32_t count{0};
+  std::array<Detection, kMaxDetections> detections{};
+
+  /// Detections found but not carried (the frame had too many).
+  [[nodiscard]] std::uint32_t overflow() const noexcept { return found > count ? found - count : 0; }
 };
 
 }  // namespace usard::hal

@@ -16,8 +16,7 @@ status:
 
 fusion:
   snapshot_rate_hz: 20
-  max_sensor_latency_s: 0.1       # how long fusion waits for a late sensor
-  max_detection_latency_s: 0.5    # and for the detection stage (a frame's analysis)
+  max_sensor_latency_s: 0.1       # how long fusion waits for a late sensor (detections never hold it)
 
 devices:
   laser:
