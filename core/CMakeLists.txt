@@ -42,11 +42,13 @@ usard_fuzz_coverage(src/slam/carmen_log.cpp)
 usard_add_library(worldmodel
   SOURCES
     src/worldmodel/assignment.cpp
+    src/worldmodel/camera_calibration.cpp
     src/worldmodel/camera_model.cpp
     src/worldmodel/hypothesis_builder.cpp
     src/worldmodel/measurement.cpp
     src/worldmodel/world_model.cpp
-  PUBLIC_DEPS usard::core)
+  PUBLIC_DEPS usard::core usard::yaml_schema)
+usard_fuzz_coverage(src/worldmodel/camera_calibration.cpp)
 
 # HOG+SVM detection with cv::HOGDescriptor's numerics (the image pyramid
 # and cartToPolar come from OpenCV itself). Its inner loops are the hot path

@@ -85,6 +85,7 @@ usard_add_test(unit_worldmodel LABELS unit no_threads
     unit/world_model_test.cpp
     unit/worldmodel_camera_test.cpp
     unit/worldmodel_hypothesis_test.cpp
+    unit/worldmodel_calibration_test.cpp
   LIBS usard::worldmodel opencv_calib3d)
 
 usard_add_test(unit_hal LABELS unit

@@ -4,7 +4,6 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
-#include <mutex>
 #include <utility>
 
 namespace usard::daemon {
@@ -13,13 +12,21 @@ namespace usard::daemon {
 /// number of readers without copying it. The writer fills a slot that no
 /// reader holds (a draft) and publishes it; a reader leases the latest
 /// published slot, reads it in place for as long as it likes, and gives it
-/// back when its lease goes. The lock is held only to swap or take the slot
-/// index, never to copy the value, and the writer never waits for it.
+/// back when its lease goes. No lock: the writer never waits, and readers
+/// never hold it up (a mutex here let three busy readers starve the writer).
 ///
 /// Slots are allocated once, at construction: the writer does not allocate
 /// unless the value itself grows (a vector past its reserved capacity).
 /// With every slot leased or published the writer skips a version (counted)
 /// and tries again on its next publication.
+///
+/// The protocol (a hazard-pointer scheme with one pointer per reader): a
+/// reader announces itself on the current slot, then checks that the slot is
+/// still the current one, and otherwise withdraws and tries again; the
+/// writer reuses only a slot that is not current and has no reader. Both
+/// sides store, then load the other's variable, so these four operations are
+/// sequentially consistent: with acquire/release alone the reader's check
+/// could read an old index while the writer reads an old count.
 template <typename T>
 class SharedSnapshots {
   struct Slot;
@@ -68,11 +75,12 @@ class SharedSnapshots {
   /// until it is published.
   T* draft() noexcept {
     if (draft_ < slot_count_) return &slots_[draft_].value;
+    const std::size_t current = current_.load(std::memory_order_relaxed);  // relaxed: only this thread stores it
     for (std::size_t i = 0; i < slot_count_; ++i) {
-      if (i == current_) continue;
-      // acquire: pairs with Lease::release, so that no reader still reads
-      // the slot when the writer starts on it.
-      if (slots_[i].readers.load(std::memory_order_acquire) == 0) {
+      if (i == current) continue;
+      // seq_cst: see the class comment. It also acquires every finished
+      // reader's Lease::release, so none still reads the slot.
+      if (slots_[i].readers.load(std::memory_order_seq_cst) == 0) {
         draft_ = i;
         return &slots_[i].value;
       }
@@ -81,29 +89,30 @@ class SharedSnapshots {
     return nullptr;
   }
 
-  /// Writer: the draft becomes the latest version. False (the draft stays,
-  /// to be published next time) when a reader holds the lock this moment.
+  /// Writer: the draft becomes the latest version. False when nothing was drafted.
   bool publish() noexcept {
     if (draft_ >= slot_count_) return false;
-    std::unique_lock lock(mutex_, std::try_to_lock);
-    if (!lock.owns_lock()) return false;
-    current_ = draft_;
+    // seq_cst: see the class comment; it also releases the draft's contents
+    // to the reader that loads this index.
+    current_.store(draft_, std::memory_order_seq_cst);
     draft_ = slot_count_;
-    version_.fetch_add(1, std::memory_order_relaxed);  // relaxed: a counter; the slot is ordered by the mutex
+    version_.fetch_add(1, std::memory_order_relaxed);  // relaxed: a counter
     return true;
   }
 
   /// Writer: versions skipped because no slot was free.
   [[nodiscard]] std::uint64_t skipped() const noexcept { return skipped_; }
 
-  /// Readers: the latest version, held until the lease goes.
+  /// Readers: the latest version, held until the lease goes. Retries only
+  /// while the writer publishes in between.
   [[nodiscard]] Lease read() const {
-    std::lock_guard lock(mutex_);
-    Slot& slot = slots_[current_];
-    // relaxed: taken under the mutex, which orders it before the writer's
-    // next look at this slot once it is no longer the current one.
-    slot.readers.fetch_add(1, std::memory_order_relaxed);
-    return Lease(&slot);
+    for (;;) {
+      const std::size_t i = current_.load(std::memory_order_seq_cst);
+      Slot& slot = slots_[i];
+      slot.readers.fetch_add(1, std::memory_order_seq_cst);
+      if (current_.load(std::memory_order_seq_cst) == i) return Lease(&slot);
+      slot.readers.fetch_sub(1, std::memory_order_release);
+    }
   }
 
   /// Any thread: versions published so far.
@@ -117,8 +126,7 @@ class SharedSnapshots {
 
   std::unique_ptr<Slot[]> slots_;
   std::size_t slot_count_;
-  mutable std::mutex mutex_;
-  std::size_t current_{0};  ///< written by the writer under the mutex, read by readers under it
+  std::atomic<std::size_t> current_{0};              ///< the published slot; stored by the writer only
   std::size_t draft_{static_cast<std::size_t>(-1)};  ///< writer only; slot_count_ or more: none
   std::uint64_t skipped_{0};                         ///< writer only
   std::atomic<std::uint64_t> version_{0};
