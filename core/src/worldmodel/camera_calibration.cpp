@@ -40,7 +40,7 @@ bool readMatrix(schema::Context& ctx, const YAML::Node& root, const char* key, s
       }
     }
   }
-  if (!data.IsSequence()) {
+  if (!data.IsDefined() || !data.IsSequence()) {  // IsDefined first: the others throw on a missing key
     ctx.report(node, std::string(key) + (node.IsMap() ? ".data" : ""), "expected a sequence of numbers");
     return false;
   }
@@ -59,6 +59,8 @@ bool readMatrix(schema::Context& ctx, const YAML::Node& root, const char* key, s
   }
   return true;
 }
+
+CalibrationResult readCalibration(schema::Context& ctx, const YAML::Node& root);
 
 }  // namespace
 
@@ -79,6 +81,16 @@ CalibrationResult parseCameraCalibration(std::string_view text, const std::strin
     ctx.report(root, "", "expected a camera calibration (ROS camera_info or OpenCV FileStorage YAML)");
     return tl::unexpected(std::move(ctx.issues));
   }
+  try {
+    return readCalibration(ctx, root);
+  } catch (const YAML::Exception& e) {  // no input may throw out of the parser
+    ctx.report(e.mark, "", fmt::format("malformed: {}", e.msg));
+    return tl::unexpected(std::move(ctx.issues));
+  }
+}
+
+namespace {
+CalibrationResult readCalibration(schema::Context& ctx, const YAML::Node& root) {
   CameraModel m;
   schema::Section s(ctx, root, "", root.Mark());
   s.integer("image_width", m.width, {1, 100000, "px"}, true);
@@ -113,6 +125,7 @@ CalibrationResult parseCameraCalibration(std::string_view text, const std::strin
   if (!ctx.issues.empty()) return tl::unexpected(std::move(ctx.issues));
   return m;
 }
+}  // namespace
 
 CalibrationResult loadCameraCalibration(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
