@@ -64,12 +64,19 @@ BuiltHypothesis buildHypothesis(const ImageBox& box, const CameraModel& camera, 
     std::array<float, 256> in_span{};
     std::size_t count = 0;
     if (hi - lo < 1.5) {  // never a box across the scan's wrap
-      const auto first = static_cast<long>(std::ceil((lo - scan->angle_min_rad) / scan->angle_increment_rad));
-      const auto last = static_cast<long>(std::floor((hi - scan->angle_min_rad) / scan->angle_increment_rad));
-      for (long i = std::max(0L, first); i <= last && i < static_cast<long>(scan->ranges.size()); ++i) {
+      // Beam indices of the span, in either scan direction.
+      const double at_lo = (lo - scan->angle_min_rad) / scan->angle_increment_rad;
+      const double at_hi = (hi - scan->angle_min_rad) / scan->angle_increment_rad;
+      const auto first = std::max(0L, static_cast<long>(std::ceil(std::min(at_lo, at_hi))));
+      const auto last =
+          std::min(static_cast<long>(scan->ranges.size()) - 1, static_cast<long>(std::floor(std::max(at_lo, at_hi))));
+      // A near, wide box spans more beams than the buffer holds: take every
+      // stride-th one across the whole span, so that the median is the span's.
+      const long stride = std::max(1L, (last - first) / static_cast<long>(in_span.size()) + 1);
+      for (long i = first; i <= last && count < in_span.size(); i += stride) {
         const float r = scan->ranges[static_cast<std::size_t>(i)];
         if (!std::isfinite(r) || r < scan->range_min_m || r > scan->range_max_m) continue;
-        if (count < in_span.size()) in_span[count++] = r;
+        in_span[count++] = r;
       }
     }
     if (static_cast<int>(count) >= options.min_laser_beams) {
