@@ -14,6 +14,15 @@ set(USARD_TEST_DEFINITIONS
 #                         (the tsan stage),
 #   usard_tests           every test and the programs the tests start (asan),
 #   usard_fuzzers         the libFuzzer binaries (tests/fuzz, asan preset).
+# A sanitizer tree registers no tests of the offline tools (usar-slam,
+# usar-eval, usar-sim, usar-train-hog) or of the install layout: those run
+# in the release stage, the tools' file parsers run under ASan in their fuzz
+# targets, and building the tools cost the asan stage about 100 s.
+if(CMAKE_CXX_FLAGS MATCHES "-fsanitize=")
+  set(USARD_SANITIZER_TREE TRUE)
+else()
+  set(USARD_SANITIZER_TREE FALSE)
+endif()
 # A test labelled no_threads checks code that runs on one thread (core/
 # algorithms and parsers): ThreadSanitizer has nothing to look at there, so
 # the tsan stage neither builds nor runs it. Nor one labelled own_allocator:
@@ -21,8 +30,10 @@ set(USARD_TEST_DEFINITIONS
 # defines too (the link fails); its code runs under TSan in other tests.
 add_custom_target(usard_threaded_tests)
 add_custom_target(usard_tests)
-add_dependencies(usard_tests usard_threaded_tests usard usarctl usar-bag usar-sim usar-slam usar-eval usar-train-hog
-                 usar-emulate)
+add_dependencies(usard_tests usard_threaded_tests usard usarctl usar-bag)
+if(NOT USARD_SANITIZER_TREE)
+  add_dependencies(usard_tests usar-sim usar-slam usar-eval usar-train-hog usar-emulate)
+endif()
 
 # usard_add_test(NAME SOURCES... LIBS... LABELS... [PCH header...]): every
 # test precompiles GoogleTest and the heaviest headers its files share
@@ -165,26 +176,23 @@ add_test(NAME systemd_unit_security
   COMMAND ${PROJECT_SOURCE_DIR}/tools/systemd-security ${PROJECT_BINARY_DIR}/systemd/usard.service 2.0)
 set_tests_properties(systemd_unit_security PROPERTIES LABELS functional TIMEOUT 120)
 
-# cmake --install lays out the FHS tree: binaries, configs, unit, udev rules.
-add_test(NAME install_layout
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/check-install.sh ${PROJECT_BINARY_DIR})
-set_tests_properties(install_layout PROPERTIES LABELS functional TIMEOUT 120)
+if(NOT USARD_SANITIZER_TREE)
+  # cmake --install lays out the FHS tree: binaries, configs, unit, udev rules.
+  add_test(NAME install_layout
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/check-install.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(install_layout PROPERTIES LABELS functional TIMEOUT 120)
 
-# usar-slam and usar-eval on the real CARMEN snippet in ../shared/data.
-add_test(NAME slam_tools
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/functional/slam_tools_test.sh $<TARGET_FILE:usar-slam> $<TARGET_FILE:usar-eval>
-          ${PROJECT_SOURCE_DIR}/../shared/data)
-set_tests_properties(slam_tools PROPERTIES LABELS functional TIMEOUT 120)
+  # usar-slam and usar-eval on the real CARMEN snippet in ../shared/data.
+  add_test(NAME slam_tools
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/functional/slam_tools_test.sh $<TARGET_FILE:usar-slam> $<TARGET_FILE:usar-eval>
+            ${PROJECT_SOURCE_DIR}/../shared/data)
+  set_tests_properties(slam_tools PROPERTIES LABELS functional TIMEOUT 120)
 
-# usar-train-hog on real PETS frames with MOTChallenge boxes, and on a
-# usar-sim render; fewer frames under a sanitizer.
-if(CMAKE_CXX_FLAGS MATCHES "-fsanitize")
-  set(train_hog_mode quick)
-else()
-  set(train_hog_mode full)
+  # usar-train-hog on real PETS frames with MOTChallenge boxes, and on a
+  # usar-sim render. Its COST starts it first: it is the longest test outside
+  # the serial daemon tests, and started last it ran alone.
+  add_test(NAME train_hog
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/functional/train_hog_test.sh $<TARGET_FILE:usar-train-hog>
+            ${PROJECT_SOURCE_DIR}/../shared/data $<TARGET_FILE:usar-sim> ${PROJECT_SOURCE_DIR}/config/scenarios)
+  set_tests_properties(train_hog PROPERTIES LABELS functional TIMEOUT 300 COST 1000)
 endif()
-add_test(NAME train_hog
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/functional/train_hog_test.sh $<TARGET_FILE:usar-train-hog>
-          ${PROJECT_SOURCE_DIR}/../shared/data $<TARGET_FILE:usar-sim> ${PROJECT_SOURCE_DIR}/config/scenarios
-          ${train_hog_mode})
-set_tests_properties(train_hog PROPERTIES LABELS functional TIMEOUT 300)

@@ -184,7 +184,9 @@ TEST(DaemonFunctional, MissionEndStopsTheDaemonByItself) {
   // The people detector ran on the visual camera at its 5 Hz cap (by sample
   // time: the same frames every run), on the backend that auto found.
   const auto& detection = status.at("detection");
-  EXPECT_EQ(detection.at("visual_frames"), 76);  // 15 Hz x 5 s, and the frame at 0
+  // 15 Hz x 5 s and the frame at 0 (75 periods of 1/15 s fall just short of
+  // 5 s); 1 Hz under a sanitizer (DaemonProcess::CameraRates): 0 to 4 s.
+  EXPECT_EQ(detection.at("visual_frames"), kSanitizedBuild ? 5 : 76);
   const auto& people = detection.at("people");
   // (Off under a sanitizer: see DaemonProcess.)
   ASSERT_EQ(people.at("enabled").get<bool>(), !kSanitizedBuild);
@@ -213,7 +215,6 @@ double ateAgainstTruth(const std::string& outputs) {
 TEST(DaemonFunctional, RunsAScenarioFileToTheEnd) {
   DaemonProcess::Options options = DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "20"});
   options.config = sourcePath("config/sim-room.yaml").string();
-  options.slow_cameras_under_sanitizer = true;  // it checks SLAM: 42 s under ASan at full camera rates
   DaemonProcess d(options);
   const auto rc = d.waitExit(kMissionWait);
   ASSERT_TRUE(rc.has_value());
@@ -240,12 +241,11 @@ TEST(DaemonFunctional, TheSameScenarioAndSeedGiveTheSameTrajectoryAndMap) {
     DaemonProcess::Options options =
         DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "20", "--seed", "7"});
     options.config = sourcePath("config/sim-room.yaml").string();
-    options.slow_cameras_under_sanitizer = true;
     DaemonProcess d(options);
     ASSERT_EQ(d.waitExit(kMissionWait), std::optional<int>(0)) << d.stderrText();
     const auto status = nlohmann::json::parse(readWholeFile(d.outputs() + "/status.json"));
     EXPECT_GT(status.at("slam").at("loop_closure").at("optimizations").get<int>(), 0);
-    // 15 Hz for 20 s; 1 Hz under a sanitizer (slow_cameras_under_sanitizer).
+    // 15 Hz for 20 s; 1 Hz under a sanitizer (DaemonProcess::CameraRates).
     const auto frames = status.at("detection").at("visual_frames").get<int>();
     if (kSanitizedBuild) {
       EXPECT_LE(frames, 21);
@@ -265,7 +265,6 @@ TEST(DaemonFunctional, LocalisesOnTheMapItSavedBeforeFromARoughStartPose) {
   // 30 cm and 8 degrees off, and must never change it.
   DaemonProcess::Options mapping = DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "20"});
   mapping.config = sourcePath("config/sim-room.yaml").string();
-  mapping.slow_cameras_under_sanitizer = true;
   DaemonProcess first(mapping);
   ASSERT_EQ(first.waitExit(kMissionWait), std::optional<int>(0)) << first.stderrText();
   const std::string map_yaml = first.outputs() + "/map.yaml";
@@ -283,7 +282,6 @@ TEST(DaemonFunctional, LocalisesOnTheMapItSavedBeforeFromARoughStartPose) {
   std::ofstream(dir.path() + "/localize.yaml") << config;
   DaemonProcess::Options localizing = DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "20"});
   localizing.config = dir.path() + "/localize.yaml";
-  localizing.slow_cameras_under_sanitizer = true;
   DaemonProcess second(localizing);
   ASSERT_EQ(second.waitExit(kMissionWait), std::optional<int>(0)) << second.stderrText();
   const auto status = nlohmann::json::parse(readWholeFile(second.outputs() + "/status.json"));
@@ -407,7 +405,6 @@ TEST(DaemonFunctional, SameSeedSameResultsAsFastAsPossible) {
     std::vector<std::string> args{"--speed", "0", "--duration", duration};
     args.insert(args.end(), more.begin(), more.end());
     DaemonProcess::Options o = DaemonProcess::Options::withArgs(std::move(args));
-    o.slow_cameras_under_sanitizer = true;
     return o;
   };
   std::string first;

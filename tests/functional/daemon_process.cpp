@@ -105,19 +105,30 @@ std::size_t blockEnd(const std::string& text, std::size_t begin, std::size_t ind
 }
 }  // namespace
 
+namespace {
+/// The camera section's rate_hz set to `hz`; false where the config has no
+/// such camera or it has no rate.
+bool setCameraRate(std::string& config_text, const std::string& camera, double hz) {
+  const auto section = config_text.find(camera);
+  const auto end = section == std::string::npos ? section : blockEnd(config_text, section + 1, 2);
+  const std::string key = "\n    rate_hz: ";
+  const auto rate = section == std::string::npos ? section : config_text.find(key, section);
+  if (rate == std::string::npos || rate >= end) return false;
+  const auto value = rate + key.size();
+  const auto value_end = config_text.find_first_of(" #\n", value);
+  config_text.replace(value, value_end - value, std::to_string(hz));
+  return true;
+}
+
+constexpr const char* kCameraSections[] = {"\n  visual_camera:\n", "\n  thermal_camera:\n"};
+}  // namespace
+
 std::string withCameraRate(std::string config_text, double hz) {
-  for (const std::string camera : {"\n  visual_camera:\n", "\n  thermal_camera:\n"}) {
-    const auto section = config_text.find(camera);
-    const auto end = section == std::string::npos ? section : blockEnd(config_text, section + 1, 2);
-    const std::string key = "\n    rate_hz: ";
-    const auto rate = section == std::string::npos ? section : config_text.find(key, section);
-    if (rate == std::string::npos || rate >= end) {
+  for (const std::string camera : kCameraSections) {
+    if (!setCameraRate(config_text, camera, hz)) {
       std::fprintf(stderr, "withCameraRate: no rate_hz under '%s' in the config\n", camera.c_str() + 1);
       std::abort();
     }
-    const auto value = rate + key.size();
-    const auto value_end = config_text.find_first_of(" #\n", value);
-    config_text.replace(value, value_end - value, std::to_string(hz));
   }
   return config_text;
 }
@@ -130,26 +141,41 @@ namespace {
 /// Under a sanitizer the people detector takes about 0.8 s a frame (ASan,
 /// -O1, no vector clones), which would make every mission here several
 /// times slower than its timeout; these tests run without it there. The
-/// detection stage itself runs under the sanitizers in unit_daemon.
+/// detection stage itself runs under the sanitizers in unit_daemon. The
+/// cameras run at 1 Hz there unless a test asks for the configured rates:
+/// a rendered 640x480 frame takes about 0.25 s under ASan, so at 15 Hz the
+/// renderer was most of every ASan mission's time.
 std::string configForThisBuild(const DaemonProcess::Options& options, const std::string& dir) {
   if (!kSanitizedBuild) return options.config;
   std::string text = readWholeFile(options.config);
+  const std::filesystem::path copy = dir + "/config-for-this-build.yaml";
+  bool changed = false;
   const std::string enabled = "  people:\n    enabled: true";
   const auto at = text.find(enabled);
-  if (at == std::string::npos && !options.slow_cameras_under_sanitizer) return options.config;
-  if (at != std::string::npos) text.replace(at, enabled.size(), "  people:\n    enabled: false");
-  if (options.slow_cameras_under_sanitizer) text = withCameraRate(std::move(text), 1.0);
+  if (at != std::string::npos) {
+    text.replace(at, enabled.size(), "  people:\n    enabled: false");
+    changed = true;
+  }
+  if (options.camera_rates == DaemonProcess::CameraRates::kOneHertzUnderSanitizer) {
+    for (const std::string camera : kCameraSections) changed = setCameraRate(text, camera, 1.0) || changed;
+  }
+  if (!changed) return options.config;
   // The copy lives elsewhere: its scenario path must not be relative.
   const std::string key = "scenario: ";
   const auto s = text.find(key);
   if (s != std::string::npos && text.compare(s + key.size(), 8, "builtin:") != 0 && text[s + key.size()] != '/') {
     text.insert(s + key.size(), std::filesystem::path(options.config).parent_path().string() + "/");
   }
-  const std::string copy = dir + "/config-for-this-build.yaml";
   std::ofstream(copy) << text;
-  return copy;
+  return copy.string();
 }
 }  // namespace
+
+std::string configForThisBuild(const std::string& config, const std::string& dir) {
+  DaemonProcess::Options options;
+  options.config = config;
+  return configForThisBuild(options, dir);
+}
 
 DaemonProcess::DaemonProcess(Options options) {
   const std::string config = configForThisBuild(options, dir_.path());

@@ -13,15 +13,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "usard/core/sanitizers.hpp"
+#include "usard/testing/sanitized.hpp"
 
 namespace usard::testing {
-
-#if defined(USARD_SANITIZED)
-inline constexpr bool kSanitizedBuild = true;
-#else
-inline constexpr bool kSanitizedBuild = false;
-#endif
 
 /// Whether this build can keep the simulator in real time. Under a
 /// sanitizer the rendered cameras run several times slower than real time
@@ -32,15 +26,20 @@ inline constexpr bool kRealTimeCapable = !kSanitizedBuild;
 /// The config text with the visual and thermal cameras at `hz`, for a
 /// mission that checks SLAM, the filter or the outputs but not the cameras.
 /// Under ASan rendering takes most of a simulated mission (sim-room, 20 s at
-/// speed 0: 51 s with the cameras at 15 and 8.7 Hz, 19 s at 1 Hz); the
-/// renderer is still run under the sanitizer by these missions at 1 Hz and
-/// by RunsAScenarioFileToTheEnd at full rate. Aborts if a camera or its
-/// rate is missing, so that a changed config cannot make it a no-op.
+/// speed 0: 51 s with the cameras at 15 and 8.7 Hz, 19 s at 1 Hz), so
+/// DaemonProcess runs them at 1 Hz there unless a test asks otherwise; the
+/// renderer's code is the same at any rate. Aborts if a camera or its rate
+/// is missing, so that a changed config cannot make it a no-op.
 std::string withCameraRate(std::string config_text, double hz);
 
 /// withCameraRate(config_text, 1) in a sanitizer build, the text unchanged
 /// otherwise (the release build runs every mission at the configured rates).
 std::string camerasSlowedUnderSanitizer(std::string config_text);
+
+/// `config` as DaemonProcess runs it in this build (see
+/// DaemonProcess::CameraRates): under a sanitizer a copy in `dir` with the
+/// people detector off and the cameras at 1 Hz, otherwise `config` itself.
+std::string configForThisBuild(const std::string& config, const std::string& dir);
 
 struct CommandResult {
   int exit_code{-1};  ///< -1: killed by a signal or timed out
@@ -68,12 +67,15 @@ class TempDir {
 /// A usard process with its own output directory and socket.
 class DaemonProcess {
  public:
+  enum class CameraRates { kOneHertzUnderSanitizer, kAsConfigured };
   struct Options {
     std::string config = USARD_SOURCE_DIR "/config/sim.yaml";  // literal concatenation (GCC 12 warns on operator+ here)
     std::vector<std::string> extra_args;
     std::map<std::string, std::string> env;
-    /// camerasSlowedUnderSanitizer on the config (see there).
-    bool slow_cameras_under_sanitizer = false;
+    /// Under a sanitizer the config's cameras run at 1 Hz by default
+    /// (configForThisBuild in daemon_process.cpp); the release build runs
+    /// every mission at the configured rates.
+    CameraRates camera_rates = CameraRates::kOneHertzUnderSanitizer;
 
     static Options withArgs(std::vector<std::string> args) {
       Options o;

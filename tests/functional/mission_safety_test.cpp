@@ -135,10 +135,10 @@ TEST(MissionSafety, SaveWritesTheMapWhileTheMissionRuns) {
 }
 
 TEST(MissionSafety, TwoRunsKeepTwoFoldersAndLatestNamesTheNewest) {
-  TempDir root;
+  TempDir root, scratch;
+  const std::string config = configForThisBuild(USARD_SOURCE_DIR "/config/sim-room.yaml", scratch.path());
   const auto runOnce = [&] {
-    return runCommand({USARD_BIN, "--config", USARD_SOURCE_DIR "/config/sim-room.yaml", "--outputs", root.path(),
-                       "--speed", "0", "--duration", "2"},
+    return runCommand({USARD_BIN, "--config", config, "--outputs", root.path(), "--speed", "0", "--duration", "2"},
                       kSanitizedBuild ? 120s : 60s);
   };
   const CommandResult first = runOnce();
@@ -189,11 +189,11 @@ TEST(MissionSafety, AFailedStartLeavesNoFolderAndLatestAsItWas) {
 TEST(MissionSafety, AWriteErrorStillWritesEveryFileThatFits) {
   // A file-size limit fails every write past it with EFBIG, as a full disk
   // fails them with ENOSPC: the small files must still be written.
-  TempDir root;
-  const CommandResult run = runCommand(
-      {"/usr/bin/prlimit", "--fsize=12000", "--", USARD_BIN, "--config", USARD_SOURCE_DIR "/config/sim-room.yaml",
-       "--outputs", root.path(), "--speed", "0", "--duration", "3"},
-      kSanitizedBuild ? 120s : 60s);
+  TempDir root, scratch;
+  const CommandResult run = runCommand({"/usr/bin/prlimit", "--fsize=12000", "--", USARD_BIN, "--config",
+                                        configForThisBuild(USARD_SOURCE_DIR "/config/sim-room.yaml", scratch.path()),
+                                        "--outputs", root.path(), "--speed", "0", "--duration", "3"},
+                                       kSanitizedBuild ? 120s : 60s);
   EXPECT_EQ(run.exit_code, 74) << "outputs not all written is EX_IOERR\n" << run.err;
   const std::string dir = fs::canonical(root.path() + "/latest").string();
   // Sizes in this run: status.json about 7 kB, trajectory.csv 3 kB, map.png

@@ -1,15 +1,12 @@
 #!/usr/bin/env bash
 # usar-train-hog as a user runs it: PETS 2009 frames with their MOTChallenge
 # boxes in, a calibrated model out that beats chance on held-out frames;
-# distinct exits on bad input. A sanitizer build ("quick") trains on fewer
-# frames, with weaker bounds that these few frames still must meet.
+# distinct exits on bad input. Release builds only (tests/CMakeLists.txt).
 set -euo pipefail
-train=$1 data=$2 sim=$3 scenarios=$4 mode=${5:-full}
-if [[ $mode == quick ]]; then
-  pets=(--frame-step 60) render=(--every 20 --duration 120) mining=(--hard-negatives 300) min_ap=0.1 min_positives=2
-else
-  pets=(--frame-step 8) render=(--every 5) mining=() min_ap=0.3 min_positives=4
-fi
+train=$1 data=$2 sim=$3 scenarios=$4
+# Every 12th PETS frame (AP 0.52 against every 8th's 0.60) and every 10th
+# render frame (6 positives): 55 s where the denser sampling took 90 s.
+pets=(--frame-step 12) render=(--every 10) mining=() min_ap=0.3 min_positives=4
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 

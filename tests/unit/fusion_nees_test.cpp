@@ -23,6 +23,7 @@
 #include "usard/hal/sim/sim_backends.hpp"
 #include "usard/hal/sim/sim_world.hpp"
 #include "usard/testing/files.hpp"
+#include "usard/testing/sanitized.hpp"
 
 namespace usard::daemon {
 namespace {
@@ -108,7 +109,8 @@ TEST(FusionNees, DeadReckoningOnTheSimulatorsStreamsStaysInItsNinetyFivePercentB
   ASSERT_TRUE(world.has_value()) << world.error().message;
   const auto shared = std::make_shared<const hal::sim::SimWorld>(std::move(*world));
 
-  constexpr int kRuns = 16;
+  // 4 runs under a sanitizer, where one takes 2.5 s (usard/testing/sanitized.hpp).
+  constexpr int kRuns = usard::testing::kSanitizedBuild ? 4 : 16;
   std::vector<double> mean_nees;
   std::vector<double> rms_error;
   for (int run = 0; run < kRuns; ++run) {

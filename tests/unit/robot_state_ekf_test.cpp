@@ -6,6 +6,8 @@
 
 #include <Eigen/Cholesky>
 
+#include <boost/math/distributions/chi_squared.hpp>
+
 #include <cmath>
 #include <memory>
 #include <numbers>
@@ -13,6 +15,7 @@
 #include <vector>
 
 #include "usard/core/state/robot_state_ekf.hpp"
+#include "usard/testing/sanitized.hpp"
 
 namespace usard::state {
 namespace {
@@ -93,11 +96,15 @@ std::vector<double> meanNees(int runs, double seconds) {
 }
 
 TEST(RobotStateEkf, NeesStaysInItsNinetyFivePercentBand) {
-  constexpr int kRuns = 20;
+  // 5 runs under a sanitizer (usard/testing/sanitized.hpp).
+  constexpr int kRuns = usard::testing::kSanitizedBuild ? 5 : 20;
   const std::vector<double> nees = meanNees(kRuns, 60.0);
-  // 20 runs of a 3-dof NEES: the mean lies in [chi2(0.025, 60), chi2(0.975,
-  // 60)] / 20 = [2.02, 4.17] for a consistent filter, 95% of the time.
-  const double lo = 40.48 / kRuns, hi = 83.30 / kRuns;
+  // kRuns runs of a 3-dof NEES: the mean lies in [chi2(0.025, 3 kRuns),
+  // chi2(0.975, 3 kRuns)] / kRuns for a consistent filter, 95% of the time
+  // ([2.02, 4.17] with 20 runs).
+  const boost::math::chi_squared chi2(3.0 * kRuns);
+  const double lo = boost::math::quantile(chi2, 0.025) / kRuns;
+  const double hi = boost::math::quantile(chi2, 0.975) / kRuns;
   int inside = 0;
   double mean = 0;
   for (double v : nees) {

@@ -8,14 +8,25 @@
 
 namespace usard::slam {
 
-InterpolatedValue interpolate(const LogOddsGrid& grid, const Eigen::Vector2d& cell) noexcept {
-  const double fu = std::floor(cell.x());
-  const double fv = std::floor(cell.y());
+namespace {
+/// interpolate() in plain scalars: the matcher's inner loops call it per
+/// beam, and an unoptimised (sanitizer) build does not inline Eigen's
+/// expression templates, which made this loop half of a simulated mission's
+/// CPU time there. Same operations in the same order as before.
+struct ScalarSample {
+  double value;
+  double du;
+  double dv;
+};
+
+ScalarSample sampleAt(const LogOddsGrid& grid, double u, double v) noexcept {
+  const double fu = std::floor(u);
+  const double fv = std::floor(v);
   const CellIndex c00{static_cast<int>(fu), static_cast<int>(fv)};
   const CellBox bounds = grid.bounds();
   if (grid.empty() || c00.x < bounds.min.x || c00.y < bounds.min.y || c00.x + 1 > bounds.max.x ||
       c00.y + 1 > bounds.max.y) {
-    return {grid.options().unknown_match_probability, Eigen::Vector2d::Zero()};
+    return {grid.options().unknown_match_probability, 0.0, 0.0};
   }
   const std::span<const float> p = grid.probabilities();
   const std::size_t o = grid.offsetOf(c00);
@@ -24,12 +35,16 @@ InterpolatedValue interpolate(const LogOddsGrid& grid, const Eigen::Vector2d& ce
   const double m10 = p[o + 1];
   const double m01 = p[o + stride];
   const double m11 = p[o + stride + 1];
-  const double x = cell.x() - fu;
-  const double y = cell.y() - fv;
-  InterpolatedValue r;
-  r.value = (1.0 - y) * ((1.0 - x) * m00 + x * m10) + y * ((1.0 - x) * m01 + x * m11);
-  r.gradient_per_cell = {(1.0 - y) * (m10 - m00) + y * (m11 - m01), (1.0 - x) * (m01 - m00) + x * (m11 - m10)};
-  return r;
+  const double x = u - fu;
+  const double y = v - fv;
+  return {(1.0 - y) * ((1.0 - x) * m00 + x * m10) + y * ((1.0 - x) * m01 + x * m11),
+          (1.0 - y) * (m10 - m00) + y * (m11 - m01), (1.0 - x) * (m01 - m00) + x * (m11 - m10)};
+}
+}  // namespace
+
+InterpolatedValue interpolate(const LogOddsGrid& grid, const Eigen::Vector2d& cell) noexcept {
+  const ScalarSample s = sampleAt(grid, cell.x(), cell.y());
+  return {s.value, Eigen::Vector2d{s.du, s.dv}};
 }
 
 double scanScore(const LogOddsGrid& grid, std::span<const Eigen::Vector2d> points_robot, const Pose2D& pose) noexcept {
@@ -39,8 +54,9 @@ double scanScore(const LogOddsGrid& grid, std::span<const Eigen::Vector2d> point
   const double inv_res = 1.0 / grid.resolution();
   double sum = 0.0;
   for (const auto& p : points_robot) {
-    const Eigen::Vector2d w{c * p.x() - s * p.y() + pose.x, s * p.x() + c * p.y() + pose.y};
-    sum += interpolate(grid, w * inv_res).value;
+    const double px = p.x();
+    const double py = p.y();
+    sum += sampleAt(grid, (c * px - s * py + pose.x) * inv_res, (s * px + c * py + pose.y) * inv_res).value;
   }
   return sum / static_cast<double>(points_robot.size());
 }
@@ -52,9 +68,14 @@ Linearization linearize(const LogOddsGrid& grid, std::span<const Eigen::Vector2d
   const double inv_res = 1.0 / grid.resolution();
   const double c = std::cos(pose.yaw);
   const double s = std::sin(pose.yaw);
+  // Accumulated in scalars (see sampleAt): h = sum w j j^T, b = sum w j r,
+  // each entry computed as (w j_i) j_k, as Eigen's product did.
+  double h[3][3] = {};
+  double b[3] = {};
   for (const auto& p : points_robot) {
-    const Eigen::Vector2d w{c * p.x() - s * p.y() + pose.x, s * p.x() + c * p.y() + pose.y};
-    const InterpolatedValue m = interpolate(grid, w * inv_res);
+    const double px = p.x();
+    const double py = p.y();
+    const ScalarSample m = sampleAt(grid, (c * px - s * py + pose.x) * inv_res, (s * px + c * py + pose.y) * inv_res);
     const double residual = 1.0 - m.value;
     out.score += m.value;
     double weight = 1.0;
@@ -63,14 +84,22 @@ Linearization linearize(const LogOddsGrid& grid, std::span<const Eigen::Vector2d
       const double z = residual / robust_scale;
       weight = 1.0 / (1.0 + z * z);
     }
-    const Eigen::Vector2d g = m.gradient_per_cell * inv_res;  // per metre
+    const double gx = m.du * inv_res;  // per metre
+    const double gy = m.dv * inv_res;
     // d(world point)/d(yaw) = (-s px - c py, c px - s py)
-    const double d_yaw = g.x() * (-s * p.x() - c * p.y()) + g.y() * (c * p.x() - s * p.y());
-    const Eigen::Vector3d j{g.x(), g.y(), d_yaw};
-    out.hessian.noalias() += weight * j * j.transpose();
-    out.gradient.noalias() += weight * j * residual;
+    const double d_yaw = gx * (-s * px - c * py) + gy * (c * px - s * py);
+    const double j[3] = {gx, gy, d_yaw};
+    for (int i = 0; i < 3; ++i) {
+      const double wj = weight * j[i];
+      for (int k = 0; k < 3; ++k) h[i][k] += wj * j[k];
+      b[i] += wj * residual;
+    }
     out.cost += weight * residual * residual;
     out.weight_sum += weight;
+  }
+  for (int i = 0; i < 3; ++i) {
+    out.gradient(i) = b[i];
+    for (int k = 0; k < 3; ++k) out.hessian(i, k) = h[i][k];
   }
   out.score /= static_cast<double>(points_robot.size());
   return out;
