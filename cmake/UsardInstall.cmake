@@ -13,15 +13,19 @@ set(USARD_UDEV_RULES_DIR "/lib/udev/rules.d" CACHE PATH "Where the udev rules go
 install(FILES config/sim.yaml config/sim-room.yaml config/sim-room-faults.yaml config/robot.yaml config/bench.yaml
         DESTINATION ${USARD_SYSCONF_DIR} COMPONENT config)
 # sim.yaml names its scenario relative to itself.
-install(DIRECTORY config/scenarios DESTINATION ${USARD_SYSCONF_DIR} COMPONENT config)
+install(DIRECTORY config/scenarios config/calibration DESTINATION ${USARD_SYSCONF_DIR} COMPONENT config)
 # The unit starts usard with /etc/usard/usard.yaml; install the robot config
-# under that name unless one is there already.
+# under that name unless one is there already, and the robot description
+# (every config names it) unless the robot's own measured one is there.
 install(CODE "
   set(dest \"\$ENV{DESTDIR}${USARD_SYSCONF_DIR}/usard.yaml\")
   if(NOT EXISTS \"\${dest}\")
     # file(INSTALL) prepends DESTDIR itself.
     file(INSTALL \"${PROJECT_SOURCE_DIR}/config/robot.yaml\" DESTINATION \"${USARD_SYSCONF_DIR}\"
          RENAME usard.yaml)
+  endif()
+  if(NOT EXISTS \"\$ENV{DESTDIR}${USARD_SYSCONF_DIR}/robot-description.yaml\")
+    file(INSTALL \"${PROJECT_SOURCE_DIR}/config/robot-description.yaml\" DESTINATION \"${USARD_SYSCONF_DIR}\")
   endif()" COMPONENT config)
 
 configure_file(systemd/usard.service.in ${PROJECT_BINARY_DIR}/systemd/usard.service @ONLY)

@@ -8,6 +8,9 @@
 version: 1
 mode: real
 log_level: debug
+# Every sensor's mount and model (relative to this file): the laser's offset
+# for SLAM, the cameras for the world model and the simulator's renders.
+robot_description: robot-description.yaml
 
 simulation:
   scenario: builtin:circle-room   # what the simulated devices see

@@ -4,6 +4,9 @@
 version: 1
 mode: real
 log_level: info
+# Every sensor's mount and model (relative to this file): the laser's offset
+# for SLAM, the cameras for the world model and the simulator's renders.
+robot_description: robot-description.yaml
 
 outputs:
   directory: ""          # empty: $STATE_DIRECTORY, else /var/lib/usard
@@ -18,14 +21,12 @@ fusion:
   snapshot_rate_hz: 20
   max_sensor_latency_s: 0.1       # how long fusion waits for a late sensor (detections never hold it)
 
-# The SLAM front end and the robot-state EKF. Measure the laser's mount on
-# the robot and enter it here.
+# The SLAM front end and the robot-state EKF (the laser's mount is in the
+# robot description).
 slam:
   enabled: true
   resolution_m: 0.05
   levels: 3
-  laser_position: [0.0, 0.0]
-  laser_yaw_deg: 0
   # mapping: build the map; localization: track on a saved map (map_file,
   # a map_server map.yaml, relative to this file) from start_position and
   # start_yaw_deg, and report "lost" when the scans stop fitting it.

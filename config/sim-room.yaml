@@ -3,6 +3,9 @@
 version: 1
 mode: sim
 log_level: info
+# Every sensor's mount and model (relative to this file): the laser's offset
+# for SLAM, the cameras for the world model and the simulator's renders.
+robot_description: robot-description.yaml
 
 simulation:
   scenario: scenarios/room.yaml
@@ -36,8 +39,6 @@ slam:
   enabled: true
   resolution_m: 0.05
   levels: 3
-  laser_position: [0.2, 0.0]
-  laser_yaw_deg: 0
 
 devices:
   laser:

@@ -3,6 +3,9 @@
 version: 1
 mode: sim
 log_level: info
+# Every sensor's mount and model (relative to this file): the laser's offset
+# for SLAM, the cameras for the world model and the simulator's renders.
+robot_description: robot-description.yaml
 
 simulation:
   scenario: scenarios/office-loop.yaml   # relative to this file; or builtin:circle-room
@@ -59,8 +62,6 @@ slam:
   levels: 3
   update_distance_m: 0.4
   update_angle_deg: 51.6
-  laser_position: [0.2, 0.0]
-  laser_yaw_deg: 0
   min_match_score: 0.45
   # mapping: build the map; localization: track on a saved map (map_file,
   # a map_server map.yaml, relative to this file) from start_position and

@@ -44,10 +44,11 @@ usard_add_library(worldmodel
     src/worldmodel/assignment.cpp
     src/worldmodel/camera_calibration.cpp
     src/worldmodel/camera_model.cpp
+    src/worldmodel/grid_map_query.cpp
     src/worldmodel/hypothesis_builder.cpp
     src/worldmodel/measurement.cpp
     src/worldmodel/world_model.cpp
-  PUBLIC_DEPS usard::core usard::yaml_schema)
+  PUBLIC_DEPS usard::core usard::slam usard::yaml_schema)
 usard_fuzz_coverage(src/worldmodel/camera_calibration.cpp)
 
 # HOG+SVM detection with cv::HOGDescriptor's numerics (the image pyramid

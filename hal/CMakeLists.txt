@@ -9,5 +9,12 @@ usard_add_library(hal
     src/publisher.cpp
   PUBLIC_DEPS usard::core Threads::Threads)
 
+# The robot description: every sensor's mount and model, for the daemon and
+# the simulator (config/robot-description.yaml).
+usard_add_library(robot_description
+  SOURCES src/robot_description.cpp
+  PUBLIC_DEPS usard::worldmodel usard::yaml_schema)
+usard_fuzz_coverage(src/robot_description.cpp)
+
 add_subdirectory(sim)
 add_subdirectory(replay)

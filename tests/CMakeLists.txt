@@ -97,6 +97,7 @@ usard_add_test(unit_worldmodel LABELS unit no_threads
     unit/worldmodel_camera_test.cpp
     unit/worldmodel_hypothesis_test.cpp
     unit/worldmodel_calibration_test.cpp
+    unit/worldmodel_grid_query_test.cpp
   LIBS usard::worldmodel opencv_calib3d)
 
 usard_add_test(unit_hal LABELS unit
@@ -109,7 +110,8 @@ usard_add_test(unit_hal LABELS unit
     unit/sim_scene_test.cpp
     unit/bag_file_test.cpp
     unit/replay_backend_test.cpp
-  LIBS usard::hal usard::hal_sim usard::hal_replay)
+    unit/robot_description_test.cpp
+  LIBS usard::hal usard::hal_sim usard::hal_replay usard::robot_description)
 
 usard_add_test(unit_drivers LABELS unit
   SOURCES unit/canopen_codec_test.cpp unit/scip_codec_test.cpp unit/hokuyo_driver_test.cpp

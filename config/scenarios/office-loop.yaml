@@ -104,10 +104,6 @@ robot:
     ticks_per_revolution: 4096
     slip: 0.01
     floor_roughness_deg: 0.5
-  sensors:
-    laser: {position: [0.2, 0, 0.18]}
-    visual_camera: {position: [0.15, 0, 0.62], pitch_deg: 5, hfov_deg: 65}
-    thermal_camera: {position: [0.15, 0.06, 0.56], pitch_deg: 5, hfov_deg: 57}
 
 victims:
   - {id: victim1, position: [20.0, 13.6], heading_deg: 180, posture: standing, height_m: 1.78,

@@ -49,9 +49,6 @@ robot:
     lookahead_m: 0.6
   base:
     floor_roughness_deg: 1.5
-  sensors:
-    visual_camera: {position: [0.15, 0, 0.62], pitch_deg: 8, hfov_deg: 65}
-    thermal_camera: {position: [0.15, 0.06, 0.56], pitch_deg: 8, hfov_deg: 57}
 
 victims:
   - {id: victim1, position: [6.0, 0.35], heading_deg: 0, posture: lying, height_m: 1.70,

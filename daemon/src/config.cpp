@@ -139,6 +139,42 @@ void readDevices(Section& devices, DaemonConfig& c, Context& ctx) {
   devices.finish();
 }
 
+/// robot_description: required in real mode (a real robot's mounts must
+/// be measured, not assumed), the built-in description otherwise. Its
+/// cameras must be the size their devices stream.
+void readRobotDescription(Section& top, DaemonConfig& c, Context& ctx) {
+  top.string("robot_description", c.robot_description_file, {}, c.mode == RunMode::kReal);
+  if (c.robot_description_file.empty()) return;
+  std::filesystem::path path(c.robot_description_file);
+  if (path.is_relative()) path = std::filesystem::path(ctx.file).parent_path() / path;
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    ctx.report(top.markOf("robot_description"), "robot_description",
+               fmt::format("no robot description at '{}'{}", std::filesystem::weakly_canonical(path, ec).string(),
+                           std::filesystem::path(c.robot_description_file).is_relative()
+                               ? " (a relative path is taken from the config file's folder)"
+                               : ""));
+    return;
+  }
+  auto robot = hal::loadRobotDescription(path.string());
+  if (!robot) {
+    ctx.report(top.markOf("robot_description"), "robot_description",
+               fmt::format("the robot description '{}' is not usable ({} problem{}, below)", path.string(),
+                           robot.error().size(), robot.error().size() == 1 ? "" : "s"));
+    for (auto& issue : robot.error()) ctx.issues.push_back(std::move(issue));
+    return;
+  }
+  const auto check = [&](const char* device, const hal::CameraDescription& camera, int width, int height) {
+    if (camera.model.width == width && camera.model.height == height) return;
+    ctx.report(top.markOf("devices"), fmt::format("devices.{}.width", device),
+               fmt::format("the device streams {}x{} but the robot description's {} is {}x{} ({})", width, height,
+                           device, camera.model.width, camera.model.height, path.string()));
+  };
+  check("visual_camera", robot->visual_camera, c.visual_camera.width, c.visual_camera.height);
+  check("thermal_camera", robot->thermal_camera, c.thermal_camera.width, c.thermal_camera.height);
+  c.robot = std::make_shared<const hal::RobotDescription>(std::move(*robot));
+}
+
 void readPeopleDetection(Section s, PeopleDetectionConfig& people, Context& ctx) {
   s.boolean("enabled", people.enabled);
   std::string backend(detection::hogBackendName(people.backend));
@@ -297,8 +333,17 @@ void readDocument(const YAML::Node& root, DaemonConfig& c, Context& ctx) {
     s.integer("levels", c.slam.levels, {1, 5, ""});
     s.number("update_distance_m", c.slam.update_distance_m, {0.0, 5.0, "m"});
     s.number("update_angle_deg", c.slam.update_angle_deg, {0.0, 180.0, "deg"});
-    (void)s.point("laser_position", c.slam.laser_x_m, c.slam.laser_y_m, {-2.0, 2.0, "m"});
-    s.number("laser_yaw_deg", c.slam.laser_yaw_deg, {-180.0, 180.0, "deg"});
+    // Read (into nothing), so that they are not also reported as unknown.
+    const bool had_position = s.has("laser_position"), had_yaw = s.has("laser_yaw_deg");
+    double ignored_x = 0, ignored_y = 0, ignored_yaw = 0;
+    (void)s.point("laser_position", ignored_x, ignored_y, {-1e9, 1e9, "m"});
+    s.number("laser_yaw_deg", ignored_yaw, {-1e9, 1e9, "deg"});
+    for (const auto& [moved, had] : {std::pair{"laser_position", had_position}, std::pair{"laser_yaw_deg", had_yaw}}) {
+      if (!had) continue;
+      ctx.report(s.markOf(moved), s.path() + "." + moved,
+                 "the laser's mount is in the robot description now (the config's robot_description file: its "
+                 "laser.position and laser.yaw_deg)");
+    }
     s.number("min_match_score", c.slam.min_match_score, {0.0, 1.0, ""});
     std::string slam_mode = "mapping";
     s.string("mode", slam_mode, {"mapping", "localization"});
@@ -328,6 +373,7 @@ void readDocument(const YAML::Node& root, DaemonConfig& c, Context& ctx) {
     Section devices = top.child("devices", true);
     readDevices(devices, c, ctx);
   }
+  readRobotDescription(top, c, ctx);
   if (c.mode == RunMode::kSimulated) {
     for (const hal::DeviceOptions* d :
          {static_cast<const hal::DeviceOptions*>(&c.laser), static_cast<const hal::DeviceOptions*>(&c.visual_camera),
@@ -351,6 +397,10 @@ void readDocument(const YAML::Node& root, DaemonConfig& c, Context& ctx) {
 }
 
 }  // namespace
+
+Pose2D DaemonConfig::laserInRobot() const noexcept {
+  return {robot->laser.x_m, robot->laser.y_m, robot->laser.yaw_rad};
+}
 
 DiffDriveParameters DaemonConfig::diffDrive() const {
   DiffDriveParameters p;

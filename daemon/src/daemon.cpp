@@ -242,13 +242,13 @@ Expected<std::unique_ptr<Daemon>> Daemon::create(const DaemonConfig& requested) 
     const Duration horizon = config.mode == RunMode::kSimulated && config.simulation.duration_s > 0
                                  ? durationFromSeconds(config.simulation.duration_s + 1.0)
                                  : Duration(std::chrono::hours(1));
-    auto world = hal::sim::SimWorld::fromScenario(*config.simulation.scenario_file, horizon);
+    auto world = hal::sim::SimWorld::fromScenario(*config.simulation.scenario_file, horizon, *config.robot);
     if (!world) return fail(world.error());
     sim.world = std::make_shared<const hal::sim::SimWorld>(std::move(*world));
     sim.faults = config.simulation.scenario_file->faults;
     sim.fault_horizon = horizon;
   } else {
-    auto world = hal::sim::SimWorld::fromScenarioName(config.simulation.scenario);
+    auto world = hal::sim::SimWorld::fromScenarioName(config.simulation.scenario, *config.robot);
     if (!world) return fail(world.error());
     sim.world = std::make_shared<const hal::sim::SimWorld>(std::move(*world));
   }
@@ -1073,11 +1073,12 @@ Daemon::SaveReport Daemon::saveOutputs(std::string_view why) {
     if (p.sim_world) {
       // The truth up to now (the whole mission once it is over).
       const Duration until = std::min(p.truth_horizon, p.clock->now().time_since_epoch());
+      const hal::RobotDescription& robot = p.sim_world->description();
       const hal::sim::TruthCameras cameras{
-          hal::sim::CameraIntrinsics::fromHorizontalFov(p.config.visual_camera.width, p.config.visual_camera.height,
-                                                        p.sim_world->robot().visual_camera.hfov_rad),
-          hal::sim::CameraIntrinsics::fromHorizontalFov(p.config.thermal_camera.width, p.config.thermal_camera.height,
-                                                        p.sim_world->robot().thermal_camera.hfov_rad)};
+          hal::sim::CameraIntrinsics::fromModel(robot.visual_camera.model, p.config.visual_camera.width,
+                                                p.config.visual_camera.height),
+          hal::sim::CameraIntrinsics::fromModel(robot.thermal_camera.model, p.config.thermal_camera.width,
+                                                p.config.thermal_camera.height)};
       put("truth.json", hal::sim::truthDocument(*p.sim_world, cameras, until).dump(1) + "\n");
     }
     // The map belongs to the thread that builds it: with loop closure, every
@@ -1089,10 +1090,7 @@ Daemon::SaveReport Daemon::saveOutputs(std::string_view why) {
     if (p.loop_closure && p.loop_closure->report().graph.nodes > 0) {
       slam::LogOddsGridOptions grid;
       grid.resolution_m = p.config.slam.resolution_m;
-      map = p.loop_closure->buildMapNow(
-          grid,
-          {p.config.slam.laser_x_m, p.config.slam.laser_y_m, p.config.slam.laser_yaw_deg * std::numbers::pi / 180.0},
-          kPauseTimeout);
+      map = p.loop_closure->buildMapNow(grid, p.config.laserInRobot(), kPauseTimeout);
       if (!map) map_missing = "the loop-closure thread did not pause for the map within 2 s";
     } else if (p.config.slam.enabled && p.fusion) {
       map = p.fusion->copyMap(kPauseTimeout);

@@ -50,8 +50,7 @@ Fusion::Fusion(const DaemonConfig& config, hal::Clock& clock, FusionInputs input
     o.levels = config.slam.levels;
     o.update_distance_m = config.slam.update_distance_m;
     o.update_angle_rad = config.slam.update_angle_deg * std::numbers::pi / 180.0;
-    o.laser_in_robot = {config.slam.laser_x_m, config.slam.laser_y_m,
-                        config.slam.laser_yaw_deg * std::numbers::pi / 180.0};
+    o.laser_in_robot = config.laserInRobot();
     if (loop_closure_ != nullptr) o.submap_scans = config.slam.submap_scans;
     o.lost_score = config.slam.localization_min_fit;
     // Only a pose the match confirms goes into the map.

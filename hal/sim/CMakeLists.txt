@@ -9,7 +9,7 @@ usard_add_library(hal_sim
     src/truth.cpp
     src/sim_backends.cpp
     src/sim_world.cpp
-  PUBLIC_DEPS usard::hal usard::yaml_schema nlohmann_json::nlohmann_json
+  PUBLIC_DEPS usard::hal usard::robot_description usard::yaml_schema nlohmann_json::nlohmann_json
   PRIVATE_DEPS usard_canopen_codec opencv_core opencv_imgcodecs)
 
 # The renderer's per-pixel loops: errno-free sqrt/floor lets them inline.

@@ -32,7 +32,7 @@ constexpr auto kMissionWait = kSanitizedBuild ? std::chrono::seconds(150) : std:
 
 /// config/sim.yaml with its scenario path made absolute, for copies elsewhere.
 std::string simYamlText() {
-  std::string text = readWholeFile(sourcePath("config/sim.yaml"));
+  std::string text = shippedConfigText("config/sim.yaml");
   const std::string from = "scenario: scenarios/";
   const auto pos = text.find(from);
   if (pos != std::string::npos) {
@@ -271,7 +271,7 @@ TEST(DaemonFunctional, LocalisesOnTheMapItSavedBeforeFromARoughStartPose) {
   ASSERT_TRUE(std::filesystem::exists(map_yaml));
 
   TempDir dir;
-  std::string config = readWholeFile(sourcePath("config/sim-room.yaml"));
+  std::string config = shippedConfigText("config/sim-room.yaml");
   const auto pos = config.find("scenario: scenarios/room.yaml");
   ASSERT_NE(pos, std::string::npos);
   config.replace(pos, 29, "scenario: " + sourcePath("config/scenarios/room.yaml").string());
@@ -300,7 +300,7 @@ TEST(DaemonFunctional, ALaserThatGoesOffShowsStalledAndTheRestCarriesOn) {
       "sensors:\n  laser:\n    faults: [{mode: off, at_s: 1.0, duration_s: 600}]\n"
       "  imu:\n    faults: [{mode: stuck, at_s: 1.0, duration_s: 600}]\n";
   std::ofstream(dir.path() + "/room-faulty.yaml") << scenario;
-  std::string config = readWholeFile(sourcePath("config/sim-room.yaml"));
+  std::string config = shippedConfigText("config/sim-room.yaml");
   const auto pos = config.find("scenario: scenarios/room.yaml");
   ASSERT_NE(pos, std::string::npos);
   config.replace(pos, 29, "scenario: room-faulty.yaml");
@@ -363,7 +363,7 @@ TEST(DaemonFunctional, AStuckImuDoesNotBendThePoseOrTheMapAndIsNamed) {
     auto dir = std::make_unique<TempDir>();
     std::string scenario = readWholeFile(sourcePath("config/scenarios/room.yaml")) + faults;
     std::ofstream(dir->path() + "/room.yaml") << scenario;
-    std::string config = camerasSlowedUnderSanitizer(readWholeFile(sourcePath("config/sim-room.yaml")));
+    std::string config = camerasSlowedUnderSanitizer(shippedConfigText("config/sim-room.yaml"));
     config.replace(config.find("scenario: scenarios/room.yaml"), 29, "scenario: room.yaml");
     std::ofstream(dir->path() + "/sim.yaml") << config;
     const CommandResult run = runCommand({USARD_BIN, "--config", dir->path() + "/sim.yaml", "--outputs",

@@ -160,12 +160,16 @@ std::string configForThisBuild(const DaemonProcess::Options& options, const std:
     for (const std::string camera : kCameraSections) changed = setCameraRate(text, camera, 1.0) || changed;
   }
   if (!changed) return options.config;
-  // The copy lives elsewhere: its scenario path must not be relative.
+  // The copy lives elsewhere: the files it names must not be relative.
+  const std::string folder = std::filesystem::path(options.config).parent_path().string() + "/";
   const std::string key = "scenario: ";
   const auto s = text.find(key);
   if (s != std::string::npos && text.compare(s + key.size(), 8, "builtin:") != 0 && text[s + key.size()] != '/') {
-    text.insert(s + key.size(), std::filesystem::path(options.config).parent_path().string() + "/");
+    text.insert(s + key.size(), folder);
   }
+  const std::string robot = "\nrobot_description: ";
+  const auto r = text.find(robot);
+  if (r != std::string::npos && text[r + robot.size()] != '/') text.insert(r + robot.size(), folder);
   std::ofstream(copy) << text;
   return copy.string();
 }

@@ -18,7 +18,7 @@ using namespace std::chrono_literals;
 
 // config/sim.yaml in real mode with the laser on a Hokuyo driver.
 std::string benchConfig(const std::string& laser_block) {
-  std::string s = readWholeFile(sourcePath("config/sim.yaml"));
+  std::string s = shippedConfigText("config/sim.yaml");
   const auto replace = [&](const std::string& from, const std::string& to) {
     const auto pos = s.find(from);
     if (pos == std::string::npos) throw std::runtime_error("config/sim.yaml lacks: " + from);

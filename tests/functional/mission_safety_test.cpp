@@ -34,7 +34,7 @@ namespace fs = std::filesystem;
 /// (section header -> lines to add under it) applied; written into `dir`.
 std::string roomConfig(const TempDir& dir, const std::vector<std::pair<std::string, std::string>>& insertions,
                        const std::string& name = "sim.yaml") {
-  std::string config = readWholeFile(sourcePath("config/sim-room.yaml"));
+  std::string config = shippedConfigText("config/sim-room.yaml");
   const std::string relative = "scenario: scenarios/room.yaml";
   config.replace(config.find(relative), relative.size(), "scenario: " USARD_SOURCE_DIR "/config/scenarios/room.yaml");
   for (const auto& [header, lines] : insertions) {

@@ -34,7 +34,7 @@ nlohmann::json statusOf(const std::string& outputs) {
 /// of this test at their configured rates).
 std::string configFor(const TempDir& dir) {
   if (!kSanitizedBuild) return kSimConfig;
-  std::string text = camerasSlowedUnderSanitizer(readWholeFile(kSimConfig));
+  std::string text = camerasSlowedUnderSanitizer(shippedConfigText("config/sim.yaml"));
   const std::string relative = "scenario: scenarios/";
   const auto at = text.find(relative);
   if (at != std::string::npos) {

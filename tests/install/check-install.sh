@@ -8,7 +8,7 @@ prefix=$(sed -n "s/^CMAKE_INSTALL_PREFIX:PATH=//p" "$build/CMakeCache.txt")
 DESTDIR=$dest cmake --install "$build" >/dev/null
 bin=${prefix#/}/bin
 status=0
-for f in $bin/usard $bin/usarctl $bin/usar-sim $bin/usar-slam $bin/usar-eval etc/usard/sim.yaml etc/usard/scenarios/office-loop.yaml etc/usard/robot.yaml etc/usard/bench.yaml \
+for f in $bin/usard $bin/usarctl $bin/usar-sim $bin/usar-slam $bin/usar-eval etc/usard/sim.yaml etc/usard/scenarios/office-loop.yaml etc/usard/robot.yaml etc/usard/bench.yaml etc/usard/robot-description.yaml \
          etc/usard/usard.yaml lib/systemd/system/usard.service lib/udev/rules.d/60-usard.rules \
          usr/lib/sysusers.d/usard.conf; do
   if [[ -e "$dest/$f" ]]; then echo "ok      /$f"; else echo "MISSING /$f"; status=1; fi

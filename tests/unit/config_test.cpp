@@ -59,6 +59,8 @@ TEST(Config, EveryShippedConfigLoads) {
   int files = 0;
   for (const auto& entry : std::filesystem::directory_iterator(usard::testing::sourcePath("config").string())) {
     if (entry.path().extension() != ".yaml") continue;
+    // Not a daemon config: RobotDescription.TheShippedFileIsTheBuiltInDescription loads it.
+    if (entry.path().filename() == "robot-description.yaml") continue;
     ++files;
     auto r = loadConfigFile(entry.path().string());
     std::string why;
@@ -353,6 +355,90 @@ TEST(Config, PeopleDetectorLoadsItsModelAndRejectsBadOnes) {
   ASSERT_TRUE(c->detection.people.loaded->calibration.has_value());
   EXPECT_DOUBLE_EQ(c->detection.people.loaded->calibration->a, -2.0);
   std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace usard::daemon
+
+namespace usard::daemon {
+namespace {
+
+bool hasConfigIssue(const std::vector<ConfigIssue>& issues, const std::string& key, const std::string& words) {
+  return std::any_of(issues.begin(), issues.end(), [&](const ConfigIssue& i) {
+    return i.key == key && i.message.find(words) != std::string::npos && i.line > 0;
+  });
+}
+
+std::string describeConfigIssues(const std::vector<ConfigIssue>& issues) {
+  std::string s;
+  for (const auto& i : issues) s += i.format() + "\n";
+  return s;
+}
+
+TEST(ConfigRobotDescription, TheLaserOffsetAndTheCamerasComeFromTheDescription) {
+  const auto c = loadConfigFile(usard::testing::sourcePath("config/sim.yaml").string());
+  ASSERT_TRUE(c.has_value()) << describeConfigIssues(c.error());
+  EXPECT_EQ(c->robot_description_file, "robot-description.yaml");
+  EXPECT_EQ(c->robot->source_file, usard::testing::sourcePath("config/robot-description.yaml").string());
+  const Pose2D laser = c->laserInRobot();
+  EXPECT_DOUBLE_EQ(laser.x, 0.2);
+  EXPECT_DOUBLE_EQ(laser.y, 0.0);
+  EXPECT_DOUBLE_EQ(laser.yaw, 0.0);
+  EXPECT_EQ(c->robot->visual_camera.model.width, c->visual_camera.width);
+
+  // A simulated config that names none gets the built-in description.
+  std::string text = simYaml();
+  const std::string key = "robot_description: robot-description.yaml\n";
+  const auto at = text.find(key);
+  ASSERT_NE(at, std::string::npos);
+  text.erase(at, key.size());
+  const auto built_in = loadConfigText(text, usard::testing::sourcePath("config/test.yaml").string());
+  ASSERT_TRUE(built_in.has_value()) << describeConfigIssues(built_in.error());
+  EXPECT_TRUE(built_in->robot->source_file.empty());
+  EXPECT_DOUBLE_EQ(built_in->laserInRobot().x, 0.2);
+}
+
+TEST(ConfigRobotDescription, AMissingOrBadDescriptionNamesTheKeyAndItsLine) {
+  auto issues = issuesOf(editLine(simYaml(), "robot_description:", "robot_description: robots/none.yaml"));
+  EXPECT_TRUE(hasConfigIssue(issues, "robot_description", "no robot description at")) << describeConfigIssues(issues);
+  EXPECT_TRUE(hasConfigIssue(issues, "robot_description", "robots/none.yaml")) << describeConfigIssues(issues);
+
+  const auto dir = std::filesystem::temp_directory_path() / ("usard-config-robot-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "bad-robot.yaml") << "version: 1\nlaser: {position: [0.2, 0.0]}\n";
+  std::string text = editLine(simYaml(), "robot_description:", "robot_description: bad-robot.yaml");
+  text = editLine(text,
+                  "scenario:", "scenario: " + usard::testing::sourcePath("config/scenarios/office-loop.yaml").string());
+  const auto r = loadConfigText(text, (dir / "usard.yaml").string());
+  ASSERT_FALSE(r.has_value());
+  EXPECT_TRUE(hasConfigIssue(r.error(), "robot_description", "not usable")) << describeConfigIssues(r.error());
+  EXPECT_TRUE(hasConfigIssue(r.error(), "laser.position", "3 numbers")) << describeConfigIssues(r.error());
+  std::filesystem::remove_all(dir);
+}
+
+TEST(ConfigRobotDescription, RealModeNeedsTheRobotsOwnDescription) {
+  std::string text = usard::testing::readWholeFile(usard::testing::sourcePath("config/robot.yaml"));
+  const std::string key = "robot_description: robot-description.yaml\n";
+  const auto at = text.find(key);
+  ASSERT_NE(at, std::string::npos);
+  text.erase(at, key.size());
+  const auto issues = issuesOf(text);
+  EXPECT_TRUE(std::any_of(issues.begin(), issues.end(), [](const ConfigIssue& i) {
+    return i.key == "robot_description" && i.message == "missing required key";
+  })) << describeConfigIssues(issues);
+}
+
+TEST(ConfigRobotDescription, TheLaserMountIsNoLongerInSlam) {
+  const auto issues =
+      issuesOf(editLine(simYaml(), "resolution_m:", "resolution_m: 0.05\n  laser_position: [0.2, 0.0]"));
+  ASSERT_EQ(issues.size(), 1U) << describeConfigIssues(issues);
+  EXPECT_TRUE(hasConfigIssue(issues, "slam.laser_position", "robot description")) << describeConfigIssues(issues);
+}
+
+TEST(ConfigRobotDescription, ACameraOfAnotherSizeThanItsDeviceIsRefused) {
+  const auto issues = issuesOf(editLine(simYaml(), "width: 640", "width: 320"));
+  ASSERT_EQ(issues.size(), 1U) << describeConfigIssues(issues);
+  EXPECT_TRUE(hasConfigIssue(issues, "devices.visual_camera.width", "streams 320x480")) << describeConfigIssues(issues);
 }
 
 }  // namespace

@@ -167,9 +167,11 @@ TEST(SceneProjection, VisualThermalAndLaserAgreeOnThePersonsBearing) {
   // and the cameras look level so the box height is easy to predict.
   Scenario sc = testRoomScenario();
   sc.victims[0].position = {5.0, 4.0};
-  sc.robot.visual_camera.pitch_rad = 0;
-  sc.robot.thermal_camera.pitch_rad = 0;
-  const SimWorld w = *SimWorld::fromScenario(sc, std::chrono::seconds(1));
+  RobotDescription robot = RobotDescription::builtIn();
+  robot.visual_camera.mount.pitch_rad = 0;
+  robot.thermal_camera.mount.pitch_rad = 0;
+  const SimWorld w = *SimWorld::fromScenario(sc, std::chrono::seconds(1), robot);
+  const SimSensors& mounts = w.sensors();
   const Scene& scene = w.scene();
   const std::uint16_t person = victimObject(scene);
   const TimePoint t{};
@@ -181,20 +183,20 @@ TEST(SceneProjection, VisualThermalAndLaserAgreeOnThePersonsBearing) {
   const Eigen::Vector3d centre(5.0, 4.0, 1.0);
 
   // Visual: the box's centre column through the pinhole model.
-  const auto vk = CameraIntrinsics::fromHorizontalFov(640, 480, sc.robot.visual_camera.hfov_rad);
+  const auto vk = CameraIntrinsics::fromHorizontalFov(640, 480, mounts.visual_camera.hfov_rad);
   SceneRenderer visual(vk);
-  visual.rasterize(scene, cameraPoseAt(w, t, sc.robot.visual_camera));
+  visual.rasterize(scene, cameraPoseAt(w, t, mounts.visual_camera));
   const Blob vb = blobOf(visual, scene, person);
   ASSERT_GT(vb.count, 1000);
   const double visual_bearing = -std::atan((vb.column - vk.cx) / vk.fx);
-  EXPECT_NEAR(visual_bearing, bearingFrom(sc.robot.visual_camera, centre), 0.02);
+  EXPECT_NEAR(visual_bearing, bearingFrom(mounts.visual_camera, centre), 0.02);
 
   // Its box height matches the distance: H * f / d for a level camera.
-  const double distance = (w.sensorPose(t, sc.robot.visual_camera).inverse() * centre).x();  // depth
+  const double distance = (w.sensorPose(t, mounts.visual_camera).inverse() * centre).x();  // depth
   EXPECT_NEAR(vb.bottom - vb.top, 1.75 * vk.fy / distance, 0.08 * 1.75 * vk.fy / distance);
 
   // Thermal: the warm pixels' centroid, from the rendered centi-kelvin image.
-  const auto tk = CameraIntrinsics::fromHorizontalFov(160, 120, sc.robot.thermal_camera.hfov_rad);
+  const auto tk = CameraIntrinsics::fromHorizontalFov(160, 120, mounts.thermal_camera.hfov_rad);
   SceneRenderer thermal(tk, kThermalSupersample);
   std::vector<std::uint16_t> ck(160 * 120);
   renderThermalFrame(w, thermal, t, 1, 0.05, {}, ck.data(), 160);
@@ -210,11 +212,11 @@ TEST(SceneProjection, VisualThermalAndLaserAgreeOnThePersonsBearing) {
   }
   ASSERT_GT(warm, 30);
   const double thermal_bearing = -std::atan((sum / warm - tk.cx) / tk.fx);
-  EXPECT_NEAR(thermal_bearing, bearingFrom(sc.robot.thermal_camera, centre), 0.03);
+  EXPECT_NEAR(thermal_bearing, bearingFrom(mounts.thermal_camera, centre), 0.03);
 
   // Laser: the beams that hit the person.
-  LaserCaster caster(scene, sc.robot.laser.position.z());
-  const Eigen::Isometry3d laser = w.sensorPose(t, sc.robot.laser);
+  LaserCaster caster(scene, mounts.laser.position.z());
+  const Eigen::Isometry3d laser = w.sensorPose(t, mounts.laser);
   caster.prepare(laser.translation().head<2>(), 30);
   double beam_sum = 0;
   int beams = 0;
@@ -226,7 +228,7 @@ TEST(SceneProjection, VisualThermalAndLaserAgreeOnThePersonsBearing) {
     }
   }
   ASSERT_GT(beams, 3);
-  EXPECT_NEAR(beam_sum / beams, bearingFrom(sc.robot.laser, centre), 0.03);
+  EXPECT_NEAR(beam_sum / beams, bearingFrom(mounts.laser, centre), 0.03);
 }
 
 TEST(SceneProjection, AHiddenPersonIsHiddenInBothCameras) {
@@ -237,10 +239,10 @@ TEST(SceneProjection, AHiddenPersonIsHiddenInBothCameras) {
   ASSERT_TRUE(sc.has_value());
   const SimWorld w = *SimWorld::fromScenario(*sc, std::chrono::seconds(1));
   const std::uint16_t person = victimObject(w.scene());
-  const auto vk = CameraIntrinsics::fromHorizontalFov(640, 480, sc->robot.visual_camera.hfov_rad);
-  const auto tk = CameraIntrinsics::fromHorizontalFov(160, 120, sc->robot.thermal_camera.hfov_rad);
-  for (const auto& [mount, k, ss] :
-       {std::tuple{sc->robot.visual_camera, vk, 1}, std::tuple{sc->robot.thermal_camera, tk, kThermalSupersample}}) {
+  const auto vk = CameraIntrinsics::fromHorizontalFov(640, 480, w.sensors().visual_camera.hfov_rad);
+  const auto tk = CameraIntrinsics::fromHorizontalFov(160, 120, w.sensors().thermal_camera.hfov_rad);
+  for (const auto& [mount, k, ss] : {std::tuple{w.sensors().visual_camera, vk, 1},
+                                     std::tuple{w.sensors().thermal_camera, tk, kThermalSupersample}}) {
     SceneRenderer main(k, ss), alone(k, ss);
     const CameraPose pose = cameraPoseAt(w, TimePoint{}, mount);
     main.rasterize(w.scene(), pose);
@@ -257,7 +259,7 @@ TEST(SceneProjection, AHiddenPersonIsHiddenInBothCameras) {
 
 TEST(SceneRender, SameSeedSameFramesOtherSeedOtherNoise) {
   const SimWorld w = officeLoop();
-  const auto vk = CameraIntrinsics::fromHorizontalFov(640, 480, w.robot().visual_camera.hfov_rad);
+  const auto vk = CameraIntrinsics::fromHorizontalFov(640, 480, w.sensors().visual_camera.hfov_rad);
   SceneRenderer r(vk);
   std::vector<std::uint8_t> a(640 * 480 * 3), b(a.size()), c(a.size());
   const TimePoint t = TimePoint{} + std::chrono::seconds(30);
@@ -275,7 +277,7 @@ TEST(SceneRender, SameSeedSameFramesOtherSeedOtherNoise) {
 
 TEST(SceneRender, ThermalFreezesDuringFlatFieldCorrection) {
   const SimWorld w = officeLoop();
-  const auto tk = CameraIntrinsics::fromHorizontalFov(160, 120, w.robot().thermal_camera.hfov_rad);
+  const auto tk = CameraIntrinsics::fromHorizontalFov(160, 120, w.sensors().thermal_camera.hfov_rad);
   SceneRenderer r(tk, kThermalSupersample);
   std::vector<std::uint16_t> at_ffc(160 * 120), during(at_ffc.size()), after(at_ffc.size());
   const auto period = std::chrono::milliseconds(115);
@@ -289,7 +291,7 @@ TEST(SceneRender, ThermalFreezesDuringFlatFieldCorrection) {
 
 TEST(SceneRender, DarkAreasGetLongerExposureAndTurnsBlur) {
   const SimWorld w = officeLoop();
-  const auto vk = CameraIntrinsics::fromHorizontalFov(640, 480, w.robot().visual_camera.hfov_rad);
+  const auto vk = CameraIntrinsics::fromHorizontalFov(640, 480, w.sensors().visual_camera.hfov_rad);
   SceneRenderer r(vk);
   std::vector<std::uint8_t> px(640 * 480 * 3);
   // Find a moment in the bright east corridor, one in the dark west corridor, one in a turn.
@@ -367,11 +369,11 @@ TEST(OfficeLoop, HasWhatTheIssueAsksAndTheRobotClosesTheLoop) {
 
 TEST(OfficeLoop, AtLeastThreeVictimsArePartlyHiddenAlongTheLoop) {
   const SimWorld w = officeLoop();
-  const auto vk = CameraIntrinsics::fromHorizontalFov(320, 240, w.robot().visual_camera.hfov_rad);
+  const auto vk = CameraIntrinsics::fromHorizontalFov(320, 240, w.sensors().visual_camera.hfov_rad);
   SceneRenderer main(vk), alone(vk);
   std::map<std::uint16_t, double> best;  // the best view of each victim: its visible fraction
   for (double s = 0; s < 215; s += 1.0) {
-    const CameraPose pose = cameraPoseAt(w, TimePoint{} + durationFromSeconds(s), w.robot().visual_camera);
+    const CameraPose pose = cameraPoseAt(w, TimePoint{} + durationFromSeconds(s), w.sensors().visual_camera);
     main.rasterize(w.scene(), pose);
     for (std::uint16_t o = 1; o < w.scene().objects().size(); ++o) {
       if (w.scene().objects()[o].kind != ObjectKind::kVictim) continue;

@@ -43,6 +43,7 @@ constexpr int kExitIo = 74;
 
 struct Options {
   std::string scenario;
+  std::string robot;  // a robot description file; empty: the built-in one
   std::uint64_t seed{42};
   std::string visual_id{"camera0"};
   std::string thermal_id{"thermal0"};
@@ -200,7 +201,16 @@ int render(const Options& opt) {
   }
   const Duration horizon =
       opt.duration_s > 0 ? usard::durationFromSeconds(opt.duration_s) : Duration(std::chrono::hours(1));
-  auto world = sim::SimWorld::fromScenario(*scenario, horizon);
+  usard::hal::RobotDescription robot = usard::hal::RobotDescription::builtIn();
+  if (!opt.robot.empty()) {
+    auto loaded = usard::hal::loadRobotDescription(opt.robot);
+    if (!loaded) {
+      for (const auto& issue : loaded.error()) std::cerr << issue.format() << "\n";
+      return kExitConfig;
+    }
+    robot = std::move(*loaded);
+  }
+  auto world = sim::SimWorld::fromScenario(*scenario, horizon, robot);
   if (!world) {
     std::cerr << "usar-sim: " << world.error().message << "\n";
     return kExitConfig;
@@ -225,10 +235,11 @@ int render(const Options& opt) {
     std::cerr << "usar-sim: cannot create " << opt.out << ": " << ec.message() << "\n";
     return kExitIo;
   }
-  const sim::SensorMount& vm = world->robot().visual_camera;
-  const sim::SensorMount& tm = world->robot().thermal_camera;
-  const auto vk = sim::CameraIntrinsics::fromHorizontalFov(opt.width, opt.height, vm.hfov_rad);
-  const auto tk = sim::CameraIntrinsics::fromHorizontalFov(opt.thermal_width, opt.thermal_height, tm.hfov_rad);
+  const sim::SensorMount& vm = world->sensors().visual_camera;
+  const sim::SensorMount& tm = world->sensors().thermal_camera;
+  // The robot's cameras, scaled to the sizes asked for.
+  const auto vk = sim::CameraIntrinsics::fromModel(robot.visual_camera.model, opt.width, opt.height);
+  const auto tk = sim::CameraIntrinsics::fromModel(robot.thermal_camera.model, opt.thermal_width, opt.thermal_height);
   sim::SceneRenderer visual(vk), visual_alone(vk);
   sim::SceneRenderer thermal(tk, sim::kThermalSupersample), thermal_alone(tk, sim::kThermalSupersample);
   const std::uint64_t visual_seed = sim::deviceSeed(opt.seed, opt.visual_id + "/pixels");
@@ -389,6 +400,10 @@ int main(int argc, char** argv) {
   Options opt;
   auto* cmd = app.add_subcommand("render", "dump visual and thermal frames with per-frame annotations");
   cmd->add_option("--scenario", opt.scenario, "scenario file")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--robot", opt.robot,
+                  "robot description file: the sensors' mounts and camera models (default: the built-in one, "
+                  "config/robot-description.yaml as shipped)")
+      ->check(CLI::ExistingFile);
   cmd->add_option("--seed", opt.seed, "the run's seed (the daemon's simulation.seed)")->capture_default_str();
   cmd->add_option("--every", opt.every, "dump every N-th visual frame")
       ->capture_default_str()

@@ -23,7 +23,7 @@ CameraPose cameraPoseAt(const SimWorld& world, TimePoint t, const SensorMount& m
 VisualFrame renderVisualFrame(const SimWorld& world, SceneRenderer& renderer, TimePoint t, std::uint64_t seed,
                               std::uint8_t* rgb, std::size_t stride) noexcept {
   const Scene& scene = world.scene();
-  const SensorMount& mount = world.robot().visual_camera;
+  const SensorMount& mount = world.sensors().visual_camera;
   // Auto-exposure follows the light around the robot over the last second,
   // so it lags when the robot drives from a bright room into a dark corridor.
   float level = 0;
@@ -60,7 +60,7 @@ void renderThermalFrame(const SimWorld& world, SceneRenderer& renderer, TimePoin
                         double noise_celsius, const std::vector<float>& column_offsets, std::uint16_t* ck,
                         std::size_t stride_px) noexcept {
   const TimePoint shown = thermalImageTime(t);
-  renderer.rasterize(world.scene(), cameraPoseAt(world, shown, world.robot().thermal_camera));
+  renderer.rasterize(world.scene(), cameraPoseAt(world, shown, world.sensors().thermal_camera));
   ThermalFrameSettings settings;
   settings.noise_celsius = static_cast<float>(noise_celsius);
   settings.noise_seed = mixSeed(seed, toNanos(shown));

@@ -201,6 +201,19 @@ struct SurfacePoint {
 
 }  // namespace
 
+CameraIntrinsics CameraIntrinsics::fromModel(const worldmodel::CameraModel& model, int width, int height) {
+  const double sx = static_cast<double>(width) / model.width;
+  const double sy = static_cast<double>(height) / model.height;
+  CameraIntrinsics c;
+  c.width = width;
+  c.height = height;
+  c.fx = static_cast<float>(model.fx * sx);
+  c.fy = static_cast<float>(model.fy * sy);
+  c.cx = static_cast<float>(model.cx * sx);
+  c.cy = static_cast<float>(model.cy * sy);
+  return c;
+}
+
 CameraIntrinsics CameraIntrinsics::fromHorizontalFov(int width, int height, double hfov_rad) {
   CameraIntrinsics c;
   c.width = width;

@@ -318,27 +318,14 @@ void readRobot(Section& robot, Scenario& sc, schema::Context& ctx) {
   b.floor_roughness_rad = roughness_deg * kDeg;
   base.finish();
 
-  Section mounts = robot.child("sensors");
-  const std::pair<const char*, SensorMount*> all[] = {{"laser", &sc.robot.laser},
-                                                      {"visual_camera", &sc.robot.visual_camera},
-                                                      {"thermal_camera", &sc.robot.thermal_camera}};
-  for (const auto& [name, mount] : all) {
-    Section m = mounts.child(name);
-    double xyz[3] = {mount->position.x(), mount->position.y(), mount->position.z()};
-    m.numbers("position", xyz, 3, {-5, 5, "m"});
-    mount->position = {xyz[0], xyz[1], xyz[2]};
-    mount->yaw_rad = readAngle(m, "yaw_deg", mount->yaw_rad);
-    if (std::string_view(name) != "laser") {
-      double pitch_deg = mount->pitch_rad / kDeg;
-      m.number("pitch_deg", pitch_deg, {-90, 90, "deg"});
-      mount->pitch_rad = pitch_deg * kDeg;
-      double hfov_deg = mount->hfov_rad / kDeg;
-      m.number("hfov_deg", hfov_deg, {10, 170, "deg"});
-      mount->hfov_rad = hfov_deg * kDeg;
-    }
-    m.finish();
+  // The sensors belong to the robot, not to the building: one robot
+  // description serves the simulator and the real robot.
+  const Section mounts = robot.child("sensors");
+  if (mounts.present()) {
+    ctx.report(mounts.mark(), "robot.sensors",
+               "sensor mounts and camera models are in the robot description now (the config's "
+               "robot_description, e.g. config/robot-description.yaml), not in the scenario");
   }
-  mounts.finish();
   robot.finish();
 }
 

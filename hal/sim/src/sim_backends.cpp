@@ -161,13 +161,13 @@ class SimLaser final : public PeriodicSimDevice<LaserScanner> {
   SimLaser(const LaserOptions& o, Publisher& p, const SimContext& c)
       : PeriodicSimDevice(o, p, c, "laser"),
         options_(o),
-        caster_(c.world->scene(), c.world->robot().laser.position.z()) {
+        caster_(c.world->scene(), c.world->sensors().laser.position.z()) {
     options_.range_noise_m = c.world->noise().laser_range_m.value_or(o.range_noise_m);
   }
 
  protected:
   bool produce(TimePoint, TimePoint world_time) noexcept override {
-    const SensorMount& mount = context_.world->robot().laser;
+    const SensorMount& mount = context_.world->sensors().laser;
     const Eigen::Isometry3d pose = context_.world->sensorPose(world_time, mount);
     const Eigen::Vector2d origin = pose.translation().head<2>();
     const double heading = context_.world->robotAt(world_time).pose.yaw + mount.yaw_rad;
@@ -443,7 +443,7 @@ class SimVisualCamera final : public SimCameraDevice<VisualCamera> {
   SimVisualCamera(const VisualCameraOptions& o, Publisher& p, const SimContext& c)
       : SimCameraDevice(o, p, c, "visual_camera"),
         options_(o),
-        renderer_(CameraIntrinsics::fromHorizontalFov(o.width, o.height, c.world->robot().visual_camera.hfov_rad)),
+        renderer_(CameraIntrinsics::fromModel(c.world->description().visual_camera.model, o.width, o.height)),
         noise_seed_(deviceSeed(c.seed, o.id + "/pixels")) {}
 
  protected:
@@ -471,7 +471,7 @@ class SimThermalCamera final : public SimCameraDevice<ThermalCamera> {
   SimThermalCamera(const ThermalCameraOptions& o, Publisher& p, const SimContext& c)
       : SimCameraDevice(o, p, c, "thermal_camera"),
         options_(o),
-        renderer_(CameraIntrinsics::fromHorizontalFov(o.width, o.height, c.world->robot().thermal_camera.hfov_rad),
+        renderer_(CameraIntrinsics::fromModel(c.world->description().thermal_camera.model, o.width, o.height),
                   kThermalSupersample),
         noise_seed_(deviceSeed(c.seed, o.id + "/pixels")),
         column_offsets_(thermalColumnOffsets(deviceSeed(c.seed, o.id + "/columns"), o.width)) {

@@ -37,7 +37,22 @@ std::vector<std::string> knownScenarios() {
   return {"builtin:circle-room"};
 }
 
-SimWorld SimWorld::circleRoom() {
+SimSensors simSensorsFrom(const RobotDescription& robot) noexcept {
+  const auto mount = [](const worldmodel::SensorMount& m, const worldmodel::CameraModel* model) {
+    SensorMount s;
+    s.position = {m.x_m, m.y_m, m.z_m};
+    s.yaw_rad = m.yaw_rad;
+    s.pitch_rad = m.pitch_rad;
+    s.roll_rad = m.roll_rad;
+    // The pinhole's horizontal field of view (what an ideal model was made from).
+    if (model != nullptr) s.hfov_rad = 2.0 * std::atan(0.5 * model->width / model->fx);
+    return s;
+  };
+  return {mount(robot.laser, nullptr), mount(robot.visual_camera.mount, &robot.visual_camera.model),
+          mount(robot.thermal_camera.mount, &robot.thermal_camera.model)};
+}
+
+SimWorld SimWorld::circleRoom(const RobotDescription& robot) {
   Scenario sc;
   sc.name = "builtin:circle-room";
   sc.walls = {wall(0, 0, 10, 0), wall(10, 0, 10, 8), wall(10, 8, 0, 8), wall(0, 8, 0, 0)};
@@ -48,20 +63,22 @@ SimWorld SimWorld::circleRoom() {
   w.name_ = sc.name;
   w.scene_ = std::make_shared<const Scene>(std::move(*Scene::build(sc)));  // no image files: cannot fail
   w.robot_ = sc.robot;
+  w.description_ = robot;
+  w.sensors_ = simSensorsFrom(robot);
   w.circle_centre_ = Eigen::Vector2d(5.0, 4.0);
   w.circle_radius_m_ = 2.0;
   w.speed_m_s_ = 0.4;
   return w;
 }
 
-Expected<SimWorld> SimWorld::fromScenarioName(const std::string& name) {
-  if (name == "builtin:circle-room") return circleRoom();
+Expected<SimWorld> SimWorld::fromScenarioName(const std::string& name, const RobotDescription& robot) {
+  if (name == "builtin:circle-room") return circleRoom(robot);
   std::string known;
   for (const auto& n : knownScenarios()) known += (known.empty() ? "" : ", ") + n;
   return fail(Error::config("unknown scenario '" + name + "' (known: " + known + ")"));
 }
 
-Expected<SimWorld> SimWorld::fromScenario(const Scenario& scenario, Duration horizon) {
+Expected<SimWorld> SimWorld::fromScenario(const Scenario& scenario, Duration horizon, const RobotDescription& robot) {
   auto scene = Scene::build(scenario);
   if (!scene) return fail(scene.error());
   SimWorld w;
@@ -69,6 +86,8 @@ Expected<SimWorld> SimWorld::fromScenario(const Scenario& scenario, Duration hor
   w.seed_ = scenario.seed;
   w.scene_ = std::make_shared<const Scene>(std::move(*scene));
   w.robot_ = scenario.robot;
+  w.description_ = robot;
+  w.sensors_ = simSensorsFrom(robot);
   w.noise_ = scenario.noise;
   const WaypointPath path(scenario.robot.waypoints, scenario.robot.closed);
   w.motion_ =
@@ -109,12 +128,13 @@ Eigen::Isometry3d SimWorld::sensorPose(TimePoint t, const SensorMount& mount) co
   Eigen::Isometry3d sensor = Eigen::Isometry3d::Identity();
   sensor.translate(mount.position);
   sensor.rotate(Eigen::AngleAxisd(mount.yaw_rad, Eigen::Vector3d::UnitZ()) *
-                Eigen::AngleAxisd(mount.pitch_rad, Eigen::Vector3d::UnitY()));
+                Eigen::AngleAxisd(mount.pitch_rad, Eigen::Vector3d::UnitY()) *
+                Eigen::AngleAxisd(mount.roll_rad, Eigen::Vector3d::UnitX()));
   return base * sensor;
 }
 
 double SimWorld::castRay(const Eigen::Vector2d& origin, double angle_rad, double max_range) const noexcept {
-  return scene_->castLaserRay(origin, robot_.laser.position.z(), angle_rad, max_range).range;
+  return scene_->castLaserRay(origin, sensors_.laser.position.z(), angle_rad, max_range).range;
 }
 
 }  // namespace usard::hal::sim

@@ -15,6 +15,7 @@ json mountJson(const SensorMount& m, bool camera) {
   json j = {{"position_m", {m.position.x(), m.position.y(), m.position.z()}}, {"yaw_rad", round6(m.yaw_rad)}};
   if (camera) {
     j["pitch_rad"] = round6(m.pitch_rad);
+    j["roll_rad"] = round6(m.roll_rad);
     j["hfov_rad"] = round6(m.hfov_rad);
   }
   return j;
@@ -93,7 +94,7 @@ nlohmann::json truthDocument(const SimWorld& world, const TruthCameras& cameras,
                        {"rate_hz", trajectory_rate_hz},
                        {"columns", {"time_s", "x_m", "y_m", "yaw_rad", "speed_m_s", "yaw_rate_rad_s"}},
                        {"rows", std::move(rows)}};
-  const RobotPlan& r = world.robot();
+  const SimSensors& r = world.sensors();
   doc["extrinsics"] = {{"frame", "base (x forward, y left, z up)"},
                        {"laser", mountJson(r.laser, false)},
                        {"visual_camera", mountJson(r.visual_camera, true)},

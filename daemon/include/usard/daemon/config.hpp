@@ -12,6 +12,7 @@
 #include "usard/core/slam/log_odds_grid.hpp"
 #include "usard/core/thermal_blobs.hpp"
 #include "usard/core/yaml_schema.hpp"
+#include "usard/hal/robot_description.hpp"
 #include "usard/hal/sensors.hpp"
 #include "usard/hal/sim/scenario.hpp"
 
@@ -107,10 +108,6 @@ struct SlamConfig {
   int levels{3};
   double update_distance_m{0.4};
   double update_angle_deg{51.6};  ///< hector's node default, 0.9 rad
-  /// The laser's position and heading on the robot (base frame).
-  double laser_x_m{0.0};
-  double laser_y_m{0.0};
-  double laser_yaw_deg{0.0};
   /// Below this match score (mean map probability at the endpoints) the
   /// match is not trusted: localisation is reported lost.
   double min_match_score{0.45};
@@ -142,6 +139,12 @@ struct DaemonConfig {
   DetectionConfig detection;
   FusionConfig fusion;
   SlamConfig slam;
+  /// robot_description: the file (relative to the config file) as given,
+  /// and what it describes; the built-in description where a simulated
+  /// mission names none. Never null after loading.
+  std::string robot_description_file;
+  std::shared_ptr<const hal::RobotDescription> robot{
+      std::make_shared<const hal::RobotDescription>(hal::RobotDescription::builtIn())};
   hal::LaserOptions laser;
   hal::VisualCameraOptions visual_camera;
   hal::ThermalCameraOptions thermal_camera;
@@ -149,6 +152,8 @@ struct DaemonConfig {
   hal::WheelEncoderOptions wheel_encoders;
 
   DiffDriveParameters diffDrive() const;
+  /// The laser's position and heading on the robot, from the robot description.
+  Pose2D laserInRobot() const noexcept;
 };
 
 /// One thing wrong with a config file, located as precisely as YAML allows.

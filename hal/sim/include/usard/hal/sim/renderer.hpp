@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "usard/core/worldmodel/camera_model.hpp"
 #include "usard/hal/sim/scene.hpp"
 
 namespace usard::hal::sim {
@@ -28,6 +29,9 @@ struct CameraIntrinsics {
   float cy{240};
 
   static CameraIntrinsics fromHorizontalFov(int width, int height, double hfov_rad);
+  /// A calibrated camera's pinhole at `width` x `height` (scaled from the
+  /// model's own size). The renderer draws no lens distortion.
+  static CameraIntrinsics fromModel(const worldmodel::CameraModel& model, int width, int height);
   /// The pixel a camera-frame point (x right, y down, z forward) falls on.
   Eigen::Vector2d project(const Eigen::Vector3d& p) const noexcept {
     return {fx * p.x() / p.z() + cx, fy * p.y() / p.z() + cy};

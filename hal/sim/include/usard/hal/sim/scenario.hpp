@@ -132,11 +132,14 @@ struct HazmatSign {
 };
 
 /// Where a sensor sits on the robot, in the base frame (x forward, z up).
+/// A sensor's mount as the simulator uses it (from the robot description,
+/// hal/robot_description.hpp).
 struct SensorMount {
   Eigen::Vector3d position{0, 0, 0};
   double yaw_rad{0};
-  double pitch_rad{0};   ///< positive looks down
-  double hfov_rad{1.0};  ///< cameras: horizontal field of view
+  double pitch_rad{0};  ///< positive looks down
+  double roll_rad{0};
+  double hfov_rad{1.0};  ///< cameras: horizontal field of view of the pinhole part
 };
 
 struct RobotBase {
@@ -154,9 +157,8 @@ struct RobotPlan {
   PathFollowingParameters limits;
   Pose2D start;  ///< defaults to the first waypoint, facing the second
   RobotBase base;
-  SensorMount laser{{0.2, 0, 0.18}, 0, 0, 0};
-  SensorMount visual_camera{{0.15, 0, 0.62}, 0, 0.08, 1.13};       // 65 deg
-  SensorMount thermal_camera{{0.15, 0.06, 0.56}, 0, 0.08, 0.995};  // 57 deg, like a Lepton 3.5
+  // The sensors' mounts and models are not the building's: they are in the
+  // robot description (hal/robot_description.hpp), which SimWorld takes.
 };
 
 /// Noise levels a scenario sets for its simulated sensors; unset ones keep
