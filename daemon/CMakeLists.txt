@@ -15,7 +15,9 @@ usard_add_library(daemon
     src/status_protocol.cpp
     src/status_server.cpp
     src/task_pool.cpp
-  PUBLIC_DEPS usard::hal usard::hal_sim usard::hal_replay usard::drivers usard::slam usard::detection usard::yaml_schema
+    src/world_model_feed.cpp
+  PUBLIC_DEPS usard::hal usard::hal_sim usard::hal_replay usard::drivers usard::slam usard::worldmodel usard::detection
+              usard::yaml_schema
               nlohmann_json::nlohmann_json
   PRIVATE_DEPS yaml-cpp spdlog::spdlog fmt::fmt CLI11::CLI11 Boost::headers PkgConfig::SYSTEMD
                opencv_core opencv_imgproc opencv_imgcodecs ${GEOTIFF_LIBRARY} TIFF::TIFF)

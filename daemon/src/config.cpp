@@ -327,6 +327,16 @@ void readDocument(const YAML::Node& root, DaemonConfig& c, Context& ctx) {
     s.finish();
   }
   {
+    Section s = top.child("world_model");
+    s.boolean("enabled", c.world_model.enabled);
+    s.number("person_box_height_m", c.world_model.person_box_height_m, {0.2, 3.0, "m"});
+    s.number("visual_miss_probability", c.world_model.visual_miss_probability, {0.01, 0.99, ""});
+    s.number("thermal_miss_probability", c.world_model.thermal_miss_probability, {0.01, 0.99, ""});
+    s.number("visual_detection_range_m", c.world_model.visual_detection_range_m, {0.5, 50, "m"});
+    s.number("thermal_detection_range_m", c.world_model.thermal_detection_range_m, {0.5, 50, "m"});
+    s.finish();
+  }
+  {
     Section s = top.child("slam");
     s.boolean("enabled", c.slam.enabled);
     s.number("resolution_m", c.slam.resolution_m, {0.01, 0.5, "m"});

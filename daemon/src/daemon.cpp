@@ -168,7 +168,7 @@ struct Daemon::Parts {
   hal::SensorPublisher<hal::DetectionBatch> detection_pub;
   hal::DeviceOptions detector_options;
 
-  SharedSnapshots<FusionSnapshot> snapshots;
+  SharedSnapshots<FusionSnapshot> snapshots{FusionSnapshot::reserved()};
   TrajectoryLog trajectory;
   std::vector<std::unique_ptr<DeviceRunner>> runners;
   std::unique_ptr<DetectionStage> detection;
@@ -680,31 +680,42 @@ nlohmann::json Daemon::poseJson() const {
           {"source", parts_->config.slam.enabled ? "EKF: IMU, compass, wheels, SLAM" : "wheel odometry"}};
 }
 
+namespace {
+/// One world-model object for victims.json and hazmats.json.
+nlohmann::json objectJson(const ObjectSummary& o) {
+  nlohmann::json j = {
+      {"id", o.id},
+      {"state", worldmodel::objectStateName(o.state)},
+      {"x_m", o.x_m},
+      {"y_m", o.y_m},
+      {"z_m", o.z_m},
+      {"covariance_m2",
+       {o.covariance[0], o.covariance[1], o.covariance[2], o.covariance[3], o.covariance[4], o.covariance[5]}},
+      {"confidence", o.confidence},
+      {"hits", {{"visual", o.hits[0]}, {"thermal", o.hits[1]}}},
+      {"misses", {{"visual", o.misses[0]}, {"thermal", o.misses[1]}}},
+      {"first_seen_s", o.first_seen_s},
+      {"last_update_s", o.last_update_s},
+  };
+  if (o.object_class == worldmodel::ObjectClass::kHazmat) j["label"] = std::string(o.label.data());
+  return j;
+}
+}  // namespace
+
 nlohmann::json Daemon::victimsJson() const {
   const auto snapshot = parts_->snapshots.read();
   const FusionSnapshot& s = *snapshot;
   nlohmann::json list = nlohmann::json::array();
-  for (std::uint32_t i = 0; i < s.victim_count && i < FusionSnapshot::kMaxVictims; ++i) {
-    const auto& v = s.victims[i];
-    list.push_back({{"id", v.id}, {"x_m", v.x_m}, {"y_m", v.y_m}, {"z_m", v.z_m}, {"confidence", v.confidence}});
-  }
-  return {{"victims", list}};
+  for (const ObjectSummary& v : s.victims) list.push_back(objectJson(v));
+  return {{"frame", "map"}, {"victims", list}};
 }
 
 nlohmann::json Daemon::hazmatsJson() const {
   const auto snapshot = parts_->snapshots.read();
   const FusionSnapshot& s = *snapshot;
   nlohmann::json list = nlohmann::json::array();
-  for (std::uint32_t i = 0; i < s.hazmat_count && i < FusionSnapshot::kMaxHazmats; ++i) {
-    const auto& h = s.hazmats[i];
-    list.push_back({{"id", h.id},
-                    {"label", std::string(h.label.data())},
-                    {"x_m", h.x_m},
-                    {"y_m", h.y_m},
-                    {"z_m", h.z_m},
-                    {"confidence", h.confidence}});
-  }
-  return {{"hazmats", list}};
+  for (const ObjectSummary& h : s.hazmats) list.push_back(objectJson(h));
+  return {{"frame", "map"}, {"hazmats", list}};
 }
 
 nlohmann::json Daemon::statusJson() const {
@@ -840,8 +851,28 @@ nlohmann::json Daemon::statusJson() const {
         {"loop_closure", loopClosureJson(p, s)}}},
       {"trajectory",
        {{"points", p.trajectory.size()}, {"capacity", p.trajectory.capacity()}, {"dropped", p.trajectory.dropped()}}},
-      {"victims", s.victim_count},
-      {"hazmats", s.hazmat_count},
+      {"victims", s.victims.size()},
+      {"hazmats", s.hazmats.size()},
+      {"world_model",
+       {{"enabled", p.config.world_model.enabled},
+        {"version", s.world_model_version},
+        {"frames", s.world_model_frames},
+        {"hypotheses", s.world_model_hypotheses},
+        {"distance_from",
+         {{"laser", s.hypotheses_laser_distance},
+          {"box_prior", s.hypotheses_box_distance},
+          {"none", s.hypotheses_bearing_only}}},
+        {"outcomes",
+         [&s] {
+           nlohmann::json o;
+           for (std::size_t i = 0; i < s.hypothesis_outcomes.size(); ++i) {
+             o[std::string(worldmodel::hypothesisOutcomeName(static_cast<worldmodel::HypothesisOutcome>(i)))] =
+                 s.hypothesis_outcomes[i];
+           }
+           return o;
+         }()},
+        {"merges", s.world_model_merges},
+        {"object_list_growths", s.object_list_growths}}},
       {"mission_complete", s.mission_complete},
       {"status_server",
        p.server ? nlohmann::json{{"clients", p.server->counters().clients.load()},
@@ -879,7 +910,7 @@ std::string Daemon::statusLine() const {
   }
   return fmt::format("{} t={:.1f}s pose=({:.2f},{:.2f},{:.2f}) victims={} hazmats={}{}{}",
                      p.config.mode == RunMode::kSimulated ? "sim" : "real", toSeconds(s.fused_until), s.pose.pose.x,
-                     s.pose.pose.y, s.pose.pose.yaw, s.victim_count, s.hazmat_count,
+                     s.pose.pose.y, s.pose.pose.yaw, s.victims.size(), s.hazmats.size(),
                      degraded.empty() ? " all devices ok" : " degraded:", degraded);
 }
 

@@ -80,6 +80,7 @@ DetectionStage::~DetectionStage() = default;
 void DetectionStage::startBatch(hal::DetectionBatch& batch, hal::DetectionBatch::Source source,
                                 const hal::FrameRef& frame) noexcept {
   batch.source = source;
+  batch.analysed = true;
   batch.camera = frame.header.device;
   batch.frame_sequence = frame.header.sequence;
   batch.image_width = frame.width;
@@ -120,6 +121,7 @@ void DetectionStage::analyseVisual(const hal::FrameRef& frame, const std::stop_t
   if (failed) people_errors_.fetch_add(1, std::memory_order_relaxed);
   hal::DetectionBatch& batch = out_.draft();
   startBatch(batch, hal::DetectionBatch::Source::kVisual, frame);
+  batch.analysed = !failed;
   // NMS leaves the windows best first: the batch keeps the best ones.
   batch.found = static_cast<std::uint32_t>(windows_.size());
   batch.count = static_cast<std::uint32_t>(std::min(windows_.size(), batch.detections.size()));

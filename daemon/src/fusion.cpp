@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "usard/core/time_ordered_merge.hpp"
+#include "usard/core/worldmodel/grid_map_query.hpp"
 
 namespace usard::daemon {
 namespace {
@@ -42,6 +43,19 @@ Fusion::Fusion(const DaemonConfig& config, hal::Clock& clock, FusionInputs input
       no_scan_timeout_s_(std::max(0.5, 5.0 / std::max(config.laser.rate_hz, 1e-3))),
       silence_after_s_{std::max(0.5, 5.0 / std::max(config.imu.rate_hz, 1e-3)),
                        std::max(0.5, 5.0 / std::max(config.wheel_encoders.rate_hz, 1e-3)), no_scan_timeout_s_} {
+  state_ = FusionSnapshot::reserved();
+  if (config.world_model.enabled) {
+    WorldModelFeedOptions o;
+    o.person_box_height_m = config.world_model.person_box_height_m;
+    o.visual_detection_range_m = config.world_model.visual_detection_range_m;
+    o.thermal_detection_range_m = config.world_model.thermal_detection_range_m;
+    o.model.sensors[static_cast<std::size_t>(worldmodel::Sensor::kVisual)].miss_probability =
+        config.world_model.visual_miss_probability;
+    o.model.sensors[static_cast<std::size_t>(worldmodel::Sensor::kThermal)].miss_probability =
+        config.world_model.thermal_miss_probability;
+    o.model.reserve_objects = FusionSnapshot::kReservedObjects;
+    world_model_ = std::make_unique<WorldModelFeed>(*config.robot, o);
+  }
   wheel_speed_sigma_ = config.fusion.wheel_speed_sigma_m_s;
   wheel_yaw_rate_sigma_ = config.fusion.wheel_yaw_rate_sigma_rad_s;
   if (config.slam.enabled) {
@@ -383,6 +397,8 @@ void Fusion::fuse(const hal::LaserScan& s) noexcept {
   // A laser that repeats its scan would hold the pose still and draw the
   // walls where they were: it is left out until its scans change again.
   const bool laser_trusted = !consistency_.suspect(state::MotionInput::kLaser);
+  // The world model's laser distances come from trusted scans only.
+  if (world_model_ && laser_trusted) world_model_->addScan(s);
   if (front_end_ && filter_started_ && laser_trusted) {
     const auto start = std::chrono::steady_clock::now();
     slam::rangesToPoints({s.ranges.data(), s.beam_count}, s.angle_min_rad, s.angle_increment_rad,
@@ -543,12 +559,55 @@ void Fusion::fuse(const hal::DetectionBatch& s) noexcept {
   }
   state_.detections_overflow += s.overflow();
   ++state_.detection_batches;
-  const auto pose = pose_history_.at(toSeconds(frame_time), kMaxPoseExtrapolationS);
-  if (!pose) {
+  if (!pose_history_.at(toSeconds(frame_time), kMaxPoseExtrapolationS)) {
     state_.detections_unplaced += count;
     return;
   }
   state_.detections_placed += count;
+  if (!world_model_) return;
+  // The map as the world model sees it: the front end's grid, whose frame
+  // is the published (map) frame before loop closure's correction.
+  std::optional<worldmodel::GridMapQuery> map;
+  if (front_end_ && !front_end_->map(0).empty()) {
+    map.emplace(front_end_->map(0), slam::between(correction_, Pose2D{}));
+  }
+  (void)world_model_->addBatch(s, pose_history_, kMaxPoseExtrapolationS, map ? &*map : nullptr);
+  publishWorldModel();
+}
+
+void Fusion::publishWorldModel() noexcept {
+  const worldmodel::WorldModel& model = world_model_->model();
+  const WorldModelFeedCounters& c = world_model_->counters();
+  state_.world_model_frames = c.frames;
+  state_.world_model_hypotheses = c.hypotheses;
+  state_.hypotheses_laser_distance = c.with_laser_distance;
+  state_.hypotheses_box_distance = c.with_box_distance;
+  state_.hypotheses_bearing_only = c.bearing_only;
+  state_.hypothesis_outcomes = c.outcomes;
+  state_.world_model_merges = model.merges();
+  // The object lists only when an object changed.
+  if (model.version() == state_.world_model_version) return;
+  state_.world_model_version = model.version();
+  state_.victims.clear();
+  state_.hazmats.clear();
+  for (const worldmodel::WorldObject& o : model.objects()) {
+    ObjectSummary s;
+    s.id = o.id;
+    s.object_class = o.object_class;
+    s.state = o.state;
+    s.x_m = o.position.x();
+    s.y_m = o.position.y();
+    s.z_m = o.position.z();
+    s.covariance = {o.covariance(0, 0), o.covariance(0, 1), o.covariance(0, 2),
+                    o.covariance(1, 1), o.covariance(1, 2), o.covariance(2, 2)};
+    s.confidence = o.confidence;
+    s.hits = o.hits;
+    s.misses = o.misses;
+    s.first_seen_s = o.first_seen_s;
+    s.last_update_s = o.last_update_s;
+    auto& list = o.object_class == worldmodel::ObjectClass::kVictim ? state_.victims : state_.hazmats;
+    if (list.push(s)) ++state_.object_list_growths;
+  }
 }
 
 bool Fusion::publishSnapshot() noexcept {

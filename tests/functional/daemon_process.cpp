@@ -123,6 +123,14 @@ bool setCameraRate(std::string& config_text, const std::string& camera, double h
 constexpr const char* kCameraSections[] = {"\n  visual_camera:\n", "\n  thermal_camera:\n"};
 }  // namespace
 
+std::string withVisualCameraRate(std::string config_text, double hz) {
+  if (!setCameraRate(config_text, kCameraSections[0], hz)) {
+    std::fprintf(stderr, "withVisualCameraRate: no rate_hz under 'visual_camera' in the config\n");
+    std::abort();
+  }
+  return config_text;
+}
+
 std::string withCameraRate(std::string config_text, double hz) {
   for (const std::string camera : kCameraSections) {
     if (!setCameraRate(config_text, camera, hz)) {

@@ -31,6 +31,8 @@ inline constexpr bool kRealTimeCapable = !kSanitizedBuild;
 /// renderer's code is the same at any rate. Aborts if a camera or its rate
 /// is missing, so that a changed config cannot make it a no-op.
 std::string withCameraRate(std::string config_text, double hz);
+/// The same for the visual camera alone.
+std::string withVisualCameraRate(std::string config_text, double hz);
 
 /// withCameraRate(config_text, 1) in a sanitizer build, the text unchanged
 /// otherwise (the release build runs every mission at the configured rates).

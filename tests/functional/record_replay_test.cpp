@@ -29,12 +29,14 @@ nlohmann::json statusOf(const std::string& outputs) {
   return nlohmann::json::parse(readWholeFile(outputs + "/status.json"));
 }
 
-/// config/sim.yaml; under a sanitizer a copy in `dir` with the cameras at
-/// 1 Hz (rendering office-loop and the people detector under ASan took 89 s
-/// of this test at their configured rates).
+/// config/sim.yaml; under a sanitizer a copy in `dir` with the visual
+/// camera at 1 Hz (rendering office-loop and the people detector under ASan
+/// took 89 s of this test at their configured rates). The thermal camera
+/// keeps its rate: its warm spots are the world model's objects in the
+/// mission's first seconds.
 std::string configFor(const TempDir& dir) {
   if (!kSanitizedBuild) return kSimConfig;
-  std::string text = camerasSlowedUnderSanitizer(shippedConfigText("config/sim.yaml"));
+  std::string text = withVisualCameraRate(shippedConfigText("config/sim.yaml"), 1.0);
   const std::string relative = "scenario: scenarios/";
   const auto at = text.find(relative);
   if (at != std::string::npos) {
@@ -82,6 +84,10 @@ TEST(RecordReplay, ASimulatedMissionRoundTripsBitExactly) {
     EXPECT_FALSE(live_file.empty()) << f;
     EXPECT_TRUE(live_file == readWholeFile(b + f)) << f << " differs between the live mission and its replay";
   }
+  // Two world models, not two empty lists: the thermal camera's warm spots
+  // along the first corridor are objects within these seconds.
+  const auto victims = nlohmann::json::parse(readWholeFile(a + "victims.json"));
+  EXPECT_FALSE(victims.at("victims").empty()) << victims.dump();
   EXPECT_TRUE(std::filesystem::exists(a + "truth.json"));
   EXPECT_FALSE(std::filesystem::exists(b + "truth.json")) << "a replay has no ground truth to write";
   const nlohmann::json ls = statusOf(a), rs = statusOf(b);

@@ -441,5 +441,19 @@ TEST(ConfigRobotDescription, ACameraOfAnotherSizeThanItsDeviceIsRefused) {
   EXPECT_TRUE(hasConfigIssue(issues, "devices.visual_camera.width", "streams 320x480")) << describeConfigIssues(issues);
 }
 
+TEST(ConfigWorldModel, TheSectionIsReadAndChecked) {
+  std::string text = simYaml() + "world_model:\n  person_box_height_m: 0.9\n  thermal_miss_probability: 0.5\n";
+  const auto c = loadConfigText(text, usard::testing::sourcePath("config/test.yaml").string());
+  ASSERT_TRUE(c.has_value()) << describeConfigIssues(c.error());
+  EXPECT_TRUE(c->world_model.enabled);
+  EXPECT_DOUBLE_EQ(c->world_model.person_box_height_m, 0.9);
+  EXPECT_DOUBLE_EQ(c->world_model.thermal_miss_probability, 0.5);
+  EXPECT_DOUBLE_EQ(c->world_model.visual_miss_probability, 0.6);
+  const auto issues = issuesOf(simYaml() + "world_model:\n  visual_miss_probability: 1.0\n  gate: 3\n");
+  EXPECT_TRUE(hasConfigIssue(issues, "world_model.visual_miss_probability", "out of range"))
+      << describeConfigIssues(issues);
+  EXPECT_TRUE(hasConfigIssue(issues, "world_model.gate", "unknown key")) << describeConfigIssues(issues);
+}
+
 }  // namespace
 }  // namespace usard::daemon

@@ -74,7 +74,7 @@ Mission runMission(const DaemonConfig& config, const std::shared_ptr<const hal::
   streams->laser.progress.finish();
   streams->detections.progress.finish();
 
-  SharedSnapshots<FusionSnapshot> snapshots;
+  SharedSnapshots<FusionSnapshot> snapshots{FusionSnapshot::reserved()};
   TrajectoryLog trajectory(static_cast<std::size_t>(seconds) + 8);
   DaemonConfig c = config;
   c.outputs.trajectory_rate_hz = 1.0;

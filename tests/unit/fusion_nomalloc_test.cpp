@@ -53,7 +53,7 @@ TEST(FusionNoMalloc, SteadyStateFusionDoesNotAllocate) {
   hal::SensorStream<hal::ImuSample> imu(4096, bell);
   hal::SensorStream<hal::LaserScan> laser(1024, bell);
   hal::SensorStream<hal::DetectionBatch> detections(256, bell);
-  SharedSnapshots<FusionSnapshot> snapshots;
+  SharedSnapshots<FusionSnapshot> snapshots{FusionSnapshot::reserved()};
   TrajectoryLog trajectory(10000);
   Fusion fusion(*config, clock, {wheels, imu, laser, detections}, bell, snapshots, trajectory);
   std::jthread thread([&](const std::stop_token& st) { fusion.run(st); });
@@ -104,6 +104,18 @@ TEST(FusionNoMalloc, SteadyStateFusionDoesNotAllocate) {
       b.header.sample_time = t;
       b.source = hal::DetectionBatch::Source::kThermal;
       b.found = b.count = 1;
+      // A warm body in the middle of the image, 3 m away by the laser: the
+      // world model creates, updates and publishes objects in the window.
+      hal::Detection& d = b.detections[0];
+      d.kind = hal::Detection::Kind::kHotspot;
+      d.x_px = 75;
+      d.y_px = 45;
+      d.width_px = 10;
+      d.height_px = 30;
+      d.center_x_px = 80;
+      d.center_y_px = 60;
+      d.mean_celsius = 33;
+      d.max_celsius = 35;
       while (!detections.ring.tryPush(b)) std::this_thread::yield();
     }
     for (auto* p : {&wheels.progress, &imu.progress, &laser.progress, &detections.progress}) p->advanceWatermark(t);
@@ -120,6 +132,9 @@ TEST(FusionNoMalloc, SteadyStateFusionDoesNotAllocate) {
   EXPECT_EQ(snap.laser_scans, 600U);
   EXPECT_GT(snap.map_updates, 0U) << "SLAM ran: the scans built a map";
   EXPECT_GT(snap.match_score, 0.5) << "and were matched against it";
+  EXPECT_GT(snap.world_model_hypotheses, 200U) << "the world model ran in the window";
+  EXPECT_FALSE(snap.victims.empty());
+  EXPECT_EQ(snap.object_list_growths, 0U);
   EXPECT_EQ(allocations, 0U) << "the fusion thread allocated in steady state";
 }
 

@@ -5,6 +5,7 @@
 #include <numbers>
 #include <thread>
 
+#include "usard/core/worldmodel/measurement.hpp"
 #include "usard/daemon/fusion.hpp"
 
 namespace usard::daemon {
@@ -40,7 +41,7 @@ struct RigOn {
   hal::SensorStream<hal::ImuSample> imu{256, bell};
   hal::SensorStream<hal::LaserScan> laser{16, bell};
   hal::SensorStream<hal::DetectionBatch> detections{16, bell};
-  SharedSnapshots<FusionSnapshot> snapshots;
+  SharedSnapshots<FusionSnapshot> snapshots{FusionSnapshot::reserved()};
   TrajectoryLog trajectory{1000};
   Fusion fusion{config, clock, {wheels, imu, laser, detections}, bell, snapshots, trajectory};
 
@@ -205,6 +206,73 @@ TEST(Fusion, ASimulationFusesEachDetectionBatchInLockstepFiftyMillisecondsAfterI
   EXPECT_EQ(s.detections_overflow, 70U - hal::DetectionBatch::kMaxDetections) << "counted, not lost silently";
   EXPECT_EQ(s.late_samples, 0U);
   EXPECT_EQ(s.fused_until, ms(200));
+}
+
+/// One person box of the visual people detector, calibrated.
+hal::DetectionBatch personBatch(int t_ms, double u, double v, double height_px, float probability) {
+  hal::DetectionBatch b;
+  b.header.sample_time = ms(t_ms);
+  b.source = hal::DetectionBatch::Source::kVisual;
+  b.found = b.count = 1;
+  hal::Detection& d = b.detections[0];
+  d.kind = hal::Detection::Kind::kPerson;
+  d.object_class = worldmodel::ObjectClass::kVictim;
+  d.height_px = static_cast<float>(height_px);
+  d.width_px = static_cast<float>(height_px / 2);
+  d.x_px = static_cast<float>(u - height_px / 4);
+  d.y_px = static_cast<float>(v - height_px / 2);
+  d.center_x_px = static_cast<float>(u);
+  d.center_y_px = static_cast<float>(v);
+  d.probability = probability;
+  return b;
+}
+
+TEST(Fusion, APersonSeenInFramesBecomesOneVictimWhereTheCameraPutsItAndFadesWhenNoLongerSeen) {
+  auto rig = std::make_unique<Rig>();
+  // The robot stands at the origin for 3 s.
+  for (int i = 0; i <= 150; ++i) ASSERT_TRUE(rig->wheels.ring.tryPush(wheel(i * 20, 0, 0)));
+  // A 1.7 m person 4 m ahead of the visual camera: the box prior's distance
+  // (the people detector's box spans person_box_height_m).
+  const hal::RobotDescription& robot = *rig->config.robot;
+  const worldmodel::CameraModel& camera = robot.visual_camera.model;
+  const double height_px = camera.fy * rig->config.world_model.person_box_height_m / 4.0;
+  const double u = 350.0, v = 170.0;
+  // Three sightings at s = 0.5 (lambda = s: no map, a plausible height).
+  for (int k = 0; k < 3; ++k) {
+    ASSERT_TRUE(rig->detections.ring.tryPush(personBatch(200 + 100 * k, u, v, height_px, 0.5F)));
+  }
+  // Then frames in which the detector finds nobody, the person still in view.
+  for (int k = 0; k < 6; ++k) {
+    hal::DetectionBatch empty = personBatch(1800 + 150 * k, u, v, height_px, 0.9F);
+    empty.found = empty.count = 0;
+    ASSERT_TRUE(rig->detections.ring.tryPush(empty));
+  }
+  for (auto* p : {&rig->wheels.progress, &rig->imu.progress, &rig->laser.progress, &rig->detections.progress}) {
+    p->finish();
+  }
+  const FusionSnapshot s = rig->runToEnd();
+  ASSERT_EQ(s.victims.size(), 1U) << "three sightings of one person are one victim";
+  EXPECT_TRUE(s.hazmats.empty());
+  const ObjectSummary& victim = s.victims[0];
+  // Where the camera's ray through the box centre meets the prior's distance.
+  const worldmodel::SensorMount& mount = robot.visual_camera.mount;
+  const Eigen::Vector3d expected = mount.translation() + mount.rotation() * (4.0 * camera.ray(u, v));
+  EXPECT_NEAR(victim.x_m, expected.x(), 0.05);
+  EXPECT_NEAR(victim.y_m, expected.y(), 0.05);
+  EXPECT_NEAR(victim.z_m, expected.z(), 0.05);
+  EXPECT_NEAR(expected.x(), 4.1, 0.1) << "the test's own geometry";
+  EXPECT_EQ(victim.hits[0], 3U);
+  EXPECT_EQ(s.world_model_frames, 9U);
+  EXPECT_EQ(s.hypotheses_box_distance, 3U) << "no laser: the box prior gives the distance";
+  EXPECT_EQ(s.hypothesis_outcomes[static_cast<std::size_t>(worldmodel::HypothesisOutcome::kCreated)], 1U);
+  EXPECT_EQ(s.hypothesis_outcomes[static_cast<std::size_t>(worldmodel::HypothesisOutcome::kUpdated)], 2U);
+  // pi: 0.5, 0.75, 0.875 from the sightings; then each of the six frames
+  // in view without it (all 0.5 s or more after the last sighting) takes
+  // its odds times p_miss = 0.6: 7 * 0.6^6 = 0.327, pi = 0.246.
+  EXPECT_EQ(victim.misses[0], 6U);
+  EXPECT_NEAR(victim.confidence, 0.2462, 0.002);
+  EXPECT_GT(victim.covariance[0], 0.0);
+  EXPECT_LT(victim.covariance[0], 1.0);
 }
 
 }  // namespace

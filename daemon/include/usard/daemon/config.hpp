@@ -86,6 +86,19 @@ struct DetectionConfig {
   PeopleDetectionConfig people;
 };
 
+/// The world model in the fusion thread (WorldModelFeedOptions).
+struct WorldModelConfig {
+  bool enabled{true};
+  /// The people detector's box spans this many metres of a person.
+  double person_box_height_m{1.7};
+  /// p_miss: how often each detector misses an object in view (negative evidence).
+  double visual_miss_probability{0.6};
+  double thermal_miss_probability{0.7};
+  /// How far each camera's detector finds what it looks for.
+  double visual_detection_range_m{6.0};
+  double thermal_detection_range_m{5.0};
+};
+
 struct FusionConfig {
   double snapshot_rate_hz{20.0};
   double wheel_noise_per_m{0.02};
@@ -138,6 +151,7 @@ struct DaemonConfig {
   StatusConfig status;
   DetectionConfig detection;
   FusionConfig fusion;
+  WorldModelConfig world_model;
   SlamConfig slam;
   /// robot_description: the file (relative to the config file) as given,
   /// and what it describes; the built-in description where a simulated

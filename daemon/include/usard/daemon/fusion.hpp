@@ -20,6 +20,7 @@
 #include "usard/daemon/shared_snapshots.hpp"
 #include "usard/daemon/snapshot.hpp"
 #include "usard/daemon/trajectory_log.hpp"
+#include "usard/daemon/world_model_feed.hpp"
 #include "usard/hal/clock.hpp"
 #include "usard/hal/doorbell.hpp"
 #include "usard/hal/messages.hpp"
@@ -142,6 +143,9 @@ class Fusion {
   static constexpr std::uint32_t kRejectionsBeforeReanchor = 10;
   /// The published poses of the last seconds, which detections are placed from.
   state::PoseHistory pose_history_;
+  /// The world model, fed from the detection batches (null when disabled).
+  std::unique_ptr<WorldModelFeed> world_model_;
+  void publishWorldModel() noexcept;
   FusionSnapshot state_{};  ///< the fusion thread's working copy
   std::atomic<std::uint64_t> iterations_{0};
   std::atomic<bool> mission_complete_{false};

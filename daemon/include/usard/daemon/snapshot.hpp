@@ -7,31 +7,79 @@
 #include <mutex>
 #include <optional>
 
+#include <vector>
+
 #include "usard/core/pose.hpp"
 #include "usard/core/time.hpp"
+#include "usard/core/worldmodel/object_class.hpp"
+#include "usard/core/worldmodel/world_model.hpp"
 
 namespace usard::daemon {
 
-/// A victim as the operator sees it. The world model fills these; the
-/// snapshot has room for a fixed number so publishing never allocates.
-struct VictimSummary {
+/// One object of the world model (a victim or a hazmat sign) as the
+/// operator sees it.
+struct ObjectSummary {
   std::uint32_t id{0};
-  double x_m{0}, y_m{0}, z_m{0};
-  double confidence{0};
+  worldmodel::ObjectClass object_class{worldmodel::ObjectClass::kVictim};
+  worldmodel::ObjectState state{worldmodel::ObjectState::kPending};
+  double x_m{0}, y_m{0}, z_m{0};  ///< map frame
+  /// Position covariance: xx, xy, xz, yy, yz, zz [m^2].
+  std::array<double, 6> covariance{};
+  double confidence{0};  ///< pi, the label confidence
+  std::array<std::uint32_t, worldmodel::kSensors> hits{};
+  std::array<std::uint32_t, worldmodel::kSensors> misses{};
+  double first_seen_s{0}, last_update_s{0};
+  std::array<char, 32> label{};  ///< hazmat signs: the best label; empty for none
 };
 
-struct HazmatSummary {
-  std::uint32_t id{0};
-  double x_m{0}, y_m{0}, z_m{0};
-  double confidence{0};
-  std::array<char, 32> label{};
+/// A vector whose copies keep the source's reserved capacity: copying a
+/// snapshot into a slot that already holds as many objects allocates
+/// nothing (std::vector's copy would shrink the capacity to the size).
+template <typename T>
+class ReservedVector {
+ public:
+  ReservedVector() = default;
+  ReservedVector(const ReservedVector& other) {
+    items_.reserve(other.items_.capacity());
+    items_.assign(other.items_.begin(), other.items_.end());
+  }
+  ReservedVector& operator=(const ReservedVector& other) {
+    if (this == &other) return *this;
+    if (items_.capacity() < other.items_.capacity()) items_.reserve(other.items_.capacity());
+    items_.assign(other.items_.begin(), other.items_.end());
+    return *this;
+  }
+  ReservedVector(ReservedVector&&) noexcept = default;
+  ReservedVector& operator=(ReservedVector&&) noexcept = default;
+  ~ReservedVector() = default;
+
+  void reserve(std::size_t n) { items_.reserve(n); }
+  void clear() noexcept { items_.clear(); }
+  /// Adds `item`; true when that outgrew the reservation (an allocation,
+  /// which the caller counts: nothing is ever left out).
+  bool push(const T& item) {
+    const bool grows = items_.size() == items_.capacity();
+    items_.push_back(item);
+    return grows;
+  }
+  [[nodiscard]] std::size_t size() const noexcept { return items_.size(); }
+  [[nodiscard]] std::size_t capacity() const noexcept { return items_.capacity(); }
+  [[nodiscard]] bool empty() const noexcept { return items_.empty(); }
+  const T& operator[](std::size_t i) const noexcept { return items_[i]; }
+  [[nodiscard]] auto begin() const noexcept { return items_.begin(); }
+  [[nodiscard]] auto end() const noexcept { return items_.end(); }
+
+ private:
+  std::vector<T> items_;
 };
 
 /// Everything the fusion thread tells the rest of the process, as of one
-/// moment. Fixed-size and trivially copyable.
+/// moment. Published as immutable versions (SharedSnapshots); its object
+/// lists are reserved once (kReservedObjects) and never truncated.
 struct FusionSnapshot {
-  static constexpr std::size_t kMaxVictims = 128;
-  static constexpr std::size_t kMaxHazmats = 128;
+  /// Room for this many objects of each class before a list must grow
+  /// (allocate, in the fusion thread; counted in object_list_growths).
+  static constexpr std::size_t kReservedObjects = 1024;
 
   TimePoint fused_until{};  ///< sample time of the newest sample fused
   std::uint64_t loop_iterations{0};
@@ -60,10 +108,24 @@ struct FusionSnapshot {
   std::uint64_t detections_unplaced{0};
   std::uint64_t detections_overflow{0};
 
-  std::uint32_t victim_count{0};
-  std::uint32_t hazmat_count{0};
-  std::array<VictimSummary, kMaxVictims> victims{};
-  std::array<HazmatSummary, kMaxHazmats> hazmats{};
+  /// The world model: every object, by class, and how the detections fared.
+  ReservedVector<ObjectSummary> victims;
+  ReservedVector<ObjectSummary> hazmats;
+  std::uint64_t object_list_growths{0};  ///< a list outgrew its reservation (an allocation)
+  std::uint64_t world_model_version{0};
+  std::uint64_t world_model_frames{0};
+  std::uint64_t world_model_hypotheses{0};
+  std::uint64_t hypotheses_laser_distance{0}, hypotheses_box_distance{0}, hypotheses_bearing_only{0};
+  std::array<std::uint64_t, 6> hypothesis_outcomes{};  ///< by worldmodel::HypothesisOutcome
+  std::uint64_t world_model_merges{0};
+
+  /// A snapshot whose object lists are reserved (the initial version).
+  static FusionSnapshot reserved() {
+    FusionSnapshot s;
+    s.victims.reserve(kReservedObjects);
+    s.hazmats.reserve(kReservedObjects);
+    return s;
+  }
 
   /// SLAM: the last scan match and the map.
   /// kDeadReckoning: the filter runs on the IMU and the wheels alone because

@@ -146,6 +146,9 @@ struct DetectionBatch {
   std::uint64_t frame_sequence{0};  ///< that camera's sequence number of the frame
   std::int32_t image_width{0}, image_height{0};
   float processing_time_s{0};
+  /// False when the detector failed on this frame: an empty batch then says
+  /// nothing about what was in view (no negative evidence from it).
+  bool analysed{true};
   std::uint32_t found{0};  ///< detections in the frame; the first `count` are below, best first
   std::uint32_t count{0};
   std::array<Detection, kMaxDetections> detections{};

@@ -1,0 +1,102 @@
+#pragma once
+
+// What the fusion thread feeds the world model: each detection batch,
+// placed from the pose the robot had at its frame's time, turned into
+// hypotheses z = [d, alpha, beta] through the robot description's camera,
+// with the laser's distance from the scan nearest in time. The fusion
+// thread alone owns it, as it owns the map.
+//
+// Real-time: everything is allocated at construction; a batch allocates
+// nothing unless the object list outgrows its reservation.
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "usard/core/pose.hpp"
+#include "usard/core/state/pose_history.hpp"
+#include "usard/core/worldmodel/camera_model.hpp"
+#include "usard/core/worldmodel/hypothesis_builder.hpp"
+#include "usard/core/worldmodel/world_model.hpp"
+#include "usard/hal/messages.hpp"
+#include "usard/hal/robot_description.hpp"
+
+namespace usard::daemon {
+
+/// How detections become hypotheses. The detectors' own calibration comes
+/// with each detection (its probability); these cover the rest.
+struct WorldModelFeedOptions {
+  worldmodel::WorldModelOptions model;
+  /// The people detector's box spans this many metres of the person (a
+  /// full-body window: about a person's height).
+  double person_box_height_m{1.7};
+  /// An uncalibrated people detector (probability < 0): s = sigmoid(slope *
+  /// (margin - midpoint)) of its SVM margin.
+  double uncalibrated_margin_midpoint{0.5};
+  double uncalibrated_margin_slope{2.0};
+  /// A thermal hot spot's s: a Gaussian in its mean temperature around a
+  /// person's skin and clothing surface.
+  double body_surface_celsius{33.0};
+  double body_surface_sigma_celsius{3.0};
+  /// Negative evidence: how far each camera's detector finds what it looks for.
+  double visual_detection_range_m{6.0};
+  double thermal_detection_range_m{5.0};
+  /// The laser scan used for a frame must be this close to it in time.
+  double max_scan_age_s{0.1};
+};
+
+/// What happened to the detections of the batches fed so far.
+struct WorldModelFeedCounters {
+  std::uint64_t frames{0};
+  std::uint64_t unanalysed_frames{0};  ///< the detector failed on them
+  std::uint64_t hypotheses{0};
+  std::uint64_t with_laser_distance{0};
+  std::uint64_t with_box_distance{0};
+  std::uint64_t bearing_only{0};
+  std::array<std::uint64_t, 6> outcomes{};  ///< by worldmodel::HypothesisOutcome
+};
+
+class WorldModelFeed {
+ public:
+  WorldModelFeed(const hal::RobotDescription& robot, WorldModelFeedOptions options);
+
+  /// Keeps the scan for the frames that follow (a short ring of the latest).
+  void addScan(const hal::LaserScan& scan) noexcept;
+
+  /// One batch: `poses` gives the robot's pose at any recent time (the
+  /// frame's and the scan's), `map` (may be null) the laser map in the
+  /// world model's frame. False when the frame's pose is not known.
+  bool addBatch(const hal::DetectionBatch& batch, const state::PoseHistory& poses, double max_extrapolation_s,
+                const worldmodel::MapQuery* map) noexcept;
+
+  [[nodiscard]] const worldmodel::WorldModel& model() const noexcept { return model_; }
+  [[nodiscard]] worldmodel::WorldModel& model() noexcept { return model_; }
+  [[nodiscard]] const WorldModelFeedCounters& counters() const noexcept { return counters_; }
+
+  /// s for one detection (see WorldModelFeedOptions).
+  [[nodiscard]] double scoreOf(const hal::Detection& d) const noexcept;
+
+ private:
+  struct RecentScan {
+    double time_s{-1e300};
+    float angle_min_rad{0}, angle_increment_rad{0}, range_min_m{0}, range_max_m{0};
+    std::uint32_t beams{0};
+    std::array<float, hal::LaserScan::kMaxBeams> ranges{};
+  };
+  static constexpr std::size_t kRecentScans = 8;
+  [[nodiscard]] const RecentScan* nearestScan(double time_s) const noexcept;
+
+  WorldModelFeedOptions options_;
+  worldmodel::WorldModel model_;
+  worldmodel::CameraModel visual_model_, thermal_model_;
+  worldmodel::SensorMount visual_mount_, thermal_mount_, laser_mount_;
+  worldmodel::HypothesisOptions visual_hypothesis_, thermal_hypothesis_;
+  std::array<RecentScan, kRecentScans> scans_{};
+  std::size_t next_scan_{0};
+  std::vector<worldmodel::Hypothesis> hypotheses_;
+  std::vector<worldmodel::HypothesisResult> results_;
+  WorldModelFeedCounters counters_;
+};
+
+}  // namespace usard::daemon

@@ -1,0 +1,160 @@
+#include "usard/daemon/world_model_feed.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <utility>
+
+#include "usard/core/slam/front_end.hpp"
+
+namespace usard::daemon {
+namespace {
+
+worldmodel::SensorFrustum frustumOf(const worldmodel::CameraModel& camera, double range_m) noexcept {
+  worldmodel::SensorFrustum f;
+  f.half_horizontal_fov_rad = camera.halfHorizontalFov();
+  f.half_vertical_fov_rad = camera.halfVerticalFov();
+  f.min_range_m = 0.3;
+  f.max_range_m = range_m;
+  return f;
+}
+
+/// The model at another image size (focal lengths and principal point
+/// scaled; the distortion, in normalised coordinates, is the same).
+worldmodel::CameraModel scaled(const worldmodel::CameraModel& m, int width, int height) noexcept {
+  worldmodel::CameraModel s = m;
+  const double sx = static_cast<double>(width) / m.width;
+  const double sy = static_cast<double>(height) / m.height;
+  s.width = width;
+  s.height = height;
+  s.fx *= sx;
+  s.cx *= sx;
+  s.fy *= sy;
+  s.cy *= sy;
+  return s;
+}
+
+}  // namespace
+
+WorldModelFeed::WorldModelFeed(const hal::RobotDescription& robot, WorldModelFeedOptions options)
+    : options_(std::move(options)),
+      model_(options_.model),
+      visual_model_(robot.visual_camera.model),
+      thermal_model_(robot.thermal_camera.model),
+      visual_mount_(robot.visual_camera.mount),
+      thermal_mount_(robot.thermal_camera.mount),
+      laser_mount_(robot.laser) {
+  visual_hypothesis_.box_height_m = options_.person_box_height_m;
+  thermal_hypothesis_.box_height_m = 0.0;  // a blob has no size prior
+  // A thermal pixel spans about 6 mrad (a Lepton's 57 degrees over 160).
+  thermal_hypothesis_.angle_sigma_rad = 0.03;
+  hypotheses_.reserve(hal::DetectionBatch::kMaxDetections);
+  results_.resize(hal::DetectionBatch::kMaxDetections);
+}
+
+void WorldModelFeed::addScan(const hal::LaserScan& scan) noexcept {
+  RecentScan& r = scans_[next_scan_];
+  next_scan_ = (next_scan_ + 1) % kRecentScans;
+  r.time_s = toSeconds(scan.header.sample_time);
+  r.angle_min_rad = scan.angle_min_rad;
+  r.angle_increment_rad = scan.angle_increment_rad;
+  r.range_min_m = scan.range_min_m;
+  r.range_max_m = scan.range_max_m;
+  r.beams = std::min<std::uint32_t>(scan.beam_count, hal::LaserScan::kMaxBeams);
+  std::memcpy(r.ranges.data(), scan.ranges.data(), r.beams * sizeof(float));
+}
+
+const WorldModelFeed::RecentScan* WorldModelFeed::nearestScan(double time_s) const noexcept {
+  const RecentScan* best = nullptr;
+  for (const RecentScan& s : scans_) {
+    if (s.beams == 0) continue;
+    if (best == nullptr || std::abs(s.time_s - time_s) < std::abs(best->time_s - time_s)) best = &s;
+  }
+  if (best == nullptr || std::abs(best->time_s - time_s) > options_.max_scan_age_s) return nullptr;
+  return best;
+}
+
+double WorldModelFeed::scoreOf(const hal::Detection& d) const noexcept {
+  double s = 0.0;
+  if (d.kind == hal::Detection::Kind::kHotspot) {
+    const double z = (d.mean_celsius - options_.body_surface_celsius) / options_.body_surface_sigma_celsius;
+    s = std::exp(-0.5 * z * z);
+  } else if (d.probability >= 0.0F) {
+    s = d.probability;
+  } else {
+    s = 1.0 / (1.0 + std::exp(-options_.uncalibrated_margin_slope * (d.score - options_.uncalibrated_margin_midpoint)));
+  }
+  return std::isfinite(s) ? std::clamp(s, 0.0, 1.0) : 0.0;
+}
+
+bool WorldModelFeed::addBatch(const hal::DetectionBatch& batch, const state::PoseHistory& poses,
+                              double max_extrapolation_s, const worldmodel::MapQuery* map) noexcept {
+  const double frame_s = toSeconds(batch.header.sample_time);
+  const auto robot = poses.at(frame_s, max_extrapolation_s);
+  if (!robot) return false;
+  if (!batch.analysed) {
+    ++counters_.unanalysed_frames;  // the detector failed: no evidence either way
+    return true;
+  }
+  const bool thermal = batch.source == hal::DetectionBatch::Source::kThermal;
+  worldmodel::CameraModel& camera = thermal ? thermal_model_ : visual_model_;
+  // A camera that streams another size than its description (a simulated
+  // one with the built-in description): the same camera, scaled.
+  if (batch.image_width > 0 && batch.image_height > 0 &&
+      (batch.image_width != camera.width || batch.image_height != camera.height)) {
+    camera = scaled(camera, batch.image_width, batch.image_height);
+  }
+  const worldmodel::SensorMount& mount = thermal ? thermal_mount_ : visual_mount_;
+  const worldmodel::HypothesisOptions& build = thermal ? thermal_hypothesis_ : visual_hypothesis_;
+
+  // The scan nearest the frame, and the robot's motion from it to the frame.
+  worldmodel::LaserScanView view;
+  const worldmodel::LaserScanView* scan_view = nullptr;
+  Pose2D scan_to_frame{};
+  if (const RecentScan* scan = nearestScan(frame_s)) {
+    if (const auto at_scan = poses.at(scan->time_s, max_extrapolation_s)) {
+      view.ranges = std::span<const float>(scan->ranges.data(), scan->beams);
+      view.angle_min_rad = scan->angle_min_rad;
+      view.angle_increment_rad = scan->angle_increment_rad;
+      view.range_min_m = scan->range_min_m;
+      view.range_max_m = scan->range_max_m;
+      view.mount = laser_mount_;
+      scan_view = &view;
+      scan_to_frame = slam::between(at_scan->pose, robot->pose);
+    }
+  }
+
+  hypotheses_.clear();
+  const std::uint32_t count = std::min<std::uint32_t>(batch.count, hal::DetectionBatch::kMaxDetections);
+  for (std::uint32_t i = 0; i < count; ++i) {
+    const hal::Detection& d = batch.detections[i];
+    const worldmodel::ImageBox box{d.x_px, d.y_px, d.width_px, d.height_px, d.center_x_px, d.center_y_px};
+    worldmodel::BuiltHypothesis built =
+        worldmodel::buildHypothesis(box, camera, mount, scan_view, scan_to_frame, build);
+    built.hypothesis.object_class = d.object_class;
+    built.hypothesis.score = scoreOf(d);
+    hypotheses_.push_back(built.hypothesis);
+    switch (built.hypothesis.distance_source) {
+      case worldmodel::DistanceSource::kLaser: ++counters_.with_laser_distance; break;
+      case worldmodel::DistanceSource::kBoxPrior: ++counters_.with_box_distance; break;
+      case worldmodel::DistanceSource::kNone: ++counters_.bearing_only; break;
+    }
+  }
+  worldmodel::Frame frame;
+  frame.sensor = thermal ? worldmodel::Sensor::kThermal : worldmodel::Sensor::kVisual;
+  frame.time_s = frame_s;
+  frame.robot = *robot;
+  frame.mount = mount;
+  frame.frustum = frustumOf(camera, thermal ? options_.thermal_detection_range_m : options_.visual_detection_range_m);
+  // Which classes this frame's detector looks for: negative evidence only for those.
+  frame.detects = {true, false};
+  frame.hypotheses = hypotheses_;
+  model_.update(frame, map, std::span<worldmodel::HypothesisResult>(results_.data(), hypotheses_.size()));
+  ++counters_.frames;
+  counters_.hypotheses += hypotheses_.size();
+  for (std::size_t i = 0; i < hypotheses_.size(); ++i)
+    ++counters_.outcomes[static_cast<std::size_t>(results_[i].outcome)];
+  return true;
+}
+
+}  // namespace usard::daemon
