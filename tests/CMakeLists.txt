@@ -190,6 +190,14 @@ if(NOT USARD_SANITIZER_TREE)
             ${PROJECT_SOURCE_DIR}/../shared/data)
   set_tests_properties(slam_tools PROPERTIES LABELS functional TIMEOUT 120)
 
+  # usar-eval faults on one cell of the matrix: the tool writes its own
+  # configs beside its runs, and must keep finding what they name.
+  add_test(NAME fault_matrix_cell
+    COMMAND usar-eval faults --usard $<TARGET_FILE:usard> --source ${PROJECT_SOURCE_DIR} --scenarios room
+            --devices laser --modes off)
+  set_tests_properties(fault_matrix_cell PROPERTIES LABELS functional TIMEOUT 300
+                       PASS_REGULAR_EXPRESSION "every cell within its bound")
+
   # usar-train-hog on real PETS frames with MOTChallenge boxes, and on a
   # usar-sim render. Its COST starts it first: it is the longest test outside
   # the serial daemon tests, and started last it ran alone.

@@ -88,6 +88,12 @@ std::string writeConfig(const fs::path& shipped, const std::string& scenario, bo
                         const fs::path& dir) {
   YAML::Node doc = YAML::LoadFile(shipped.string());
   doc["simulation"]["scenario"] = scenario;
+  // The copy lives elsewhere: the robot description it names beside itself
+  // must be found from there.
+  if (const YAML::Node robot = doc["robot_description"]; robot.IsDefined() && robot.IsScalar()) {
+    const fs::path named(robot.Scalar());
+    if (named.is_relative()) doc["robot_description"] = (shipped.parent_path() / named).string();
+  }
   doc["simulation"]["seed"] = seed;
   doc["simulation"]["at_mission_end"] = "exit";
   doc["slam"]["loop_closure"] = loop_closure;
