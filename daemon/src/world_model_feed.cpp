@@ -19,21 +19,6 @@ worldmodel::SensorFrustum frustumOf(const worldmodel::CameraModel& camera, doubl
   return f;
 }
 
-/// The model at another image size (focal lengths and principal point
-/// scaled; the distortion, in normalised coordinates, is the same).
-worldmodel::CameraModel scaled(const worldmodel::CameraModel& m, int width, int height) noexcept {
-  worldmodel::CameraModel s = m;
-  const double sx = static_cast<double>(width) / m.width;
-  const double sy = static_cast<double>(height) / m.height;
-  s.width = width;
-  s.height = height;
-  s.fx *= sx;
-  s.cx *= sx;
-  s.fy *= sy;
-  s.cy *= sy;
-  return s;
-}
-
 }  // namespace
 
 WorldModelFeed::WorldModelFeed(const hal::RobotDescription& robot, WorldModelFeedOptions options)
@@ -102,7 +87,7 @@ bool WorldModelFeed::addBatch(const hal::DetectionBatch& batch, const state::Pos
   // one with the built-in description): the same camera, scaled.
   if (batch.image_width > 0 && batch.image_height > 0 &&
       (batch.image_width != camera.width || batch.image_height != camera.height)) {
-    camera = scaled(camera, batch.image_width, batch.image_height);
+    camera = camera.scaledTo(batch.image_width, batch.image_height);
   }
   const worldmodel::SensorMount& mount = thermal ? thermal_mount_ : visual_mount_;
   const worldmodel::HypothesisOptions& build = thermal ? thermal_hypothesis_ : visual_hypothesis_;

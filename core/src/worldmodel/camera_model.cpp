@@ -15,6 +15,19 @@ CameraModel CameraModel::fromHorizontalFov(int width, int height, double hfov_ra
   return m;
 }
 
+CameraModel CameraModel::scaledTo(int new_width, int new_height) const noexcept {
+  CameraModel s = *this;
+  const double sx = static_cast<double>(new_width) / width;
+  const double sy = static_cast<double>(new_height) / height;
+  s.width = new_width;
+  s.height = new_height;
+  s.fx *= sx;
+  s.cx *= sx;
+  s.fy *= sy;
+  s.cy *= sy;
+  return s;
+}
+
 Eigen::Vector2d CameraModel::distort(const Eigen::Vector2d& n) const noexcept {
   const auto [k1, k2, p1, p2, k3] = distortion;
   const double x = n.x();

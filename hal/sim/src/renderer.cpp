@@ -202,15 +202,14 @@ struct SurfacePoint {
 }  // namespace
 
 CameraIntrinsics CameraIntrinsics::fromModel(const worldmodel::CameraModel& model, int width, int height) {
-  const double sx = static_cast<double>(width) / model.width;
-  const double sy = static_cast<double>(height) / model.height;
+  const worldmodel::CameraModel at_size = model.scaledTo(width, height);
   CameraIntrinsics c;
   c.width = width;
   c.height = height;
-  c.fx = static_cast<float>(model.fx * sx);
-  c.fy = static_cast<float>(model.fy * sy);
-  c.cx = static_cast<float>(model.cx * sx);
-  c.cy = static_cast<float>(model.cy * sy);
+  c.fx = static_cast<float>(at_size.fx);
+  c.fy = static_cast<float>(at_size.fy);
+  c.cx = static_cast<float>(at_size.cx);
+  c.cy = static_cast<float>(at_size.cy);
   return c;
 }
 

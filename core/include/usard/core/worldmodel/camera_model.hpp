@@ -21,6 +21,10 @@ struct CameraModel {
   /// An ideal camera with this horizontal field of view, centred, square pixels.
   static CameraModel fromHorizontalFov(int width, int height, double hfov_rad) noexcept;
 
+  /// The same camera at another image size: focal lengths and principal
+  /// point scaled, the distortion (in normalised coordinates) unchanged.
+  [[nodiscard]] CameraModel scaledTo(int new_width, int new_height) const noexcept;
+
   /// The unit ray through pixel (u, v), with the distortion taken out
   /// (iteratively, as cv::undistortPoints does).
   [[nodiscard]] Eigen::Vector3d ray(double u, double v) const noexcept;
