@@ -9,7 +9,9 @@ usard_add_library(daemon
     src/fusion.cpp
     src/loop_closure_worker.cpp
     src/map_export.cpp
+    src/node_anchors.cpp
     src/notifier.cpp
+    src/operator_requests.cpp
     src/persistence.cpp
     src/recorder.cpp
     src/status_protocol.cpp

@@ -135,6 +135,7 @@ usard_add_test(unit_daemon LABELS unit
     unit/detection_stage_test.cpp
     unit/daemon_lifecycle_test.cpp
     unit/shared_snapshots_test.cpp
+    unit/operator_verdict_test.cpp
   LIBS usard::daemon opencv_videoio)
 
 # Its own binary: it replaces the global operator new. (Not under TSan:

@@ -12,6 +12,7 @@
 #include <ctime>
 #include <filesystem>
 #include <functional>
+#include <limits>
 #include <numbers>
 #include <optional>
 #include <sstream>
@@ -702,6 +703,40 @@ nlohmann::json objectJson(const ObjectSummary& o) {
 }
 }  // namespace
 
+namespace {
+/// How many objects are in each state, by class.
+nlohmann::json objectsByStateJson(const FusionSnapshot& s) {
+  nlohmann::json out = nlohmann::json::object();
+  const auto count = [](const ReservedVector<ObjectSummary>& list) {
+    nlohmann::json by = nlohmann::json::object();
+    for (auto state :
+         {worldmodel::ObjectState::kPending, worldmodel::ObjectState::kActive, worldmodel::ObjectState::kInactive,
+          worldmodel::ObjectState::kConfirmed, worldmodel::ObjectState::kDiscarded}) {
+      by[std::string(worldmodel::objectStateName(state))] =
+          std::count_if(list.begin(), list.end(), [state](const ObjectSummary& o) { return o.state == state; });
+    }
+    return by;
+  };
+  out["victims"] = count(s.victims);
+  out["hazmats"] = count(s.hazmats);
+  return out;
+}
+
+/// The object seen first most recently (null when there is none).
+nlohmann::json newestObjectJson(const FusionSnapshot& s) {
+  const ObjectSummary* newest = nullptr;
+  for (const auto* list : {&s.victims, &s.hazmats}) {
+    for (const ObjectSummary& o : *list) {
+      if (newest == nullptr || o.first_seen_s > newest->first_seen_s) newest = &o;
+    }
+  }
+  if (newest == nullptr) return nullptr;
+  nlohmann::json j = objectJson(*newest);
+  j["class"] = worldmodel::objectClassName(newest->object_class);
+  return j;
+}
+}  // namespace
+
 nlohmann::json Daemon::victimsJson() const {
   const auto snapshot = parts_->snapshots.read();
   const FusionSnapshot& s = *snapshot;
@@ -871,7 +906,10 @@ nlohmann::json Daemon::statusJson() const {
            }
            return o;
          }()},
+        {"by_state", objectsByStateJson(s)},
+        {"newest", newestObjectJson(s)},
         {"merges", s.world_model_merges},
+        {"reanchors", s.world_model_reanchors},
         {"object_list_growths", s.object_list_growths}}},
       {"mission_complete", s.mission_complete},
       {"status_server",
@@ -1169,6 +1207,51 @@ Daemon::SaveReport Daemon::saveOutputs(std::string_view why) {
   return report;
 }
 
+std::string Daemon::verdictReply(const StatusRequest& request) {
+  const Parts& p = *parts_;
+  const bool confirm = request.cmd == "confirm";
+  const auto error = [&](const char* code, std::string message) {
+    return errorReply({code, std::move(message), request.id});
+  };
+  const nlohmann::json id_arg = request.args.contains("id") ? request.args["id"] : nlohmann::json();
+  if (!id_arg.is_number_integer() || id_arg.get<std::int64_t>() < 1 ||
+      id_arg.get<std::int64_t>() > std::numeric_limits<std::uint32_t>::max()) {
+    return error("bad_request",
+                 fmt::format("'{}' needs the object's id, a positive integer: {{\"cmd\": \"{}\", \"id\": 3}}",
+                             request.cmd, request.cmd));
+  }
+  const auto id = static_cast<std::uint32_t>(id_arg.get<std::int64_t>());
+  if (!p.config.world_model.enabled || !p.fusion) {
+    return error("world_model_disabled", "the world model is off in this daemon's configuration (world_model.enabled)");
+  }
+  // The answer comes from the fusion thread, which alone changes objects;
+  // the snapshot only names the object in the messages.
+  const auto outcome = p.fusion->requestVerdict(
+      id, confirm ? worldmodel::ObjectState::kConfirmed : worldmodel::ObjectState::kDiscarded, std::chrono::seconds(2));
+  if (!outcome.reply) {
+    if (outcome.failure == OperatorRequests::Failure::kBusy) {
+      return error("busy", "too many verdicts wait for the fusion thread; nothing was changed, try again");
+    }
+    return error("timed_out",
+                 fmt::format("the fusion thread did not answer within 2 s; the {} of object {} may still be applied "
+                             "(check with 'victims' or 'hazmats')",
+                             confirm ? "confirmation" : "discarding", id));
+  }
+  const VerdictReply& r = *outcome.reply;
+  using Result = worldmodel::WorldModel::VerdictResult;
+  switch (r.result) {
+    case Result::kApplied:
+      spdlog::info("object {} {} by {}", id, confirm ? "confirmed" : "discarded", request.client.describe());
+      return okReply(request.id, {{"id", id}, {"state", worldmodel::objectStateName(r.state)}, {"time_s", r.time_s}});
+    case Result::kFrozen:
+      return error("object_frozen", fmt::format("object {} is already {}: an operator's verdict is final", id,
+                                                worldmodel::objectStateName(r.state)));
+    case Result::kUnknownId:
+    case Result::kNotAVerdict: break;
+  }
+  return error("unknown_object", fmt::format("there is no object {} (usarctl victims, usarctl hazmats list them)", id));
+}
+
 std::string Daemon::handle(const StatusRequest& request) {
   const std::string& cmd = request.cmd;
   if (cmd == "status") return okReply(request.id, statusJson());
@@ -1186,15 +1269,16 @@ std::string Daemon::handle(const StatusRequest& request) {
     }
     return okReply(request.id, {{"files", saved.written}});
   }
+  if (cmd == "confirm" || cmd == "discard") return verdictReply(request);
   if (cmd == "shutdown") {
     spdlog::warn("shutdown requested by {}", request.client.describe());
     requestShutdown();
     return okReply(request.id, {{"shutting_down", true}});
   }
-  return errorReply(
-      {"unknown_command",
-       "unknown command '" + cmd + "'; this daemon answers: status, pose, victims, hazmats, save, shutdown",
-       request.id});
+  return errorReply({"unknown_command",
+                     "unknown command '" + cmd +
+                         "'; this daemon answers: status, pose, victims, hazmats, confirm, discard, save, shutdown",
+                     request.id});
 }
 
 }  // namespace usard::daemon

@@ -113,6 +113,7 @@ void Fusion::run(const std::stop_token& stop) noexcept {
     map_pause_.safePoint();
     iterations_.fetch_add(1, std::memory_order_relaxed);
     const std::uint32_t ticket = doorbell_.ticket();
+    if (serveOperator()) publishSnapshot();
     int fused = 0;
     while (fused < kBatch) {
       std::array<MergeSource, 4> views{inputs_.wheels.mergeView(), inputs_.imu.mergeView(), inputs_.laser.mergeView(),
@@ -522,14 +523,18 @@ void Fusion::handOverToLoopClosure(const slam::FrontEndResult& r, double time_s)
       node.y[i] = static_cast<float>(scan_points_[i].y());
     }
     node.point_count = static_cast<std::uint32_t>(n);
+    bool pushed = true;
     if (real_time_) {
-      if (!loop_closure_->pushNode(node)) ++state_.loop_nodes_dropped;
+      pushed = loop_closure_->pushNode(node);
+      if (!pushed) ++state_.loop_nodes_dropped;
     } else {
       // A simulation runs in lockstep with loop closure, so that the same
       // scenario and seed give the same corrections at the same scans.
       while (!loop_closure_->pushNode(node)) std::this_thread::sleep_for(std::chrono::microseconds(200));
-      ++nodes_pushed_;
-      while (loop_closure_->nodesProcessed() < nodes_pushed_)
+    }
+    if (pushed) anchors_.nodePushed(node.local_pose, correction_);
+    if (!real_time_) {
+      while (loop_closure_->nodesProcessed() < anchors_.pushed())
         std::this_thread::sleep_for(std::chrono::microseconds(200));
     }
   }
@@ -537,7 +542,19 @@ void Fusion::handOverToLoopClosure(const slam::FrontEndResult& r, double time_s)
     correction_ = c->correction;
     state_.loop_correction = correction_;
     ++state_.loop_corrections;
+    reanchorWorldModel();
   }
+}
+
+void Fusion::reanchorWorldModel() noexcept {
+  if (!world_model_ || loop_closure_->optimizedNodesVersion() == reanchored_version_) return;
+  reanchored_version_ = loop_closure_->optimizedNodesVersion();
+  const auto nodes = loop_closure_->optimizedNodes();
+  const std::vector<Pose2D>& optimized = nodes->poses;
+  world_model_->model().reanchor([&](std::int64_t id) { return anchors_.poseAfter(id, optimized, correction_); });
+  anchors_.corrected(optimized, correction_);
+  ++state_.world_model_reanchors;
+  publishWorldModel();
 }
 
 void Fusion::fuse(const hal::DetectionBatch& s) noexcept {
@@ -571,8 +588,26 @@ void Fusion::fuse(const hal::DetectionBatch& s) noexcept {
   if (front_end_ && !front_end_->map(0).empty()) {
     map.emplace(front_end_->map(0), slam::between(correction_, Pose2D{}));
   }
-  (void)world_model_->addBatch(s, pose_history_, kMaxPoseExtrapolationS, map ? &*map : nullptr);
+  (void)world_model_->addBatch(s, pose_history_, kMaxPoseExtrapolationS, map ? &*map : nullptr, anchors_.current());
   publishWorldModel();
+}
+
+OperatorRequests::Outcome Fusion::requestVerdict(std::uint32_t object_id, worldmodel::ObjectState verdict,
+                                                 std::chrono::milliseconds timeout) {
+  return operator_requests_.request(object_id, verdict, doorbell_, timeout);
+}
+
+bool Fusion::serveOperator() noexcept {
+  const bool any = operator_requests_.serve([&](const VerdictRequest& r) {
+    VerdictReply reply;
+    reply.time_s = toSeconds(state_.fused_until);
+    if (!world_model_) return reply;  // kUnknownId: there are no objects
+    reply.result = world_model_->model().setVerdict(r.object_id, r.verdict);
+    if (const worldmodel::WorldObject* o = world_model_->model().find(r.object_id)) reply.state = o->state;
+    return reply;
+  });
+  if (any && world_model_) publishWorldModel();
+  return any;
 }
 
 void Fusion::publishWorldModel() noexcept {

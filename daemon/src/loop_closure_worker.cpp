@@ -72,6 +72,14 @@ void LoopClosureWorker::optimizeAndPublish() {
   nodes_since_optimization_ = 0;
   ++optimizations_;
   const LoopClosureCorrection c{graph_.localToGlobal(Pose2D{}), optimizations_};
+  // The node poses before the correction: whoever sees the correction finds
+  // poses at least as new. This thread may allocate (a draft's vector grows).
+  if (OptimizedNodes* nodes = optimized_nodes_.draft()) {
+    nodes->optimization = optimizations_;
+    nodes->poses.resize(graph_.nodeCount());
+    for (std::size_t i = 0; i < nodes->poses.size(); ++i) nodes->poses[i] = graph_.globalPose(static_cast<int>(i));
+    (void)optimized_nodes_.publish();
+  }
   (void)corrections_.push(c);
   LoopClosureReport r;
   r.graph = graph_.statistics();

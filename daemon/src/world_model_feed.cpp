@@ -73,7 +73,8 @@ double WorldModelFeed::scoreOf(const hal::Detection& d) const noexcept {
 }
 
 bool WorldModelFeed::addBatch(const hal::DetectionBatch& batch, const state::PoseHistory& poses,
-                              double max_extrapolation_s, const worldmodel::MapQuery* map) noexcept {
+                              double max_extrapolation_s, const worldmodel::MapQuery* map,
+                              FrameAnchor anchor) noexcept {
   const double frame_s = toSeconds(batch.header.sample_time);
   const auto robot = poses.at(frame_s, max_extrapolation_s);
   if (!robot) return false;
@@ -133,6 +134,8 @@ bool WorldModelFeed::addBatch(const hal::DetectionBatch& batch, const state::Pos
   frame.frustum = frustumOf(camera, thermal ? options_.thermal_detection_range_m : options_.visual_detection_range_m);
   // Which classes this frame's detector looks for: negative evidence only for those.
   frame.detects = {true, false};
+  frame.anchor_node = anchor.node;
+  frame.anchor_pose = anchor.pose;
   frame.hypotheses = hypotheses_;
   model_.update(frame, map, std::span<worldmodel::HypothesisResult>(results_.data(), hypotheses_.size()));
   ++counters_.frames;

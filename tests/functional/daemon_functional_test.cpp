@@ -536,7 +536,8 @@ TEST(DaemonFunctional, UsarctlPrintsAHumanSummaryAndDistinctErrors) {
   }
   const CommandResult victims = d.usarctl({"victims"});
   EXPECT_EQ(victims.exit_code, 0);
-  EXPECT_NE(victims.out.find("\"victims\""), std::string::npos);
+  EXPECT_NE(victims.out.find("victims"), std::string::npos) << victims.out;
+  EXPECT_EQ(victims.out.find('{'), std::string::npos) << "a table, not raw JSON: " << victims.out;
   const CommandResult save = d.usarctl({"--json", "save"});
   EXPECT_EQ(save.exit_code, 0) << save.err;
   EXPECT_NE(save.out.find("trajectory.csv"), std::string::npos);
@@ -554,6 +555,62 @@ TEST(DaemonFunctional, UsarctlPrintsAHumanSummaryAndDistinctErrors) {
   EXPECT_EQ(pose.out.find("{"), std::string::npos) << "not raw JSON: " << pose.out;
   const CommandResult pose_json = d.usarctl({"--json", "pose"});
   EXPECT_TRUE(nlohmann::json::parse(pose_json.out)["result"].contains("yaw_rad"));
+}
+
+TEST(DaemonFunctional, AnOperatorConfirmsAndDiscardsObjectsWithUsarctlAndAVerdictIsFinal) {
+  DaemonProcess d(DaemonProcess::Options::withArgs({"--speed", "0", "--duration", "0"}));
+  ASSERT_TRUE(d.waitForSocket(10s));
+  // office-loop: the first people and heat sources are in view at once.
+  nlohmann::json victims;
+  const auto deadline = std::chrono::steady_clock::now() + (kSanitizedBuild ? 120s : 60s);
+  while (std::chrono::steady_clock::now() < deadline) {
+    const auto reply = d.request({{"cmd", "victims"}});
+    if (reply && reply->at("result").at("victims").size() >= 2) {
+      victims = reply->at("result").at("victims");
+      break;
+    }
+    std::this_thread::sleep_for(100ms);
+  }
+  ASSERT_GE(victims.size(), 2U) << d.stderrText();
+  const std::string first = std::to_string(victims[0].at("id").get<std::uint32_t>());
+  const std::string second = std::to_string(victims[1].at("id").get<std::uint32_t>());
+  const CommandResult table = d.usarctl({"victims"});
+  EXPECT_EQ(table.exit_code, 0);
+  for (const char* column : {"id", "state", "x_m", "y_m", "sigma_m", "conf", "visual", "thermal"}) {
+    EXPECT_NE(table.out.find(column), std::string::npos) << column << " missing in:\n" << table.out;
+  }
+  const CommandResult confirmed = d.usarctl({"confirm", first});
+  EXPECT_EQ(confirmed.exit_code, 0) << confirmed.err;
+  EXPECT_NE(confirmed.out.find("confirmed"), std::string::npos) << confirmed.out;
+  const CommandResult discarded = d.usarctl({"discard", second});
+  EXPECT_EQ(discarded.exit_code, 0) << discarded.err;
+  // A verdict is final; an unknown id and a missing one are told apart.
+  const CommandResult again = d.usarctl({"discard", first});
+  EXPECT_EQ(again.exit_code, 1);
+  EXPECT_NE(again.err.find("object_frozen"), std::string::npos) << again.err;
+  EXPECT_NE(again.err.find("already confirmed"), std::string::npos) << again.err;
+  const CommandResult unknown = d.usarctl({"confirm", "4000000000"});
+  EXPECT_EQ(unknown.exit_code, 1);
+  EXPECT_NE(unknown.err.find("unknown_object"), std::string::npos) << unknown.err;
+  EXPECT_EQ(d.usarctl({"confirm"}).exit_code, 64);
+  EXPECT_EQ(d.usarctl({"confirm", "abc"}).exit_code, 64);
+  const auto bad = d.request({{"cmd", "confirm"}, {"args", {{"id", "3"}}}});
+  ASSERT_TRUE(bad.has_value());
+  EXPECT_EQ(bad->at("error").at("code"), "bad_request") << bad->dump();
+  // The snapshot shows the verdicts, and detections change them no more.
+  const auto after = d.request({{"cmd", "victims"}});
+  ASSERT_TRUE(after.has_value());
+  std::map<std::string, std::string> state;
+  for (const auto& v : after->at("result").at("victims")) {
+    state[std::to_string(v.at("id").get<std::uint32_t>())] = v.at("state").get<std::string>();
+  }
+  EXPECT_EQ(state[first], "confirmed");
+  EXPECT_EQ(state[second], "discarded");
+  const CommandResult status = d.usarctl({"status"});
+  EXPECT_NE(status.out.find("1 confirmed"), std::string::npos) << status.out;
+  EXPECT_NE(status.out.find("Newest:"), std::string::npos) << status.out;
+  d.sendSignal(SIGTERM);
+  EXPECT_EQ(d.waitExit(20s), 0);
 }
 
 TEST(DaemonFunctional, AFailedSaveIsReportedAndTheDaemonCarriesOn) {

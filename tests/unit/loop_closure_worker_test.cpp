@@ -110,6 +110,14 @@ TEST(LoopClosureWorker, HandsBackTheCorrectionThatRemovesADrift) {
   std::vector<Pose2D> optimized;
   for (std::size_t i = 0; i < worker.nodeCount(); ++i) optimized.push_back(worker.optimizedPose(static_cast<int>(i)));
   EXPECT_LT(slam::absoluteTrajectoryError(optimized, truth).rmse_m, 0.03);
+  // Every node's optimised pose is published for the world model, by node id.
+  EXPECT_GE(worker.optimizedNodesVersion(), 1U);
+  const auto published = worker.optimizedNodes();
+  ASSERT_EQ(published->poses.size(), optimized.size());
+  for (std::size_t i = 0; i < optimized.size(); ++i) {
+    EXPECT_EQ(published->poses[i].x, optimized[i].x) << i;
+    EXPECT_EQ(published->poses[i].yaw, optimized[i].yaw) << i;
+  }
   const slam::LogOddsGrid map = worker.rebuildMap(fe.grid, {});
   EXPECT_GT(map.knownCells(), 5000U);
 }

@@ -89,7 +89,20 @@ std::string formatStatus(const nlohmann::json& s, bool color) {
           count(q, "nodes_dropped"));
     }
   }
-  out << fmt::format("{:>12} {} victims, {} hazmats\n", "World:", count(s, "victims"), count(s, "hazmats"));
+  out << fmt::format("{:>12} {} victims, {} hazmats", "World:", count(s, "victims"), count(s, "hazmats"));
+  const auto world = s.value("world_model", nlohmann::json::object());
+  const auto victims_by = world.value("by_state", nlohmann::json::object()).value("victims", nlohmann::json::object());
+  if (!victims_by.empty()) {
+    out << fmt::format(" (victims: {} active, {} confirmed, {} pending, {} discarded)", count(victims_by, "active"),
+                       count(victims_by, "confirmed"), count(victims_by, "pending"), count(victims_by, "discarded"));
+  }
+  out << "\n";
+  if (const auto newest = world.value("newest", nlohmann::json()); newest.is_object()) {
+    out << fmt::format("{:>12} {} {} at ({:.2f}, {:.2f}, {:.2f}) m, confidence {:.2f}, {}, first seen t={:.1f} s\n",
+                       "Newest:", str(newest, "class"), count(newest, "id"), num(newest, "x_m"), num(newest, "y_m"),
+                       num(newest, "z_m"), num(newest, "confidence"), str(newest, "state"),
+                       num(newest, "first_seen_s"));
+  }
   const auto people = s.value("detection", nlohmann::json::object()).value("people", nlohmann::json::object());
   if (people.value("enabled", false)) {
     const std::string reason = people.value("fallback_reason", nlohmann::json()).is_string()
@@ -151,6 +164,41 @@ std::string formatStatus(const nlohmann::json& s, bool color) {
     const std::string err = str(d, "last_error");
     if (!err.empty()) out << "      last error: " << err << "\n";
   }
+  return out.str();
+}
+
+std::string formatObjects(const nlohmann::json& result, const std::string& list_name) {
+  const auto list = result.value(list_name, nlohmann::json::array());
+  std::ostringstream out;
+  if (!list.is_array() || list.empty()) {
+    out << "no " << list_name << " yet\n";
+    return out.str();
+  }
+  const bool hazmat = list_name == "hazmats";
+  out << fmt::format("{:>5}  {:<10} {:>8} {:>8} {:>6} {:>7} {:>6}  {:>7} {:>7}  {:>9} {:>9}{}\n", "id", "state", "x_m",
+                     "y_m", "z_m", "sigma_m", "conf", "visual", "thermal", "first_s", "last_s",
+                     hazmat ? "  label" : "");
+  for (const auto& o : list) {
+    const auto cov = o.value("covariance_m2", nlohmann::json::array());
+    // The horizontal 1-sigma radius: the square root of the larger
+    // eigenvalue of the xy block.
+    double sigma = 0.0;
+    if (cov.size() == 6 && cov[0].is_number() && cov[1].is_number() && cov[3].is_number()) {
+      const double a = cov[0].get<double>(), b = cov[1].get<double>(), d = cov[3].get<double>();
+      sigma = std::sqrt(std::max(0.0, 0.5 * (a + d) + std::sqrt(0.25 * (a - d) * (a - d) + b * b)));
+    }
+    const auto hits = o.value("hits", nlohmann::json::object());
+    const auto misses = o.value("misses", nlohmann::json::object());
+    const auto seen = [&](const char* sensor) {
+      return fmt::format("{}/{}", count(hits, sensor), count(misses, sensor));
+    };
+    out << fmt::format("{:>5}  {:<10} {:>8.2f} {:>8.2f} {:>6.2f} {:>7.2f} {:>6.2f}  {:>7} {:>7}  {:>9.1f} {:>9.1f}{}\n",
+                       count(o, "id"), str(o, "state"), num(o, "x_m"), num(o, "y_m"), num(o, "z_m"), sigma,
+                       num(o, "confidence"), seen("visual"), seen("thermal"), num(o, "first_seen_s"),
+                       num(o, "last_update_s"), hazmat ? "  " + str(o, "label") : "");
+  }
+  out << fmt::format("{} {} in the {} frame; visual and thermal: hits/misses\n", list.size(), list_name,
+                     str(result, "frame"));
   return out.str();
 }
 

@@ -19,8 +19,11 @@ void onInterrupt(int) {
   g_interrupted = 1;
 }
 
-int run(const std::string& socket, const std::string& cmd, bool json, std::chrono::milliseconds timeout, bool color) {
-  auto reply = usard::usarctl::request(socket, {{"cmd", cmd}}, timeout);
+int run(const std::string& socket, const std::string& cmd, bool json, std::chrono::milliseconds timeout, bool color,
+        const nlohmann::json& args = nlohmann::json::object()) {
+  nlohmann::json message = {{"cmd", cmd}};
+  if (!args.empty()) message["args"] = args;
+  auto reply = usard::usarctl::request(socket, message, timeout);
   if (!reply) {
     std::cerr << "usarctl: " << reply.error().message << "\n";
     return reply.error().code;
@@ -39,6 +42,11 @@ int run(const std::string& socket, const std::string& cmd, bool json, std::chron
     std::cout << usard::usarctl::formatStatus(r["result"], color);
   } else if (cmd == "pose") {
     std::cout << usard::usarctl::formatPose(r["result"]);
+  } else if (cmd == "victims" || cmd == "hazmats") {
+    std::cout << usard::usarctl::formatObjects(r["result"], cmd);
+  } else if (cmd == "confirm" || cmd == "discard") {
+    const auto& result = r["result"];
+    std::cout << "object " << result.value("id", 0) << " is now " << result.value("state", std::string("?")) << "\n";
   } else {
     std::cout << r["result"].dump(2) << "\n";
   }
@@ -60,7 +68,17 @@ int main(int argc, char** argv) {
   for (const char* name : {"status", "pose", "victims", "hazmats", "save", "shutdown"}) {
     cli.add_subcommand(name, std::string("send '") + name + "' to usard");
   }
-  auto* watch = cli.add_subcommand("watch", "refresh the status until Ctrl-C");
+  std::uint32_t object_id = 0;
+  cli.add_subcommand("confirm", "confirm an object (a victim or hazmat sign): the operator's final verdict")
+      ->add_option("ID", object_id, "the object's id (usarctl victims)")
+      ->required()
+      ->check(CLI::Range(1U, 0xffffffffU));
+  cli.add_subcommand("discard", "discard an object as a false alarm: the operator's final verdict")
+      ->add_option("ID", object_id, "the object's id (usarctl victims)")
+      ->required()
+      ->check(CLI::Range(1U, 0xffffffffU));
+  auto* watch =
+      cli.add_subcommand("watch", "refresh the status (with the object count and the newest object) until Ctrl-C");
   watch->add_option("-n,--interval", interval_s, "seconds between refreshes")->check(CLI::Range(0.1, 3600.0));
   // An unknown word where the command goes is named, not taken for a
   // missing command ("A subcommand is required").
@@ -71,10 +89,12 @@ int main(int argc, char** argv) {
       continue;
     }
     if (arg.empty() || arg[0] == '-') continue;
-    static const std::set<std::string> kCommands{"status", "pose", "victims", "hazmats", "save", "shutdown", "watch"};
+    static const std::set<std::string> kCommands{"status",  "pose", "victims",  "hazmats", "confirm",
+                                                 "discard", "save", "shutdown", "watch"};
     if (kCommands.count(arg) == 0) {
       std::cerr << "usarctl: unknown command '" << arg
-                << "'; commands: status, pose, victims, hazmats, save, shutdown, watch (usarctl --help)\n";
+                << "'; commands: status, pose, victims, hazmats, confirm, discard, save, shutdown, watch (usarctl "
+                   "--help)\n";
       return ExitCode::kUsage;
     }
     break;
@@ -88,6 +108,7 @@ int main(int argc, char** argv) {
   const std::string cmd = cli.get_subcommands().front()->get_name();
   const bool tty = ::isatty(STDOUT_FILENO) == 1;
   const auto timeout = std::chrono::milliseconds(timeout_ms);
+  if (cmd == "confirm" || cmd == "discard") return run(socket, cmd, json, timeout, false, {{"id", object_id}});
   if (cmd != "watch") return run(socket, cmd, json, timeout, tty && !json);
 
   std::signal(SIGINT, onInterrupt);

@@ -86,6 +86,8 @@ class Daemon {
   struct Parts;
   explicit Daemon(std::unique_ptr<Parts> parts);
   std::string handle(const struct StatusRequest& request);
+  /// confirm / discard: the operator's verdict on one object.
+  std::string verdictReply(const struct StatusRequest& request);
   /// Points <root>/latest at this run's folder (start()).
   void publishRun();
 

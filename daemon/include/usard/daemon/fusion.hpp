@@ -16,6 +16,8 @@
 #include "usard/core/state/robot_state_ekf.hpp"
 #include "usard/daemon/config.hpp"
 #include "usard/daemon/loop_closure_worker.hpp"
+#include "usard/daemon/node_anchors.hpp"
+#include "usard/daemon/operator_requests.hpp"
 #include "usard/daemon/owner_pause.hpp"
 #include "usard/daemon/shared_snapshots.hpp"
 #include "usard/daemon/snapshot.hpp"
@@ -65,6 +67,13 @@ class Fusion {
   /// did not come round within `timeout`.
   [[nodiscard]] std::optional<slam::LogOddsGrid> copyMap(std::chrono::milliseconds timeout);
 
+  /// Any thread but this one: the operator's verdict on an object
+  /// (kConfirmed or kDiscarded), applied by the fusion thread between
+  /// samples; waits up to `timeout` for its answer. The snapshot published
+  /// right after shows it.
+  OperatorRequests::Outcome requestVerdict(std::uint32_t object_id, worldmodel::ObjectState verdict,
+                                           std::chrono::milliseconds timeout);
+
  private:
   void dispatch(std::size_t source) noexcept;
   void fuse(const hal::WheelEncoderSample& s) noexcept;
@@ -107,7 +116,12 @@ class Fusion {
   std::array<std::optional<TimePoint>, 3> last_input_time_{};
   FusionSnapshot::Localization localization_before_gap_{FusionSnapshot::Localization::kInitializing};
   Pose2D correction_{};  ///< global = correction_ * front-end (EKF) frame
-  std::uint64_t nodes_pushed_{0};
+  /// The nodes the loop-closure worker took, which the world model anchors
+  /// what it sees to.
+  NodeAnchors anchors_;
+  std::uint64_t reanchored_version_{0};
+  /// Loop closure moved the map: the objects move with their nodes.
+  void reanchorWorldModel() noexcept;
   Pose2D start_pose_{};
   std::vector<Eigen::Vector2d> scan_points_;
   bool filter_started_{false};
@@ -146,6 +160,9 @@ class Fusion {
   /// The world model, fed from the detection batches (null when disabled).
   std::unique_ptr<WorldModelFeed> world_model_;
   void publishWorldModel() noexcept;
+  OperatorRequests operator_requests_;
+  /// Applies the operator's waiting verdicts; true when there were any.
+  bool serveOperator() noexcept;
   FusionSnapshot state_{};  ///< the fusion thread's working copy
   std::atomic<std::uint64_t> iterations_{0};
   std::atomic<bool> mission_complete_{false};

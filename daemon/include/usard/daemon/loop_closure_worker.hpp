@@ -14,6 +14,7 @@
 #include "usard/core/slam/pose_graph.hpp"
 #include "usard/core/spsc_ring.hpp"
 #include "usard/daemon/owner_pause.hpp"
+#include "usard/daemon/shared_snapshots.hpp"
 #include "usard/daemon/snapshot.hpp"
 #include "usard/hal/doorbell.hpp"
 #include "usard/hal/messages.hpp"
@@ -38,6 +39,14 @@ struct LoopClosureNode {
 struct LoopClosureCorrection {
   Pose2D correction;
   std::uint64_t optimization{0};
+};
+
+/// Every node's pose in the optimised map frame after one optimisation, by
+/// node id (the order the nodes were pushed in). The world model moves its
+/// objects with the nodes they were seen from.
+struct OptimizedNodes {
+  std::uint64_t optimization{0};  ///< 0: none yet
+  std::vector<Pose2D> poses;
 };
 
 /// For the status report.
@@ -77,6 +86,11 @@ class LoopClosureWorker {
   }
   /// The newest correction since the last call, if any.
   [[nodiscard]] std::optional<LoopClosureCorrection> takeCorrection() noexcept;
+  /// Any thread, lock-free: the node poses of the latest optimisation, read
+  /// in place while the lease is held (the fusion thread re-anchors the
+  /// world model with them). Their version counts optimisations published.
+  [[nodiscard]] SharedSnapshots<OptimizedNodes>::Lease optimizedNodes() const { return optimized_nodes_.read(); }
+  [[nodiscard]] std::uint64_t optimizedNodesVersion() const noexcept { return optimized_nodes_.version(); }
   /// Where the fusion thread builds the next node in place.
   [[nodiscard]] LoopClosureNode& scratchNode() noexcept { return scratch_; }
 
@@ -124,6 +138,7 @@ class LoopClosureWorker {
   int nodes_since_optimization_{0};
   std::vector<Eigen::Vector2d> points_;
   SnapshotMailbox<LoopClosureReport> report_;
+  SharedSnapshots<OptimizedNodes> optimized_nodes_;
   OwnerPause graph_pause_;  ///< map builders (saves) park the thread
 };
 

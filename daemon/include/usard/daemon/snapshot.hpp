@@ -118,6 +118,7 @@ struct FusionSnapshot {
   std::uint64_t hypotheses_laser_distance{0}, hypotheses_box_distance{0}, hypotheses_bearing_only{0};
   std::array<std::uint64_t, 6> hypothesis_outcomes{};  ///< by worldmodel::HypothesisOutcome
   std::uint64_t world_model_merges{0};
+  std::uint64_t world_model_reanchors{0};  ///< loop-closure corrections the objects moved with
 
   /// A snapshot whose object lists are reserved (the initial version).
   static FusionSnapshot reserved() {

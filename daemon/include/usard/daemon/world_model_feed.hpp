@@ -57,6 +57,12 @@ struct WorldModelFeedCounters {
   std::array<std::uint64_t, 6> outcomes{};  ///< by worldmodel::HypothesisOutcome
 };
 
+/// The SLAM node a frame's objects move with when loop closure corrects the map.
+struct FrameAnchor {
+  std::int64_t node{-1};  ///< -1: none (no loop closure)
+  Pose2D pose{};          ///< the node's pose in the map frame
+};
+
 class WorldModelFeed {
  public:
   WorldModelFeed(const hal::RobotDescription& robot, WorldModelFeedOptions options);
@@ -66,9 +72,10 @@ class WorldModelFeed {
 
   /// One batch: `poses` gives the robot's pose at any recent time (the
   /// frame's and the scan's), `map` (may be null) the laser map in the
-  /// world model's frame. False when the frame's pose is not known.
+  /// world model's frame, `anchor` the SLAM node what the frame sees moves
+  /// with. False when the frame's pose is not known.
   bool addBatch(const hal::DetectionBatch& batch, const state::PoseHistory& poses, double max_extrapolation_s,
-                const worldmodel::MapQuery* map) noexcept;
+                const worldmodel::MapQuery* map, FrameAnchor anchor = {}) noexcept;
 
   [[nodiscard]] const worldmodel::WorldModel& model() const noexcept { return model_; }
   [[nodiscard]] worldmodel::WorldModel& model() noexcept { return model_; }

@@ -32,6 +32,8 @@ tl::expected<nlohmann::json, ClientError> request(const std::string& socket_path
 
 /// A systemctl-status-like summary of a `status` result.
 std::string formatStatus(const nlohmann::json& status, bool color);
+/// A `victims` or `hazmats` result as a table, one object per line.
+std::string formatObjects(const nlohmann::json& result, const std::string& list_name);
 /// The pose reply as a line for people: metres and degrees, 1-sigma.
 std::string formatPose(const nlohmann::json& pose);
 
