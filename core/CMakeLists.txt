@@ -44,6 +44,7 @@ usard_add_library(worldmodel
     src/worldmodel/assignment.cpp
     src/worldmodel/camera_calibration.cpp
     src/worldmodel/camera_model.cpp
+    src/worldmodel/evaluation.cpp
     src/worldmodel/grid_map_query.cpp
     src/worldmodel/hypothesis_builder.cpp
     src/worldmodel/measurement.cpp

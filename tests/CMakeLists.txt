@@ -98,6 +98,7 @@ usard_add_test(unit_worldmodel LABELS unit no_threads
     unit/worldmodel_hypothesis_test.cpp
     unit/worldmodel_calibration_test.cpp
     unit/worldmodel_grid_query_test.cpp
+    unit/worldmodel_evaluation_test.cpp
   LIBS usard::worldmodel opencv_calib3d)
 
 usard_add_test(unit_hal LABELS unit
@@ -190,6 +191,11 @@ if(NOT USARD_SANITIZER_TREE)
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/functional/slam_tools_test.sh $<TARGET_FILE:usar-slam> $<TARGET_FILE:usar-eval>
             ${PROJECT_SOURCE_DIR}/../shared/data)
   set_tests_properties(slam_tools PROPERTIES LABELS functional TIMEOUT 120)
+
+  # usar-eval victims on a hand-made mission with hand-computed figures.
+  add_test(NAME eval_victims
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/functional/eval_victims_test.sh $<TARGET_FILE:usar-eval>)
+  set_tests_properties(eval_victims PROPERTIES LABELS functional TIMEOUT 60)
 
   # usar-eval faults on one cell of the matrix: the tool writes its own
   # configs beside its runs, and must keep finding what they name.

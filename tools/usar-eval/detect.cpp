@@ -4,6 +4,10 @@
 
 #include "detect.hpp"
 
+#include "exit_codes.hpp"
+
+#include "plot.hpp"
+
 #include <fmt/format.h>
 
 #include <opencv2/imgcodecs.hpp>
@@ -31,11 +35,6 @@ namespace {
 using detection::HogModel;
 using detection::ScoredBox;
 
-constexpr int kExitUsage = 64;
-constexpr int kExitDataError = 65;
-constexpr int kExitNoInput = 66;
-constexpr int kExitIo = 74;
-
 struct Engine {
   std::string name;
   std::vector<std::vector<ScoredBox>> per_frame;  ///< after NMS, shrunk and clipped
@@ -52,43 +51,6 @@ std::vector<ScoredBox> toDetections(std::vector<ScoredBox> windows, cv::Size ima
     w.box = detection::shrinkToPerson(r) & frame;
   }
   return windows;
-}
-
-void drawCurves(const std::vector<std::pair<std::string, detection::PrecisionRecall>>& results, const std::string& path,
-                const std::string& title) {
-  const int w = 640, h = 520, left = 60, bottom = 60, top = 40, right = 20;
-  cv::Mat img(h, w, CV_8UC3, cv::Scalar(255, 255, 255));
-  const auto px = [&](double recall, double precision) {
-    return cv::Point(left + static_cast<int>(recall * (w - left - right)),
-                     h - bottom - static_cast<int>(precision * (h - bottom - top)));
-  };
-  for (int i = 0; i <= 10; ++i) {
-    const double v = i / 10.0;
-    cv::line(img, px(v, 0), px(v, 1), cv::Scalar(230, 230, 230));
-    cv::line(img, px(0, v), px(1, v), cv::Scalar(230, 230, 230));
-    cv::putText(img, fmt::format("{:.1f}", v), px(v, 0) + cv::Point(-10, 20), cv::FONT_HERSHEY_SIMPLEX, 0.4,
-                cv::Scalar(0, 0, 0));
-    cv::putText(img, fmt::format("{:.1f}", v), px(0, v) + cv::Point(-35, 5), cv::FONT_HERSHEY_SIMPLEX, 0.4,
-                cv::Scalar(0, 0, 0));
-  }
-  cv::rectangle(img, px(0, 1), px(1, 0), cv::Scalar(0, 0, 0));
-  cv::putText(img, "recall", {w / 2 - 20, h - 15}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0));
-  cv::putText(img, "precision", {5, top - 10}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0));
-  cv::putText(img, title, {left + 80, top - 10}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0));
-  const cv::Scalar colours[] = {{200, 60, 0}, {0, 120, 230}, {40, 160, 40}};
-  for (std::size_t i = 0; i < results.size(); ++i) {
-    const cv::Scalar c = colours[i % 3];
-    const auto& curve = results[i].second.curve;
-    for (std::size_t k = 1; k < curve.size(); ++k) {
-      cv::line(img, px(curve[k - 1].x, curve[k - 1].y), px(curve[k].x, curve[k].y), c, 2, cv::LINE_AA);
-    }
-    cv::putText(img,
-                fmt::format("{}: AP {:.3f}, recall {:.3f}", results[i].first, results[i].second.average_precision,
-                            results[i].second.recall),
-                {left + 20, h - bottom - 20 - 22 * static_cast<int>(results.size() - 1 - i)}, cv::FONT_HERSHEY_SIMPLEX,
-                0.5, c, 1, cv::LINE_AA);
-  }
-  cv::imwrite(path, img);
 }
 
 }  // namespace
@@ -237,8 +199,9 @@ int runDetect(const DetectArgs& args) {
     }
   }
   if (!args.plot.empty()) {
-    drawCurves(results, args.plot, fmt::format("PETS S2.L1, {} detector", args.detector));
-    if (!std::ifstream(args.plot)) {
+    std::vector<Curve> curves;
+    for (const auto& [name, pr] : results) curves.push_back({name, pr.curve, pr.average_precision, pr.recall});
+    if (!drawPrecisionRecall(curves, args.plot, fmt::format("PETS S2.L1, {} detector", args.detector))) {
       std::cerr << "usar-eval detect: cannot write " << args.plot << '\n';
       return kExitIo;
     }

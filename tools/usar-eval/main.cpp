@@ -22,20 +22,21 @@
 #include <nlohmann/json.hpp>
 
 #include "detect.hpp"
+#include "exit_codes.hpp"
 #include "faults.hpp"
 #include "usard/core/slam/trajectory_metrics.hpp"
 #include "usard/tools/offline_slam.hpp"
 #include "usard/tools/progress_bar.hpp"
 #include "usard/tools/slam_cli.hpp"
+#include "victims.hpp"
 
 namespace fs = std::filesystem;
+using usard::tools::kExitDataError;
+using usard::tools::kExitIo;
+using usard::tools::kExitNoInput;
 using usard::tools::TimedPose;
 
 namespace {
-
-constexpr int kExitDataError = 65;
-constexpr int kExitNoInput = 66;
-constexpr int kExitIo = 74;
 
 /// hector_mapping at its node defaults on the same noisy odometry, ATE [m],
 /// seeds 1-5 (measured by whoever filed the SLAM issue).
@@ -269,7 +270,21 @@ int main(int argc, char** argv) {
   faults->add_option("--seed", f.seed, "simulation seed")->capture_default_str();
   faults->add_flag("!--no-loop-closure-column", f.without_loop_closure,
                    "skip the second run of every cell with loop closure off");
+  CLI::App* victims = app.add_subcommand(
+      "victims", "a mission's victims.json (or hazmats.json) against truth.json: the paper's full-system rule");
+  usard::tools::VictimEvalArgs v;
+  victims->add_option("--estimate", v.estimate, "victims.json or hazmats.json of a mission")->required();
+  victims->add_option("--truth", v.truth, "truth.json of the same mission")->required();
+  victims->add_option("--plot", v.plot, "write the precision-recall curve here (PNG)");
+  victims->add_option("--radius", v.radius_m, "an estimate this close (floor plane) finds an object [m]")
+      ->check(CLI::Range(0.01, 100.0))
+      ->capture_default_str();
+  victims->add_option("--threshold", v.threshold, "the operating point: objects at this confidence and above")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  victims->add_flag("--json", v.json, "print the whole evaluation as JSON");
   CLI11_PARSE(app, argc, argv);
+  if (victims->parsed()) return usard::tools::runVictimEval(v);
   if (detect->parsed()) return usard::tools::runDetect(d);
   if (faults->parsed()) return usard::tools::runFaultMatrix(f);
   if (!suite.empty()) return runSuite(suite, out, cli, logs, seeds);
