@@ -4,6 +4,7 @@ usard_add_library(daemon
     src/app.cpp
     src/config.cpp
     src/daemon.cpp
+    src/detection_log.cpp
     src/detection_stage.cpp
     src/device_runner.cpp
     src/fusion.cpp
@@ -13,6 +14,7 @@ usard_add_library(daemon
     src/notifier.cpp
     src/operator_requests.cpp
     src/persistence.cpp
+    src/poi_report.cpp
     src/recorder.cpp
     src/status_protocol.cpp
     src/status_server.cpp

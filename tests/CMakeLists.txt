@@ -137,6 +137,8 @@ usard_add_test(unit_daemon LABELS unit
     unit/daemon_lifecycle_test.cpp
     unit/shared_snapshots_test.cpp
     unit/operator_verdict_test.cpp
+    unit/detection_log_test.cpp
+    unit/poi_report_test.cpp
   LIBS usard::daemon opencv_videoio)
 
 # Its own binary: it replaces the global operator new. (Not under TSan:

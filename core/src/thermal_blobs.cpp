@@ -45,6 +45,7 @@ std::size_t ThermalBlobDetector::detect(const ThermalImageView& image, std::span
       // Flood fill with an explicit stack: each pixel is pushed at most once.
       ThermalBlob blob{0, 0, 0, x0, y0, x0, y0, 0, 0};
       double sum_x = 0, sum_y = 0, sum_ck = 0, max_ck = 0;
+      int border = 0, hotter_border = 0;
       std::size_t top = 0;
       stack_[top++] = start;
       visited_[static_cast<std::size_t>(start)] = 1;
@@ -68,7 +69,16 @@ std::size_t ThermalBlobDetector::detect(const ThermalImageView& image, std::span
         for (int k = 0; k < 4; ++k) {
           if (nx[k] < 0 || ny[k] < 0 || nx[k] >= w || ny[k] >= h) continue;
           const int q = ny[k] * w + nx[k];
-          if (visited_[static_cast<std::size_t>(q)] != 0 || !in_band(nx[k], ny[k])) continue;
+          if (!in_band(nx[k], ny[k])) {
+            // A border pixel (counted once per blob pixel it touches).
+            ++border;
+            if (image.pixels[static_cast<std::size_t>(ny[k]) * static_cast<std::size_t>(image.stride_pixels) +
+                             static_cast<std::size_t>(nx[k])] > hi) {
+              ++hotter_border;
+            }
+            continue;
+          }
+          if (visited_[static_cast<std::size_t>(q)] != 0) continue;
           visited_[static_cast<std::size_t>(q)] = 1;
           stack_[top++] = q;
         }
@@ -79,6 +89,7 @@ std::size_t ThermalBlobDetector::detect(const ThermalImageView& image, std::span
       blob.centroid_y = sum_y / n;
       blob.mean_celsius = sum_ck / n / 100.0 - kKelvinAtZeroCelsius;
       blob.max_celsius = max_ck / 100.0 - kKelvinAtZeroCelsius;
+      blob.hotter_border_share = border > 0 ? static_cast<double>(hotter_border) / border : 0.0;
       ++found;
       // Keep the largest blobs: insert into the sorted prefix of `out`.
       std::size_t pos = kept;

@@ -286,6 +286,9 @@ void readDocument(const YAML::Node& root, DaemonConfig& c, Context& ctx) {
     s.number("trajectory_rate_hz", c.outputs.trajectory_rate_hz, {0.1, 100, "Hz"});
     s.number("max_mission_hours", c.outputs.max_mission_hours, {0.01, 72, "h"});
     s.number("autosave_period_s", c.outputs.autosave_period_s, {0, 86400, "s"});
+    s.string("team", c.outputs.team);
+    s.string("country", c.outputs.country);
+    s.string("robot_name", c.outputs.robot_name);
     s.finish();
   }
   {
@@ -334,6 +337,7 @@ void readDocument(const YAML::Node& root, DaemonConfig& c, Context& ctx) {
     s.number("thermal_miss_probability", c.world_model.thermal_miss_probability, {0.01, 0.99, ""});
     s.number("visual_detection_range_m", c.world_model.visual_detection_range_m, {0.5, 50, "m"});
     s.number("thermal_detection_range_m", c.world_model.thermal_detection_range_m, {0.5, 50, "m"});
+    s.number("thermal_max_hotter_border_share", c.world_model.thermal_max_hotter_border_share, {0.01, 1.0, ""});
     s.finish();
   }
   {

@@ -22,11 +22,13 @@
 #include <spdlog/spdlog.h>
 
 #include "usard/core/state/input_consistency.hpp"
+#include "usard/daemon/detection_log.hpp"
 #include "usard/daemon/detection_stage.hpp"
 #include "usard/daemon/device_runner.hpp"
 #include "usard/daemon/fusion.hpp"
 #include "usard/daemon/map_export.hpp"
 #include "usard/daemon/persistence.hpp"
+#include "usard/daemon/poi_report.hpp"
 #include "usard/daemon/recorder.hpp"
 #include "usard/daemon/snapshot.hpp"
 #include "usard/daemon/status_protocol.hpp"
@@ -145,6 +147,8 @@ struct Daemon::Parts {
   std::string output_dir;  ///< this run's folder, <root>/runs/<run_id>, made by start()
   std::string run_id;
   std::string started_utc;  ///< wall-clock start, ISO 8601
+  std::chrono::system_clock::time_point started_system{};
+  double started_clock_s{0.0};  ///< the daemon's clock then (pois.csv turns object times into wall time)
   bool created_root{false};
   std::optional<std::filesystem::path> previous_latest;  ///< where `latest` pointed before this run
   std::string socket_path;
@@ -178,6 +182,8 @@ struct Daemon::Parts {
   std::unique_ptr<StatusServer> server;
   std::unique_ptr<Recorder> recorder;
   std::jthread recorder_thread;
+  std::unique_ptr<DetectionLog> detection_log;  ///< detections.jsonl (world model on)
+  std::jthread detection_log_thread;
   std::vector<std::jthread> device_threads;
   std::jthread detection_thread;
   std::jthread fusion_thread;
@@ -352,6 +358,17 @@ Status Daemon::start() {
   if (p.loop_closure) {
     p.loop_closure_thread = std::jthread([&p](const std::stop_token& st) { p.loop_closure->run(st); });
   }
+  if (p.config.world_model.enabled) {
+    auto log = DetectionLog::create((std::filesystem::path(p.output_dir) / "detections.jsonl").string(),
+                                    p.clock->isSimulated());
+    if (!log) return fail(log.error());
+    p.detection_log = std::move(*log);
+    p.fusion->setHypothesisSink(p.detection_log.get());
+    p.detection_log_thread = std::jthread([&p](const std::stop_token& st) {
+      nameThisThread("usard-detlog");
+      p.detection_log->run(st);
+    });
+  }
   if (p.recorder) {
     p.recorder_thread = std::jthread([&p](const std::stop_token& st) {
       nameThisThread("usard-record");
@@ -387,6 +404,11 @@ void Daemon::stop() {
   }
   if (p.detection_thread.joinable()) p.detection_thread.join();
   if (p.fusion_thread.joinable()) p.fusion_thread.join();
+  // The detection log after fusion, its only producer: it writes what is queued.
+  if (p.detection_log_thread.joinable()) {
+    p.detection_log_thread.request_stop();
+    p.detection_log_thread.join();
+  }
   // Loop closure last: it drains what fusion handed over, optimises once
   // more, and then holds the final graph for the map.
   if (p.loop_closure_thread.joinable()) {
@@ -490,6 +512,8 @@ Status Daemon::Parts::createRunFolder() {
     }
   }
   started_utc = isoUtc(now);
+  started_system = now;
+  started_clock_s = toSeconds(clock->now());
   const nlohmann::json run = {
       {"run_id", run_id},
       {"started_utc", started_utc},
@@ -827,6 +851,7 @@ nlohmann::json Daemon::statusJson() const {
       {"cpu_load", p.cpu_load.load(std::memory_order_relaxed)},
       {"devices", devices},
       {"recording", p.recorder ? p.recorder->status() : nlohmann::json(nullptr)},
+      {"detection_log", p.detection_log ? p.detection_log->status() : nlohmann::json(nullptr)},
       {"overflows_total", total_overflows},
       {"fusion",
        {{"fused_until_s", toSeconds(s.fused_until)},
@@ -1124,6 +1149,16 @@ Daemon::SaveReport Daemon::saveOutputs(std::string_view why) {
     const nlohmann::json status = statusJson();
     put("status.json", status.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n");
     put("victims.json", victimsJson().dump(2) + "\n");
+    if (p.detection_log) {
+      // Appended as the mission goes; a save waits until it holds every
+      // hypothesis fused so far.
+      const std::string path = (std::filesystem::path(p.output_dir) / "detections.jsonl").string();
+      if (p.detection_log->flush(std::chrono::seconds(2))) {
+        report.written.push_back(path);
+      } else {
+        report.failed.push_back(path + ": the writer did not catch up within 2 s");
+      }
+    }
     put("hazmats.json", hazmatsJson().dump(2) + "\n");
     std::ostringstream csv;
     // The pose and its covariance over (x, y, yaw), upper triangle by rows.
@@ -1165,6 +1200,28 @@ Daemon::SaveReport Daemon::saveOutputs(std::string_view why) {
       map = p.fusion->copyMap(kPauseTimeout);
       if (!map) map_missing = "the fusion thread did not pause for the map within 2 s";
     }
+    // The objects as one snapshot has them: map.png, map.tif and pois.csv
+    // number them alike.
+    std::vector<MapObject> objects;
+    std::vector<Poi> pois;
+    {
+      const auto snapshot = p.snapshots.read();
+      for (const auto* list : {&snapshot->victims, &snapshot->hazmats}) {
+        for (const ObjectSummary& o : *list) {
+          objects.push_back({o.id, o.object_class, o.state, o.x_m, o.y_m, o.covariance[0], o.covariance[1],
+                             o.covariance[3], o.confidence, std::string(o.label.data())});
+          // The report holds what the robot stands by: active and confirmed objects.
+          if (o.state != worldmodel::ObjectState::kActive && o.state != worldmodel::ObjectState::kConfirmed) continue;
+          const bool victim = o.object_class == worldmodel::ObjectClass::kVictim;
+          const auto seen = p.started_system + std::chrono::duration_cast<std::chrono::system_clock::duration>(
+                                                   std::chrono::duration<double>(o.first_seen_s - p.started_clock_s));
+          pois.push_back({o.id, seen, victim ? fmt::format("victim{}", o.id) : std::string(o.label.data()), o.x_m,
+                          o.y_m, o.z_m, p.config.outputs.robot_name, 'A', victim ? "victim" : "hazmat"});
+        }
+      }
+    }
+    put("pois.csv",
+        poisCsv({p.config.outputs.team, p.config.outputs.country, p.run_id, std::chrono::system_clock::now()}, pois));
     const std::string stem = (std::filesystem::path(p.output_dir) / "map").string();
     if (!map_missing.empty()) {
       report.failed.push_back(fmt::format("{}.*: not written: {}", stem, map_missing));
@@ -1175,12 +1232,12 @@ Daemon::SaveReport Daemon::saveOutputs(std::string_view why) {
       } else {
         report.failed.push_back(ok.error().message + " (map.yaml is written only with its map.pgm)");
       }
-      if (auto ok = writeMapPng(*map, stem + ".png"); ok) {
+      if (auto ok = writeMapPng(*map, path, objects, stem + ".png"); ok) {
         report.written.push_back(stem + ".png");
       } else {
         report.failed.push_back(ok.error().message);
       }
-      if (auto ok = writeGeoTiff(*map, path, stem + ".tif"); ok) {
+      if (auto ok = writeGeoTiff(*map, path, objects, stem + ".tif"); ok) {
         report.written.push_back(stem + ".tif");
       } else {
         report.failed.push_back(ok.error().message);

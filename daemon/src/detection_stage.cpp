@@ -175,6 +175,7 @@ void DetectionStage::analyseThermal(const hal::FrameRef& frame, const std::stop_
     d.area_px = static_cast<float>(b.area_px);
     d.mean_celsius = static_cast<float>(b.mean_celsius);
     d.max_celsius = static_cast<float>(b.max_celsius);
+    d.hotter_border_share = static_cast<float>(b.hotter_border_share);
   }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   batch.processing_time_s = static_cast<float>(seconds);

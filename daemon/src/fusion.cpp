@@ -49,6 +49,7 @@ Fusion::Fusion(const DaemonConfig& config, hal::Clock& clock, FusionInputs input
     o.person_box_height_m = config.world_model.person_box_height_m;
     o.visual_detection_range_m = config.world_model.visual_detection_range_m;
     o.thermal_detection_range_m = config.world_model.thermal_detection_range_m;
+    o.max_hotter_border_share = config.world_model.thermal_max_hotter_border_share;
     o.model.sensors[static_cast<std::size_t>(worldmodel::Sensor::kVisual)].miss_probability =
         config.world_model.visual_miss_probability;
     o.model.sensors[static_cast<std::size_t>(worldmodel::Sensor::kThermal)].miss_probability =

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <numbers>
 #include <sstream>
 #include <vector>
 
@@ -137,24 +138,37 @@ Expected<LogOddsGrid> readMapServerPair(const std::string& yaml_path) {
   return grid;
 }
 
-Status writeMapPng(const LogOddsGrid& grid, const std::string& path) {
-  if (grid.empty()) return fail(Error::invalidArgument("the map is empty"));
-  const CellBox b = grid.bounds();
-  cv::Mat image(b.height(), b.width(), CV_8UC1);
-  for (int y = b.max.y; y >= b.min.y; --y) {
-    auto* row = image.ptr<unsigned char>(b.max.y - y);
-    for (int x = b.min.x; x <= b.max.x; ++x) {
-      const CellIndex c{x, y};
-      row[x - b.min.x] = grid.isKnown(c) ? static_cast<unsigned char>(255.0F * (1.0F - grid.probability(c))) : 205;
-    }
+namespace {
+
+/// BGR colours of the objects' states.
+cv::Scalar stateColour(worldmodel::ObjectState s) {
+  switch (s) {
+    case worldmodel::ObjectState::kConfirmed: return {0, 150, 0};
+    case worldmodel::ObjectState::kActive: return {0, 0, 220};
+    case worldmodel::ObjectState::kPending: return {0, 140, 255};
+    case worldmodel::ObjectState::kInactive: return {150, 150, 150};
+    case worldmodel::ObjectState::kDiscarded: return {90, 90, 90};
   }
-  std::vector<unsigned char> png;
-  if (!cv::imencode(".png", image, png)) return fail(Error::internal("PNG encoding failed"));
-  return writeFileAtomically(path, std::string(png.begin(), png.end()));
+  return {0, 0, 0};
 }
 
-Status writeGeoTiff(const LogOddsGrid& grid, std::span<const Pose2D> path, const std::string& file) {
-  if (grid.empty()) return fail(Error::invalidArgument("the map is empty"));
+/// The 95% ellipse (chi-square 2 dof, 5.991) of a 2x2 covariance: the
+/// semi-axes in metres and the angle of the first one.
+struct Ellipse95 {
+  double a_m, b_m, angle_rad;
+};
+Ellipse95 ellipse95(double xx, double xy, double yy) {
+  const double mean = 0.5 * (xx + yy);
+  const double diff = std::sqrt(std::max(0.0, 0.25 * (xx - yy) * (xx - yy) + xy * xy));
+  const double l1 = std::max(0.0, mean + diff), l2 = std::max(0.0, mean - diff);
+  constexpr double kChi2_95 = 5.991;
+  return {std::sqrt(kChi2_95 * l1), std::sqrt(kChi2_95 * l2), 0.5 * std::atan2(2.0 * xy, xx - yy)};
+}
+
+}  // namespace
+
+cv::Mat renderOperatorMap(const LogOddsGrid& grid, std::span<const Pose2D> path, std::span<const MapObject> objects) {
+  if (grid.empty()) return {};
   const CellBox b = grid.bounds();
   const double res = grid.resolution();
   const int width = b.width(), height = b.height();
@@ -184,13 +198,116 @@ Status writeGeoTiff(const LogOddsGrid& grid, std::span<const Pose2D> path, const
     cv::line(image, toPixel(path[i - 1].x, path[i - 1].y), toPixel(path[i].x, path[i].y), kPath, 2, cv::LINE_AA);
   }
   // Axes at the map origin (x red, y green, 1 m) and a 1 m scale bar.
-  const cv::Point o = toPixel(0, 0);
-  cv::arrowedLine(image, o, toPixel(1, 0), {0, 0, 220}, 2);
-  cv::arrowedLine(image, o, toPixel(0, 1), {0, 160, 0}, 2);
+  const cv::Point origin = toPixel(0, 0);
+  cv::arrowedLine(image, origin, toPixel(1, 0), {0, 0, 220}, 2);
+  cv::arrowedLine(image, origin, toPixel(0, 1), {0, 160, 0}, 2);
+  cv::putText(image, "x", toPixel(1.1, 0.05), cv::FONT_HERSHEY_PLAIN, 0.9, {0, 0, 220}, 1);
   const cv::Point bar{10, height - 12};
   cv::line(image, bar, bar + cv::Point(cells_per_metre, 0), {0, 0, 0}, 3);
   cv::putText(image, "1 m", bar + cv::Point(cells_per_metre + 4, 4), cv::FONT_HERSHEY_PLAIN, 1.0, {0, 0, 0}, 1);
 
+  // The objects: 95% ellipses filled by confidence, outlined in their
+  // state's colour; victims numbered circles, hazmat signs diamonds with
+  // their label. Numbers are the objects' ids, as in pois.csv.
+  for (const MapObject& obj : objects) {
+    const Ellipse95 e = ellipse95(obj.var_x, obj.cov_xy, obj.var_y);
+    const cv::Point c = toPixel(obj.x_m, obj.y_m);
+    const cv::Size axes(std::max(2, static_cast<int>(std::lround(e.a_m / res))),
+                        std::max(2, static_cast<int>(std::lround(e.b_m / res))));
+    // The fill blended by the object's confidence, in the ellipse's box only.
+    const int reach = std::max(axes.width, axes.height) + 1;
+    const cv::Rect roi =
+        cv::Rect(c.x - reach, c.y - reach, 2 * reach + 1, 2 * reach + 1) & cv::Rect(0, 0, width, height);
+    if (roi.area() == 0) continue;
+    cv::Mat patch = image(roi);
+    cv::Mat filled = patch.clone();
+    // Image rows grow downwards: the angle is mirrored.
+    cv::ellipse(filled, c - roi.tl(), axes, -e.angle_rad * 180.0 / std::numbers::pi, 0, 360, stateColour(obj.state),
+                cv::FILLED, cv::LINE_AA);
+    const double alpha = 0.1 + 0.5 * std::clamp(obj.confidence, 0.0, 1.0);
+    cv::addWeighted(filled, alpha, patch, 1.0 - alpha, 0.0, patch);
+  }
+  for (const MapObject& o : objects) {
+    const Ellipse95 e = ellipse95(o.var_x, o.cov_xy, o.var_y);
+    const cv::Point c = toPixel(o.x_m, o.y_m);
+    const cv::Scalar colour = stateColour(o.state);
+    const cv::Size axes(std::max(2, static_cast<int>(std::lround(e.a_m / res))),
+                        std::max(2, static_cast<int>(std::lround(e.b_m / res))));
+    cv::ellipse(image, c, axes, -e.angle_rad * 180.0 / std::numbers::pi, 0, 360, colour, 1, cv::LINE_AA);
+    const int r = 5;
+    std::string text = std::to_string(o.id);
+    if (o.object_class == worldmodel::ObjectClass::kHazmat) {
+      const std::vector<cv::Point> diamond{c + cv::Point(0, -r - 1), c + cv::Point(r + 1, 0), c + cv::Point(0, r + 1),
+                                           c + cv::Point(-r - 1, 0)};
+      cv::fillConvexPoly(image, diamond, {0, 128, 255}, cv::LINE_AA);
+      cv::polylines(image, diamond, true, colour, 1, cv::LINE_AA);
+      if (!o.label.empty()) text += " " + o.label;
+    } else {
+      cv::circle(image, c, r, colour, cv::FILLED, cv::LINE_AA);
+      // Confidence as the white core: a large one, little confidence.
+      cv::circle(image, c, std::max(1, static_cast<int>(std::lround(r * (1.0 - o.confidence)))), {255, 255, 255},
+                 cv::FILLED, cv::LINE_AA);
+    }
+    if (o.state == worldmodel::ObjectState::kDiscarded) {
+      cv::line(image, c + cv::Point(-r, -r), c + cv::Point(r, r), {0, 0, 0}, 1, cv::LINE_AA);
+    }
+    cv::putText(image, text, c + cv::Point(r + 2, -r), cv::FONT_HERSHEY_PLAIN, 0.9, {0, 0, 0}, 1, cv::LINE_AA);
+  }
+  // The legend, top left.
+  struct Entry {
+    std::string text;
+    cv::Scalar colour;
+    bool diamond;
+  };
+  const std::vector<Entry> legend{{"victim: confirmed", stateColour(worldmodel::ObjectState::kConfirmed), false},
+                                  {"victim: active", stateColour(worldmodel::ObjectState::kActive), false},
+                                  {"victim: pending", stateColour(worldmodel::ObjectState::kPending), false},
+                                  {"victim: inactive", stateColour(worldmodel::ObjectState::kInactive), false},
+                                  {"discarded (crossed)", stateColour(worldmodel::ObjectState::kDiscarded), false},
+                                  {"hazmat sign", {0, 128, 255}, true},
+                                  {"robot path", {0, 128, 255}, false}};
+  const int line_h = 13;
+  const cv::Rect box(4, 4, 190, line_h * static_cast<int>(legend.size() + 2) + 6);
+  if (box.width < width && box.height < height) {
+    cv::rectangle(image, box, {255, 255, 255}, cv::FILLED);
+    cv::rectangle(image, box, {0, 0, 0}, 1);
+    for (std::size_t i = 0; i < legend.size(); ++i) {
+      const cv::Point at(12, 4 + line_h * static_cast<int>(i + 1));
+      if (i + 1 == legend.size()) {
+        cv::line(image, at + cv::Point(-4, -3), at + cv::Point(6, -3), legend[i].colour, 2);
+      } else if (legend[i].diamond) {
+        const std::vector<cv::Point> d{at + cv::Point(0, -8), at + cv::Point(4, -4), at + cv::Point(0, 0),
+                                       at + cv::Point(-4, -4)};
+        cv::fillConvexPoly(image, d, legend[i].colour);
+      } else {
+        cv::circle(image, at + cv::Point(0, -4), 4, legend[i].colour, cv::FILLED);
+      }
+      cv::putText(image, legend[i].text, at + cv::Point(12, 0), cv::FONT_HERSHEY_PLAIN, 0.9, {0, 0, 0}, 1);
+    }
+    cv::putText(image, "ellipses: 95% (chi2 5.99)", {12, 4 + line_h * static_cast<int>(legend.size() + 1)},
+                cv::FONT_HERSHEY_PLAIN, 0.9, {0, 0, 0}, 1);
+    cv::putText(image, "fill: confidence", {12, 4 + line_h * static_cast<int>(legend.size() + 2)},
+                cv::FONT_HERSHEY_PLAIN, 0.9, {0, 0, 0}, 1);
+  }
+  return image;
+}
+
+Status writeMapPng(const LogOddsGrid& grid, std::span<const Pose2D> path, std::span<const MapObject> objects,
+                   const std::string& file) {
+  const cv::Mat image = renderOperatorMap(grid, path, objects);
+  if (image.empty()) return fail(Error::invalidArgument("the map is empty"));
+  std::vector<unsigned char> png;
+  if (!cv::imencode(".png", image, png)) return fail(Error::internal("PNG encoding failed"));
+  return writeFileAtomically(file, std::string(png.begin(), png.end()));
+}
+
+Status writeGeoTiff(const LogOddsGrid& grid, std::span<const Pose2D> path, std::span<const MapObject> objects,
+                    const std::string& file) {
+  const cv::Mat image = renderOperatorMap(grid, path, objects);
+  if (image.empty()) return fail(Error::invalidArgument("the map is empty"));
+  const CellBox b = grid.bounds();
+  const double res = grid.resolution();
+  const int width = b.width(), height = b.height();
   // Like every output: a hidden temporary file, fsync, rename, fsync of the
   // folder, mode 0640 (publishTemporaryFile).
   const std::string tmp = temporaryPathFor(file);

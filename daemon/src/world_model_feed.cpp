@@ -35,6 +35,7 @@ WorldModelFeed::WorldModelFeed(const hal::RobotDescription& robot, WorldModelFee
   thermal_hypothesis_.angle_sigma_rad = 0.03;
   hypotheses_.reserve(hal::DetectionBatch::kMaxDetections);
   results_.resize(hal::DetectionBatch::kMaxDetections);
+  laser_ranges_.resize(hal::DetectionBatch::kMaxDetections);
 }
 
 void WorldModelFeed::addScan(const hal::LaserScan& scan) noexcept {
@@ -63,7 +64,7 @@ double WorldModelFeed::scoreOf(const hal::Detection& d) const noexcept {
   double s = 0.0;
   if (d.kind == hal::Detection::Kind::kHotspot) {
     const double z = (d.mean_celsius - options_.body_surface_celsius) / options_.body_surface_sigma_celsius;
-    s = std::exp(-0.5 * z * z);
+    s = std::exp(-0.5 * z * z) * std::clamp(1.0 - d.hotter_border_share / options_.max_hotter_border_share, 0.0, 1.0);
   } else if (d.probability >= 0.0F) {
     s = d.probability;
   } else {
@@ -119,7 +120,15 @@ bool WorldModelFeed::addBatch(const hal::DetectionBatch& batch, const state::Pos
         worldmodel::buildHypothesis(box, camera, mount, scan_view, scan_to_frame, build);
     built.hypothesis.object_class = d.object_class;
     built.hypothesis.score = scoreOf(d);
+    // Beyond the range the detector was validated to, its score is worth
+    // less: it falls by e for each further detection range.
+    const double range = thermal ? options_.thermal_detection_range_m : options_.visual_detection_range_m;
+    if (built.hypothesis.distance_source != worldmodel::DistanceSource::kNone &&
+        built.hypothesis.z[worldmodel::kDistance] > range) {
+      built.hypothesis.score *= std::exp(-(built.hypothesis.z[worldmodel::kDistance] - range) / range);
+    }
     hypotheses_.push_back(built.hypothesis);
+    laser_ranges_[hypotheses_.size() - 1] = built.laser_range_m;
     switch (built.hypothesis.distance_source) {
       case worldmodel::DistanceSource::kLaser: ++counters_.with_laser_distance; break;
       case worldmodel::DistanceSource::kBoxPrior: ++counters_.with_box_distance; break;
@@ -142,6 +151,38 @@ bool WorldModelFeed::addBatch(const hal::DetectionBatch& batch, const state::Pos
   counters_.hypotheses += hypotheses_.size();
   for (std::size_t i = 0; i < hypotheses_.size(); ++i)
     ++counters_.outcomes[static_cast<std::size_t>(results_[i].outcome)];
+  if (sink_ != nullptr) {
+    for (std::size_t i = 0; i < hypotheses_.size(); ++i) {
+      const hal::Detection& d = batch.detections[i];
+      const worldmodel::Hypothesis& h = hypotheses_[i];
+      const worldmodel::HypothesisResult& r = results_[i];
+      HypothesisRecord rec;
+      rec.time_s = frame_s;
+      rec.sensor = frame.sensor;
+      rec.kind = d.kind;
+      rec.object_class = h.object_class;
+      rec.distance_source = h.distance_source;
+      rec.outcome = r.outcome;
+      rec.index = static_cast<std::uint16_t>(i);
+      rec.box = {d.x_px, d.y_px, d.width_px, d.height_px};
+      rec.detector_score = d.score;
+      rec.probability = d.probability;
+      rec.mean_celsius = d.mean_celsius;
+      rec.hotter_border_share = d.hotter_border_share;
+      rec.score = h.score;
+      rec.z = {h.z[0], h.z[1], h.z[2]};
+      for (int k = 0; k < 3; ++k)
+        rec.z_sigma[static_cast<std::size_t>(k)] = std::sqrt(std::max(0.0, h.covariance(k, k)));
+      rec.laser_range_m = laser_ranges_[i];
+      rec.object_id = r.object_id;
+      rec.phi = r.phi;
+      rec.psi = r.psi;
+      rec.lambda = r.lambda;
+      rec.mahalanobis2 = r.mahalanobis2;
+      rec.robot = robot->pose;
+      sink_->record(rec);
+    }
+  }
   return true;
 }
 

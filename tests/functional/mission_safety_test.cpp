@@ -67,15 +67,18 @@ std::uint64_t mapUpdates(const DaemonProcess& d) {
   return (*r)["result"]["map"]["updates"].get<std::uint64_t>();
 }
 
-const std::vector<std::string> kEveryOutput{"run.json",       "status.json", "victims.json", "hazmats.json",
-                                            "trajectory.csv", "truth.json",  "map.pgm",      "map.yaml",
-                                            "map.png",        "map.tif"};
+const std::vector<std::string> kEveryOutput{"run.json", "status.json",    "victims.json", "hazmats.json",
+                                            "pois.csv", "trajectory.csv", "truth.json",   "map.pgm",
+                                            "map.yaml", "map.png",        "map.tif",      "detections.jsonl"};
 
 void expectEveryOutput(const std::string& dir) {
   for (const auto& f : kEveryOutput) {
     EXPECT_TRUE(fs::exists(dir + "/" + f)) << dir << "/" << f;
     if (fs::exists(dir + "/" + f)) {
-      EXPECT_GT(fs::file_size(dir + "/" + f), 0U) << f;
+      // detections.jsonl is empty while nothing was detected.
+      if (f != "detections.jsonl") {
+        EXPECT_GT(fs::file_size(dir + "/" + f), 0U) << f;
+      }
       // Outputs are 0640 like their folder's umask promises, map.tif included.
       struct stat st {};
       ASSERT_EQ(::stat((dir + "/" + f).c_str(), &st), 0);
@@ -196,19 +199,20 @@ TEST(MissionSafety, AWriteErrorStillWritesEveryFileThatFits) {
                                        kSanitizedBuild ? 120s : 60s);
   EXPECT_EQ(run.exit_code, 74) << "outputs not all written is EX_IOERR\n" << run.err;
   const std::string dir = fs::canonical(root.path() + "/latest").string();
-  // Sizes in this run: status.json about 7 kB, trajectory.csv 3 kB, map.png
-  // and map.tif 3-4 kB; truth.json 22 kB and map.pgm 100 kB do not fit.
-  // map.png and map.tif come after map.pgm: a failure stops nothing.
-  for (const char* fits :
-       {"run.json", "status.json", "victims.json", "hazmats.json", "trajectory.csv", "map.png", "map.tif"}) {
+  // Sizes in this run: status.json about 9 kB, trajectory.csv 3 kB, map.tif
+  // 6 kB, pois.csv 0.1 kB; truth.json 22 kB, the operator's map.png 23 kB
+  // and map.pgm 100 kB do not fit. map.tif comes after map.pgm and map.png:
+  // a failure stops nothing.
+  for (const char* fits : {"run.json", "status.json", "victims.json", "hazmats.json", "pois.csv", "trajectory.csv",
+                           "map.tif", "detections.jsonl"}) {
     EXPECT_TRUE(fs::exists(dir + "/" + fits)) << fits << " fits and must be written\n" << run.err;
   }
-  for (const char* too_large : {"truth.json", "map.pgm"}) {
+  for (const char* too_large : {"truth.json", "map.pgm", "map.png"}) {
     EXPECT_FALSE(fs::exists(dir + "/" + too_large)) << too_large;
     EXPECT_NE(run.err.find(std::string(too_large) + ".tmp': File too large"), std::string::npos) << run.err;
   }
   EXPECT_FALSE(fs::exists(dir + "/map.yaml")) << "map.yaml names map.pgm: it goes only with it";
-  EXPECT_NE(run.err.find("2 failed; everything stays in memory"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("3 failed; everything stays in memory"), std::string::npos) << run.err;
   for (const auto& e : fs::directory_iterator(dir)) {
     EXPECT_NE(e.path().filename().string().rfind('.', 0), 0U) << "a temporary file is left: " << e.path();
   }

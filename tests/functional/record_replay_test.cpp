@@ -21,7 +21,6 @@ namespace {
 
 using namespace std::chrono_literals;
 
-const std::string kSimConfig = sourcePath("config/sim.yaml").string();
 const std::string kPublicBag = sourcePath("../shared/data/rosbag/laser_scan_matcher_demo.bag").string();
 constexpr auto kRunTimeout = kSanitizedBuild ? 600s : 180s;
 
@@ -29,18 +28,19 @@ nlohmann::json statusOf(const std::string& outputs) {
   return nlohmann::json::parse(readWholeFile(outputs + "/status.json"));
 }
 
-/// config/sim.yaml; under a sanitizer a copy in `dir` with the visual
-/// camera at 1 Hz (rendering office-loop and the people detector under ASan
-/// took 89 s of this test at their configured rates). The thermal camera
-/// keeps its rate: its warm spots are the world model's objects in the
-/// mission's first seconds.
+/// config/sim.yaml on the dev-ward scenario, whose first victim is in the
+/// thermal camera's view from the start, as a copy in `dir`; under a
+/// sanitizer with the visual camera at 1 Hz (rendering and the people
+/// detector under ASan took 89 s of this test at their configured rates).
+/// The thermal camera keeps its rate: it finds the victim.
 std::string configFor(const TempDir& dir) {
-  if (!kSanitizedBuild) return kSimConfig;
-  std::string text = withVisualCameraRate(shippedConfigText("config/sim.yaml"), 1.0);
-  const std::string relative = "scenario: scenarios/";
-  const auto at = text.find(relative);
+  std::string text = shippedConfigText("config/sim.yaml");
+  if (kSanitizedBuild) text = withVisualCameraRate(text, 1.0);
+  const std::string scenario = "scenario: scenarios/office-loop.yaml";
+  const auto at = text.find(scenario);
+  EXPECT_NE(at, std::string::npos) << "config/sim.yaml names another scenario";
   if (at != std::string::npos) {
-    text.replace(at, relative.size(), "scenario: " + sourcePath("config/scenarios/").string());
+    text.replace(at, scenario.size(), "scenario: " + sourcePath("config/scenarios/dev-ward.yaml").string());
   }
   const std::string path = dir.path() + "/sim.yaml";
   std::ofstream(path) << text;
@@ -84,8 +84,8 @@ TEST(RecordReplay, ASimulatedMissionRoundTripsBitExactly) {
     EXPECT_FALSE(live_file.empty()) << f;
     EXPECT_TRUE(live_file == readWholeFile(b + f)) << f << " differs between the live mission and its replay";
   }
-  // Two world models, not two empty lists: the thermal camera's warm spots
-  // along the first corridor are objects within these seconds.
+  // Two world models, not two empty lists: the victim sitting in the
+  // ward's first corridor is an object within these seconds.
   const auto victims = nlohmann::json::parse(readWholeFile(a + "victims.json"));
   EXPECT_FALSE(victims.at("victims").empty()) << victims.dump();
   EXPECT_TRUE(std::filesystem::exists(a + "truth.json"));

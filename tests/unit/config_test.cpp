@@ -448,7 +448,7 @@ TEST(ConfigWorldModel, TheSectionIsReadAndChecked) {
   EXPECT_TRUE(c->world_model.enabled);
   EXPECT_DOUBLE_EQ(c->world_model.person_box_height_m, 0.9);
   EXPECT_DOUBLE_EQ(c->world_model.thermal_miss_probability, 0.5);
-  EXPECT_DOUBLE_EQ(c->world_model.visual_miss_probability, 0.6);
+  EXPECT_DOUBLE_EQ(c->world_model.visual_miss_probability, 0.85) << "the default";
   const auto issues = issuesOf(simYaml() + "world_model:\n  visual_miss_probability: 1.0\n  gate: 3\n");
   EXPECT_TRUE(hasConfigIssue(issues, "world_model.visual_miss_probability", "out of range"))
       << describeConfigIssues(issues);

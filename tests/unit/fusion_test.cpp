@@ -268,9 +268,11 @@ TEST(Fusion, APersonSeenInFramesBecomesOneVictimWhereTheCameraPutsItAndFadesWhen
   EXPECT_EQ(s.hypothesis_outcomes[static_cast<std::size_t>(worldmodel::HypothesisOutcome::kUpdated)], 2U);
   // pi: 0.5, 0.75, 0.875 from the sightings; then each of the six frames
   // in view without it (all 0.5 s or more after the last sighting) takes
-  // its odds times p_miss = 0.6: 7 * 0.6^6 = 0.327, pi = 0.246.
+  // its odds times p_miss: 7 * p_miss^6 (0.85, the default: pi = 0.725).
   EXPECT_EQ(victim.misses[0], 6U);
-  EXPECT_NEAR(victim.confidence, 0.2462, 0.002);
+  const double odds = 7.0 * std::pow(rig->config.world_model.visual_miss_probability, 6);
+  EXPECT_NEAR(victim.confidence, odds / (1.0 + odds), 0.002);
+  EXPECT_LT(victim.confidence, 0.875) << "it fades";
   EXPECT_GT(victim.covariance[0], 0.0);
   EXPECT_LT(victim.covariance[0], 1.0);
 }

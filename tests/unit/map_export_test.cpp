@@ -10,6 +10,8 @@
 #include <fstream>
 #include <vector>
 
+#include <opencv2/core.hpp>
+
 #include "usard/daemon/map_export.hpp"
 #include "usard/daemon/persistence.hpp"
 
@@ -136,7 +138,7 @@ TEST_F(MapExport, TheGeoTiffCarriesItsGeoreference) {
   const LogOddsGrid g = scannedRoom();
   const std::vector<Pose2D> path{{-1.0, 0.5, 0.0}, {-0.5, 0.2, 0.3}};
   const std::string file = (dir_ / "map.tif").string();
-  ASSERT_TRUE(writeGeoTiff(g, path, file).has_value());
+  ASSERT_TRUE(writeGeoTiff(g, path, {}, file).has_value());
   const auto ref = readGeoReference(file);
   ASSERT_TRUE(ref.has_value()) << ref.error().message;
   EXPECT_EQ(ref->width, g.bounds().width());
@@ -149,14 +151,48 @@ TEST_F(MapExport, TheGeoTiffCarriesItsGeoreference) {
   EXPECT_TRUE(ref->metres);
   EXPECT_FALSE(std::filesystem::exists(file + ".tmp"));
   // A PNG is not a GeoTIFF.
-  ASSERT_TRUE(writeMapPng(g, (dir_ / "map.png").string()).has_value());
+  ASSERT_TRUE(writeMapPng(g, {}, {}, (dir_ / "map.png").string()).has_value());
   EXPECT_FALSE(readGeoReference((dir_ / "map.png").string()).has_value());
 }
 
 TEST_F(MapExport, AnEmptyMapIsRefused) {
   const LogOddsGrid empty(slam::LogOddsGridOptions{});
   EXPECT_FALSE(writeMapServerPair(empty, (dir_ / "e").string()).has_value());
-  EXPECT_FALSE(writeGeoTiff(empty, {}, (dir_ / "e.tif").string()).has_value());
+  EXPECT_FALSE(writeGeoTiff(empty, {}, {}, (dir_ / "e.tif").string()).has_value());
+}
+
+TEST_F(MapExport, TheOperatorsPictureDrawsEachObjectWhereItIsInItsStatesColour) {
+  const LogOddsGrid g = scannedRoom();
+  const slam::CellBox b = g.bounds();
+  const double res = g.resolution();
+  // A confirmed victim and a hazmat sign inside the map.
+  const double vx = (b.min.x + 0.6 * b.width()) * res, vy = (b.min.y + 0.3 * b.height()) * res;
+  const double hx = (b.min.x + 0.3 * b.width()) * res, hy = (b.min.y + 0.6 * b.height()) * res;
+  const std::vector<MapObject> objects{
+      {7, worldmodel::ObjectClass::kVictim, worldmodel::ObjectState::kConfirmed, vx, vy, 0.01, 0.0, 0.01, 1.0, ""},
+      {9, worldmodel::ObjectClass::kHazmat, worldmodel::ObjectState::kActive, hx, hy, 0.01, 0.0, 0.01, 0.9,
+       "corrosive"}};
+  const cv::Mat plain = renderOperatorMap(g, {}, {});
+  const cv::Mat image = renderOperatorMap(g, {}, objects);
+  ASSERT_EQ(image.size(), plain.size());
+  ASSERT_EQ(image.size(), cv::Size(b.width(), b.height())) << "one pixel per cell, as the georeference says";
+  const auto pixelAt = [&](double x, double y) {
+    return image.at<cv::Vec3b>(b.max.y - static_cast<int>(std::lround(y / res)),
+                               static_cast<int>(std::lround(x / res)) - b.min.x);
+  };
+  // The victim's disc is green (confirmed) just off its centre; the sign's
+  // diamond is orange.
+  const cv::Vec3b v = pixelAt(vx + 3 * res, vy);
+  EXPECT_GT(v[1], 100);
+  EXPECT_LT(v[2], 60);
+  const cv::Vec3b h = pixelAt(hx, hy + 2 * res);
+  EXPECT_GT(h[2], 200);
+  EXPECT_GT(h[1], 90);
+  EXPECT_LT(h[0], 60);
+  EXPECT_GT(cv::norm(image, plain, cv::NORM_L1), 0.0);
+  const std::string png = (dir_ / "objects.png").string();
+  ASSERT_TRUE(writeMapPng(g, {}, objects, png).has_value());
+  EXPECT_TRUE(std::filesystem::file_size(png) > 0);
 }
 
 }  // namespace

@@ -84,5 +84,20 @@ TEST(ThermalBlobs, WholeFrameInBandIsOneBlob) {
   EXPECT_EQ(out[0].area_px, 160 * 120);
 }
 
+TEST(ThermalBlobs, TheRimOfAHotObjectBordersHotterPixelsAPersonDoesNot) {
+  Image img(160, 120, 20.0);
+  img.fill(20, 20, 39, 39, 36.0);    // a radiator's blurred rim, in the band,
+  img.fill(23, 23, 36, 36, 55.0);    // around its 55 °C core
+  img.fill(100, 30, 109, 59, 34.0);  // a person
+  ThermalBlobDetector det(160, 120, {});
+  std::array<ThermalBlob, 4> out{};
+  ASSERT_EQ(det.detect(img.view(), out), 2U);
+  const ThermalBlob& rim = out[0].min_x == 20 ? out[0] : out[1];
+  const ThermalBlob& person = out[0].min_x == 20 ? out[1] : out[0];
+  // The rim's border: 14 x 4 inner edges at 55 °C, 20 x 4 outer ones at 20 °C.
+  EXPECT_NEAR(rim.hotter_border_share, 56.0 / (56.0 + 80.0), 1e-9);
+  EXPECT_EQ(person.hotter_border_share, 0.0);
+}
+
 }  // namespace
 }  // namespace usard

@@ -112,5 +112,56 @@ TEST(HypothesisBuilder, TheScanIsMovedToTheFramesPose) {
   EXPECT_NEAR(still.hypothesis.z[kDistance] - moved.hypothesis.z[kDistance], 0.3, 0.05);
 }
 
+TEST(HypothesisBuilder, ThinLegsInFrontOfAWallGiveTheLegsDistanceNotTheWalls) {
+  Rig rig;
+  // A person's box 3 m ahead; at the laser's height only two legs, each
+  // 4 beams wide, between which and beside which the beams reach the wall.
+  const ImageBox box = rig.board(3.0, -0.25, 0.25, 0.0, 1.7);
+  for (std::size_t i = 0; i < rig.ranges.size(); ++i) {
+    const double a = rig.scan.angle_min_rad + static_cast<double>(i) * rig.scan.angle_increment_rad;
+    const double y = 3.0 * std::tan(a);
+    if (std::abs(y) <= 0.25) {
+      const bool leg = std::abs(y - 0.12) < 0.05 || std::abs(y + 0.12) < 0.05;
+      rig.ranges[i] = leg ? static_cast<float>((3.0 - rig.laser_mount.x_m) / std::cos(a))
+                          : static_cast<float>((6.0 - rig.laser_mount.x_m) / std::cos(a));
+    }
+  }
+  const BuiltHypothesis b = buildHypothesis(box, rig.camera, rig.camera_mount, &rig.scan, {}, personOptions());
+  ASSERT_EQ(b.hypothesis.distance_source, DistanceSource::kLaser);
+  EXPECT_NEAR(b.laser_range_m, 2.8, 0.05) << "the nearest surface enough beams hit";
+}
+
+TEST(HypothesisBuilder, ALaserDistanceFarFromTheBoxPriorIsNotTheObjects) {
+  Rig rig;
+  // A full-body box of a 1.7 m person 3 m away, but the laser sees only the
+  // wall 6 m away in its span (the person's legs hidden): 3 sigma off the prior.
+  const ImageBox box = rig.board(3.0, -0.25, 0.25, 0.0, 1.7);
+  for (std::size_t i = 0; i < rig.ranges.size(); ++i) {
+    const double a = rig.scan.angle_min_rad + static_cast<double>(i) * rig.scan.angle_increment_rad;
+    if (std::cos(a) > 0.05) rig.ranges[i] = static_cast<float>((6.0 - rig.laser_mount.x_m) / std::cos(a));
+  }
+  const BuiltHypothesis b = buildHypothesis(box, rig.camera, rig.camera_mount, &rig.scan, {}, personOptions());
+  EXPECT_EQ(b.hypothesis.distance_source, DistanceSource::kBoxPrior);
+}
+
+TEST(HypothesisBuilder, TheAngularNoiseGrowsWithTheBoxsAngularSize) {
+  Rig rig;
+  HypothesisOptions o;
+  const ImageBox narrow{300, 200, 4, 4, 302, 202};
+  const ImageBox wide{250, 150, 104, 54, 302, 177};
+  const BuiltHypothesis a = buildHypothesis(narrow, rig.camera, rig.camera_mount, nullptr, {}, o);
+  const BuiltHypothesis b = buildHypothesis(wide, rig.camera, rig.camera_mount, nullptr, {}, o);
+  // The box's edges as angles through the (undistorted) pinhole.
+  const double width_rad =
+      std::atan((354.0 - rig.camera.cx) / rig.camera.fx) - std::atan((250.0 - rig.camera.cx) / rig.camera.fx);
+  const double height_rad =
+      std::atan((204.0 - rig.camera.cy) / rig.camera.fy) - std::atan((150.0 - rig.camera.cy) / rig.camera.fy);
+  EXPECT_NEAR(b.hypothesis.covariance(1, 1),
+              o.angle_sigma_rad * o.angle_sigma_rad + std::pow(o.extent_sigma_fraction * width_rad, 2), 1e-6);
+  EXPECT_NEAR(b.hypothesis.covariance(2, 2),
+              o.angle_sigma_rad * o.angle_sigma_rad + std::pow(o.extent_sigma_fraction * height_rad, 2), 1e-6);
+  EXPECT_LT(a.hypothesis.covariance(1, 1), 1.01 * o.angle_sigma_rad * o.angle_sigma_rad);
+}
+
 }  // namespace
 }  // namespace usard::worldmodel

@@ -36,8 +36,17 @@ BuiltHypothesis buildHypothesis(const ImageBox& box, const CameraModel& camera, 
   const Eigen::Vector3d centre_ray = camera.ray(box.center_x_px, box.center_y_px);
   const Measurement direction = toSpherical(centre_ray);
   h.z = {0.0, direction[kBearing], direction[kElevation]};
-  const double a2 = options.angle_sigma_rad * options.angle_sigma_rad;
-  h.covariance = Eigen::Vector3d(1.0, a2, a2).asDiagonal();
+  // The box's angular width and height around its centre.
+  const Measurement left = toSpherical(camera.ray(box.x_px, box.center_y_px));
+  const Measurement right = toSpherical(camera.ray(box.x_px + box.width_px, box.center_y_px));
+  const Measurement top_edge = toSpherical(camera.ray(box.center_x_px, box.y_px));
+  const Measurement bottom_edge = toSpherical(camera.ray(box.center_x_px, box.y_px + box.height_px));
+  const double width_rad = std::abs(normalizeAngle(left[kBearing] - right[kBearing]));
+  const double height_rad = std::abs(top_edge[kElevation] - bottom_edge[kElevation]);
+  const double base2 = options.angle_sigma_rad * options.angle_sigma_rad;
+  const double fw = options.extent_sigma_fraction * width_rad;
+  const double fh = options.extent_sigma_fraction * height_rad;
+  h.covariance = Eigen::Vector3d(1.0, base2 + fw * fw, base2 + fh * fh).asDiagonal();
   h.distance_source = DistanceSource::kNone;
 
   // The box prior, which also gives the laser search its first guess.
@@ -79,10 +88,29 @@ BuiltHypothesis buildHypothesis(const ImageBox& box, const CameraModel& camera, 
         in_span[count++] = r;
       }
     }
+    // The object is the nearest surface in its span that enough beams hit:
+    // beams beside a thin object (legs, a chair's frame) pass it and reach
+    // the wall behind, so the span's median is often the wall's. The first
+    // run of min_laser_beams returns within the object's depth, and its median.
+    std::optional<double> first_return;
     if (static_cast<int>(count) >= options.min_laser_beams) {
-      std::nth_element(in_span.begin(), in_span.begin() + static_cast<long>(count / 2),
-                       in_span.begin() + static_cast<long>(count));
-      const double range = in_span[count / 2];
+      std::sort(in_span.begin(), in_span.begin() + static_cast<long>(count));
+      const auto k = static_cast<std::size_t>(options.min_laser_beams);
+      for (std::size_t i = 0; i + k <= count; ++i) {
+        if (in_span[i + k - 1] - in_span[i] > options.object_depth_m) continue;
+        std::size_t end = i + k;
+        while (end < count && in_span[end] - in_span[i] <= options.object_depth_m) ++end;
+        first_return = in_span[i + (end - i) / 2];
+        break;
+      }
+    }
+    // A box prior that disagrees by more than 3 sigma: the laser saw something else.
+    if (first_return && prior &&
+        std::abs(*first_return - *prior) > 3.0 * options.box_distance_relative_sigma * *prior) {
+      first_return.reset();
+    }
+    if (first_return) {
+      const double range = *first_return;
       // The point the laser hit along the box's centre bearing, back in the
       // frame's robot frame, then as a distance along the camera's ray.
       const double centre_bearing = 0.5 * (lo + hi) + scan->mount.yaw_rad;

@@ -127,11 +127,11 @@ nlohmann::json timingSummary(const OfflineSlamResult& result, const slam::ScanMa
 
 Status writeMaps(const slam::LogOddsGrid& grid, const std::vector<TimedPose>& trajectory, const std::string& dir) {
   if (auto s = daemon::writeMapServerPair(grid, dir + "/map"); !s) return s;
-  if (auto s = daemon::writeMapPng(grid, dir + "/map.png"); !s) return s;
   std::vector<Pose2D> path;
   path.reserve(trajectory.size());
   for (const auto& p : trajectory) path.push_back(p.pose);
-  return daemon::writeGeoTiff(grid, path, dir + "/map.tif");
+  if (auto s = daemon::writeMapPng(grid, path, {}, dir + "/map.png"); !s) return s;
+  return daemon::writeGeoTiff(grid, path, {}, dir + "/map.tif");
 }
 
 }  // namespace usard::tools

@@ -24,6 +24,10 @@ struct ThermalBlob {
   int min_x{0}, min_y{0}, max_x{0}, max_y{0};
   double mean_celsius{0.0};
   double max_celsius{0.0};
+  /// Of the pixels bordering the blob, the share hotter than the band: a
+  /// person is warmer than what surrounds them, while the band's pixels
+  /// around a hotter object (a radiator's rim, a lamp's halo) border it.
+  double hotter_border_share{0.0};
 };
 
 struct ThermalBlobOptions {

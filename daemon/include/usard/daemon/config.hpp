@@ -50,6 +50,10 @@ struct OutputConfig {
   double max_mission_hours{8.0};  ///< sizes the trajectory log once, at start
   /// usard --record FILE: every raw device sample goes to this ROS1 bag.
   std::string record_path;
+  /// The RoboCup "pois" 1.2 report's header and robot column.
+  std::string team{"usard"};
+  std::string country{"-"};
+  std::string robot_name{"usard"};
 };
 
 struct StatusConfig {
@@ -92,11 +96,14 @@ struct WorldModelConfig {
   /// The people detector's box spans this many metres of a person.
   double person_box_height_m{1.7};
   /// p_miss: how often each detector misses an object in view (negative evidence).
-  double visual_miss_probability{0.6};
-  double thermal_miss_probability{0.7};
+  double visual_miss_probability{0.85};
+  double thermal_miss_probability{0.15};
   /// How far each camera's detector finds what it looks for.
   double visual_detection_range_m{6.0};
   double thermal_detection_range_m{5.0};
+  /// A hot spot whose border is hotter than body temperature over this share
+  /// is the rim of a hot object, not a person: its score falls to 0 there.
+  double thermal_max_hotter_border_share{0.1};
 };
 
 struct FusionConfig {

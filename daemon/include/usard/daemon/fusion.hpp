@@ -67,6 +67,11 @@ class Fusion {
   /// did not come round within `timeout`.
   [[nodiscard]] std::optional<slam::LogOddsGrid> copyMap(std::chrono::milliseconds timeout);
 
+  /// Before run(): where each hypothesis's record goes (detections.jsonl).
+  void setHypothesisSink(HypothesisSink* sink) noexcept {
+    if (world_model_) world_model_->setSink(sink);
+  }
+
   /// Any thread but this one: the operator's verdict on an object
   /// (kConfirmed or kDiscarded), applied by the fusion thread between
   /// samples; waits up to `timeout` for its answer. The snapshot published

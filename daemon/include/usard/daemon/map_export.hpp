@@ -1,11 +1,15 @@
 #pragma once
 
+#include <cstdint>
 #include <span>
 #include <string>
+
+#include <opencv2/core/mat.hpp>
 
 #include "usard/core/error.hpp"
 #include "usard/core/pose.hpp"
 #include "usard/core/slam/log_odds_grid.hpp"
+#include "usard/core/worldmodel/world_model.hpp"
 
 namespace usard::daemon {
 
@@ -23,14 +27,34 @@ inline constexpr double kFreeThreshold = 0.196;
 /// become the grid's clamp values and unknown.
 [[nodiscard]] Expected<slam::LogOddsGrid> readMapServerPair(const std::string& yaml_path);
 
-/// A greyscale PNG of the cell probabilities, unknown in mid grey.
-[[nodiscard]] Status writeMapPng(const slam::LogOddsGrid& grid, const std::string& path);
+/// One world-model object as the map draws it.
+struct MapObject {
+  std::uint32_t id{0};
+  worldmodel::ObjectClass object_class{worldmodel::ObjectClass::kVictim};
+  worldmodel::ObjectState state{worldmodel::ObjectState::kPending};
+  double x_m{0}, y_m{0};
+  double var_x{0}, cov_xy{0}, var_y{0};  ///< the position's covariance in the floor plane [m^2]
+  double confidence{0};
+  std::string label;  ///< hazmat signs
+};
 
-/// A GeoTIFF in the RoboCup rescue (hector_geotiff) look: a 1 m checkerboard
-/// where the map is unknown, free space white, walls dark blue, 1 m grid
-/// lines, the robot's path, a scale bar and the map axes. Georeferenced with
-/// libgeotiff in the map frame (user-defined projected system, metres).
-[[nodiscard]] Status writeGeoTiff(const slam::LogOddsGrid& grid, std::span<const Pose2D> path, const std::string& file);
+/// The operator's picture, in the RoboCup rescue (hector_geotiff) look: a
+/// 1 m checkerboard where the map is unknown, free space white, walls dark
+/// blue, 1 m grid lines, the robot's path, the map's x and y axes and a 1 m
+/// scale bar; numbered victims with their 95% ellipses coloured by state and
+/// filled by confidence, hazmat signs as diamonds with their label, and a
+/// legend. One pixel per cell. Empty when the grid is.
+[[nodiscard]] cv::Mat renderOperatorMap(const slam::LogOddsGrid& grid, std::span<const Pose2D> path,
+                                        std::span<const MapObject> objects);
+
+/// The operator's picture as a PNG.
+[[nodiscard]] Status writeMapPng(const slam::LogOddsGrid& grid, std::span<const Pose2D> path,
+                                 std::span<const MapObject> objects, const std::string& file);
+
+/// The same picture as a GeoTIFF, georeferenced with libgeotiff in the map
+/// frame (user-defined projected system, metres).
+[[nodiscard]] Status writeGeoTiff(const slam::LogOddsGrid& grid, std::span<const Pose2D> path,
+                                  std::span<const MapObject> objects, const std::string& file);
 
 /// What a GeoTIFF says about where it is: the world position of the upper
 /// left corner and the pixel size, read back with libgeotiff.

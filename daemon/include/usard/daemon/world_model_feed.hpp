@@ -39,6 +39,9 @@ struct WorldModelFeedOptions {
   /// person's skin and clothing surface.
   double body_surface_celsius{33.0};
   double body_surface_sigma_celsius{3.0};
+  /// ... times 1 - share / max of its border hotter than body temperature
+  /// (0 from `max` on: the rim of a hot object).
+  double max_hotter_border_share{0.1};
   /// Negative evidence: how far each camera's detector finds what it looks for.
   double visual_detection_range_m{6.0};
   double thermal_detection_range_m{5.0};
@@ -55,6 +58,38 @@ struct WorldModelFeedCounters {
   std::uint64_t with_box_distance{0};
   std::uint64_t bearing_only{0};
   std::array<std::uint64_t, 6> outcomes{};  ///< by worldmodel::HypothesisOutcome
+};
+
+/// One hypothesis and what became of it: a line of detections.jsonl.
+/// Fixed-size, so that the fusion thread hands it over without allocating.
+struct HypothesisRecord {
+  double time_s{0.0};  ///< the frame's time
+  worldmodel::Sensor sensor{worldmodel::Sensor::kVisual};
+  hal::Detection::Kind kind{hal::Detection::Kind::kPerson};
+  worldmodel::ObjectClass object_class{worldmodel::ObjectClass::kVictim};
+  worldmodel::DistanceSource distance_source{worldmodel::DistanceSource::kNone};
+  worldmodel::HypothesisOutcome outcome{worldmodel::HypothesisOutcome::kInvalid};
+  std::uint16_t index{0};      ///< the detection's index in its batch
+  std::array<float, 4> box{};  ///< x, y, width, height [px]
+  float detector_score{0.0F};  ///< the SVM margin, or a hot spot's peak °C
+  float probability{-1.0F};    ///< calibrated, or -1
+  float mean_celsius{0.0F};    ///< hot spots
+  float hotter_border_share{0.0F};
+  double score{0.0};          ///< s
+  std::array<double, 3> z{};  ///< distance [m], bearing, elevation [rad]
+  std::array<double, 3> z_sigma{};
+  double laser_range_m{0.0};  ///< the beams' median range, when the laser gave the distance
+  std::uint32_t object_id{0};
+  double phi{1.0}, psi{1.0}, lambda{0.0}, mahalanobis2{0.0};
+  Pose2D robot{};  ///< the robot's pose at the frame's time, map frame
+};
+
+/// Where the feed hands each hypothesis's record (the fusion thread calls it;
+/// it must not block for long nor allocate).
+class HypothesisSink {
+ public:
+  virtual ~HypothesisSink() = default;
+  virtual void record(const HypothesisRecord& r) noexcept = 0;
 };
 
 /// The SLAM node a frame's objects move with when loop closure corrects the map.
@@ -81,6 +116,9 @@ class WorldModelFeed {
   [[nodiscard]] worldmodel::WorldModel& model() noexcept { return model_; }
   [[nodiscard]] const WorldModelFeedCounters& counters() const noexcept { return counters_; }
 
+  /// Each hypothesis's record goes here (null: nowhere). Before the first batch.
+  void setSink(HypothesisSink* sink) noexcept { sink_ = sink; }
+
   /// s for one detection (see WorldModelFeedOptions).
   [[nodiscard]] double scoreOf(const hal::Detection& d) const noexcept;
 
@@ -103,6 +141,8 @@ class WorldModelFeed {
   std::size_t next_scan_{0};
   std::vector<worldmodel::Hypothesis> hypotheses_;
   std::vector<worldmodel::HypothesisResult> results_;
+  std::vector<double> laser_ranges_;  ///< per hypothesis of the batch
+  HypothesisSink* sink_{nullptr};
   WorldModelFeedCounters counters_;
 };
 

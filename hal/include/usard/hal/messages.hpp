@@ -127,8 +127,10 @@ struct Detection {
   float visual_score{std::numeric_limits<float>::quiet_NaN()};
   float thermal_score{std::numeric_limits<float>::quiet_NaN()};
   float laser_score{std::numeric_limits<float>::quiet_NaN()};
-  /// Hot spots: the blob's size and temperatures.
+  /// Hot spots: the blob's size and temperatures, and the share of its
+  /// border that is hotter than body temperature (the rim of a hot object).
   float area_px{0}, mean_celsius{0}, max_celsius{0};
+  float hotter_border_share{0};
   /// Hazmat signs: the label the classifier gave and its share of the votes.
   std::array<char, 32> label{};
   float label_confidence{0};

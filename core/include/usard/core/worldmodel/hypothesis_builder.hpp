@@ -3,7 +3,7 @@
 // From a detector's box to a world-model hypothesis z = [d, alpha, beta]:
 // the box's centre through the calibrated camera gives the bearing and the
 // elevation; the distance comes from the laser when it sees the object (the
-// median range of the beams inside the box's bearing span), else from the
+// nearest surface that enough beams inside the box's bearing span hit), else from the
 // box's height through the class's size prior, else none (bearing only).
 
 #include <optional>
@@ -35,10 +35,16 @@ struct LaserScanView {
 struct HypothesisOptions {
   /// Angular noise of a box's centre [rad] (bearing and elevation).
   double angle_sigma_rad{0.02};
+  /// And a share of the box's own angular size: where on an extended object
+  /// a box's centre falls varies with the view (a blob that covers part of
+  /// a body, a box that fits loosely). 0.25: the box's half-width is 2 sigma.
+  double extent_sigma_fraction{0.25};
   /// The laser's range noise along the object's surface [m].
   double laser_distance_sigma_m{0.1};
-  /// At least this many finite beams inside the bearing span.
+  /// At least this many finite beams inside the bearing span, within the
+  /// object's depth of the nearest of them.
   int min_laser_beams{3};
+  double object_depth_m{0.4};
   /// The object's size behind the box height: the box spans this many metres
   /// (a full-body person detector's box: about a person's height), or 0 for
   /// none (thermal blobs have no size prior).
