@@ -338,6 +338,9 @@ void readDocument(const YAML::Node& root, DaemonConfig& c, Context& ctx) {
     s.number("visual_detection_range_m", c.world_model.visual_detection_range_m, {0.5, 50, "m"});
     s.number("thermal_detection_range_m", c.world_model.thermal_detection_range_m, {0.5, 50, "m"});
     s.number("thermal_max_hotter_border_share", c.world_model.thermal_max_hotter_border_share, {0.01, 1.0, ""});
+    s.boolean("use_visual", c.world_model.use_visual);
+    s.boolean("use_thermal", c.world_model.use_thermal);
+    s.boolean("negative_evidence", c.world_model.negative_evidence);
     s.finish();
   }
   {

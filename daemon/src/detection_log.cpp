@@ -59,6 +59,10 @@ std::string hypothesisRecordLine(const HypothesisRecord& r) {
   if (r.distance_source == worldmodel::DistanceSource::kLaser) {
     line += fmt::format(R"("laser_range_m":{},)", num(r.laser_range_m, 3));
   }
+  if (r.placed) {
+    line += fmt::format(R"("map_xyz":[{},{},{}],)", num(r.map_position[0], 3), num(r.map_position[1], 3),
+                        num(r.map_position[2], 3));
+  }
   line += fmt::format(R"("outcome":"{}",)", worldmodel::hypothesisOutcomeName(r.outcome));
   line += r.object_id != 0 ? fmt::format(R"("object":{},)", r.object_id) : std::string(R"("object":null,)");
   line += fmt::format(R"("phi":{},"psi":{},"lambda":{},"d2":{},"robot":[{},{},{}]}})", num(r.phi), num(r.psi),

@@ -50,6 +50,9 @@ Fusion::Fusion(const DaemonConfig& config, hal::Clock& clock, FusionInputs input
     o.visual_detection_range_m = config.world_model.visual_detection_range_m;
     o.thermal_detection_range_m = config.world_model.thermal_detection_range_m;
     o.max_hotter_border_share = config.world_model.thermal_max_hotter_border_share;
+    o.use_visual = config.world_model.use_visual;
+    o.use_thermal = config.world_model.use_thermal;
+    for (auto& sensor : o.model.sensors) sensor.negative_evidence = config.world_model.negative_evidence;
     o.model.sensors[static_cast<std::size_t>(worldmodel::Sensor::kVisual)].miss_probability =
         config.world_model.visual_miss_probability;
     o.model.sensors[static_cast<std::size_t>(worldmodel::Sensor::kThermal)].miss_probability =

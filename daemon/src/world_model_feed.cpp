@@ -84,6 +84,10 @@ bool WorldModelFeed::addBatch(const hal::DetectionBatch& batch, const state::Pos
     return true;
   }
   const bool thermal = batch.source == hal::DetectionBatch::Source::kThermal;
+  if ((thermal && !options_.use_thermal) || (!thermal && !options_.use_visual)) {
+    ++counters_.ignored_frames;
+    return true;
+  }
   worldmodel::CameraModel& camera = thermal ? thermal_model_ : visual_model_;
   // A camera that streams another size than its description (a simulated
   // one with the built-in description): the same camera, scaled.
@@ -180,6 +184,11 @@ bool WorldModelFeed::addBatch(const hal::DetectionBatch& batch, const state::Pos
       rec.lambda = r.lambda;
       rec.mahalanobis2 = r.mahalanobis2;
       rec.robot = robot->pose;
+      if (h.distance_source != worldmodel::DistanceSource::kNone) {
+        const Eigen::Vector3d at = worldmodel::SensorView(robot->pose, mount).unproject(h.z);
+        rec.map_position = {at.x(), at.y(), at.z()};
+        rec.placed = true;
+      }
       sink_->record(rec);
     }
   }

@@ -24,3 +24,9 @@ target_compile_definitions(hog_bench PRIVATE USARD_SOURCE_DIR="${PROJECT_SOURCE_
 # The floor measurement compiles like the engine (usard::detection): -O3, no contraction.
 target_compile_options(hog_bench PRIVATE $<$<CONFIG:Release,RelWithDebInfo>:-O3> -ffp-contract=off)
 usard_target_warnings(hog_bench)
+
+# The world model: one frame's step with 50 objects and 20 hypotheses, the
+# joint association against a greedy reference, the visibility ray cast.
+add_executable(world_model_bench world_model_bench.cpp)
+target_link_libraries(world_model_bench PRIVATE usard::worldmodel benchmark::benchmark)
+usard_target_warnings(world_model_bench)

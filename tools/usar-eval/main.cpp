@@ -24,6 +24,7 @@
 #include "detect.hpp"
 #include "exit_codes.hpp"
 #include "faults.hpp"
+#include "missions.hpp"
 #include "usard/core/slam/trajectory_metrics.hpp"
 #include "usard/tools/offline_slam.hpp"
 #include "usard/tools/progress_bar.hpp"
@@ -283,7 +284,27 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   victims->add_flag("--json", v.json, "print the whole evaluation as JSON");
+  CLI::App* missions = app.add_subcommand(
+      "missions", "whole simulated missions: AP, recall and false positives by sensor and negative evidence");
+  usard::tools::MissionsArgs m;
+  m.usard = USARD_BIN;
+  m.source_dir = USARD_SOURCE_DIR;
+  missions->add_option("--usard", m.usard, "the usard binary to run")->capture_default_str();
+  missions->add_option("--source", m.source_dir, "the checkout whose config/ and config/scenarios/ are used")
+      ->capture_default_str();
+  missions->add_option("--scenarios", m.scenarios, "scenarios (config/scenarios/NAME.yaml)")
+      ->delimiter(',')
+      ->capture_default_str();
+  missions->add_option("--seeds", m.seeds, "simulation seeds (none was used to choose a setting)")
+      ->delimiter(',')
+      ->capture_default_str();
+  missions->add_option("--jobs", m.jobs, "missions at once")->check(CLI::Range(1, 16))->capture_default_str();
+  missions->add_option("--threshold", m.threshold, "the operating point: objects at this confidence and above")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  missions->add_option("--out", m.out, "keep every run (config, log, outputs) under this folder");
   CLI11_PARSE(app, argc, argv);
+  if (missions->parsed()) return usard::tools::runMissions(m);
   if (victims->parsed()) return usard::tools::runVictimEval(v);
   if (detect->parsed()) return usard::tools::runDetect(d);
   if (faults->parsed()) return usard::tools::runFaultMatrix(f);

@@ -258,6 +258,7 @@ bool WorldModel::applyNegativeEvidence(const Frame& frame, const MapQuery* map, 
   const Eigen::Vector3d origin = view.origin();
   const std::size_t sensor = static_cast<std::size_t>(frame.sensor);
   const SensorOptions& so = options_.sensors[sensor];
+  if (!so.negative_evidence) return false;
   bool changed = false;
   for (std::size_t i = 0; i < objects_.size(); ++i) {
     WorldObject& o = objects_[i];

@@ -104,6 +104,11 @@ struct WorldModelConfig {
   /// A hot spot whose border is hotter than body temperature over this share
   /// is the rim of a hot object, not a person: its score falls to 0 there.
   double thermal_max_hotter_border_share{0.1};
+  /// Which cameras' detections the model takes, and whether a miss counts
+  /// against an object (off only to measure what each contributes).
+  bool use_visual{true};
+  bool use_thermal{true};
+  bool negative_evidence{true};
 };
 
 struct FusionConfig {

@@ -45,6 +45,9 @@ struct WorldModelFeedOptions {
   /// Negative evidence: how far each camera's detector finds what it looks for.
   double visual_detection_range_m{6.0};
   double thermal_detection_range_m{5.0};
+  /// Which cameras' batches the model takes.
+  bool use_visual{true};
+  bool use_thermal{true};
   /// The laser scan used for a frame must be this close to it in time.
   double max_scan_age_s{0.1};
 };
@@ -53,6 +56,7 @@ struct WorldModelFeedOptions {
 struct WorldModelFeedCounters {
   std::uint64_t frames{0};
   std::uint64_t unanalysed_frames{0};  ///< the detector failed on them
+  std::uint64_t ignored_frames{0};     ///< from a camera the model is set not to use
   std::uint64_t hypotheses{0};
   std::uint64_t with_laser_distance{0};
   std::uint64_t with_box_distance{0};
@@ -82,6 +86,9 @@ struct HypothesisRecord {
   std::uint32_t object_id{0};
   double phi{1.0}, psi{1.0}, lambda{0.0}, mahalanobis2{0.0};
   Pose2D robot{};  ///< the robot's pose at the frame's time, map frame
+  /// Where z puts it in the map frame (only with a distance).
+  bool placed{false};
+  std::array<double, 3> map_position{};
 };
 
 /// Where the feed hands each hypothesis's record (the fusion thread calls it;

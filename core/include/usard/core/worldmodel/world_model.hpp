@@ -143,6 +143,9 @@ struct ClassOptions {
 struct SensorOptions {
   /// p_miss: the detector's miss rate on its validation data.
   double miss_probability{0.6};
+  /// Off: objects in this sensor's view lose nothing when it misses them
+  /// (the evaluation's ablation).
+  bool negative_evidence{true};
   /// An object must have been unseen by this sensor this long before a
   /// frame counts against it.
   double min_unseen_s{0.5};
