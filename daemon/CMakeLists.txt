@@ -20,6 +20,7 @@ usard_add_library(daemon
     src/status_server.cpp
     src/task_pool.cpp
     src/world_model_feed.cpp
+    src/world_model_journal.cpp
   PUBLIC_DEPS usard::hal usard::hal_sim usard::hal_replay usard::drivers usard::slam usard::worldmodel usard::detection
               usard::yaml_schema
               nlohmann_json::nlohmann_json
@@ -28,7 +29,7 @@ usard_add_library(daemon
 target_include_directories(usard_daemon PRIVATE ${GEOTIFF_INCLUDE_DIR})
 target_compile_definitions(usard_daemon PRIVATE USARD_VERSION="${PROJECT_VERSION}")
 target_link_libraries(usard_daemon PUBLIC fmt::fmt)
-usard_fuzz_coverage(src/config.cpp src/status_protocol.cpp)
+usard_fuzz_coverage(src/config.cpp src/status_protocol.cpp src/world_model_journal.cpp)
 
 add_executable(usard main.cpp)
 target_link_libraries(usard PRIVATE usard::daemon)

@@ -139,6 +139,7 @@ usard_add_test(unit_daemon LABELS unit
     unit/operator_verdict_test.cpp
     unit/detection_log_test.cpp
     unit/poi_report_test.cpp
+    unit/world_model_journal_test.cpp
   LIBS usard::daemon opencv_videoio)
 
 # Its own binary: it replaces the global operator new. (Not under TSan:
@@ -167,6 +168,7 @@ usard_add_test(functional_daemon LABELS functional TIMEOUT 300 RUN_SERIAL
     functional/status_socket_test.cpp
     functional/record_replay_test.cpp
     functional/mission_safety_test.cpp
+    functional/crash_safety_test.cpp
   LIBS usard_test_process usard::slam usard::emulators usard::tools_common)
 
 # The systemd unit must pass systemd-analyze verify.

@@ -69,6 +69,7 @@ struct Overrides {
   std::optional<std::string> record;
   std::optional<std::string> replay;
   std::optional<std::string> log_level;
+  bool fresh{false};
 };
 
 std::vector<ConfigIssue> applyOverrides(DaemonConfig& c, const Overrides& o) {
@@ -95,6 +96,7 @@ std::vector<ConfigIssue> applyOverrides(DaemonConfig& c, const Overrides& o) {
     }
   }
   if (o.seed) c.simulation.seed = *o.seed;
+  if (o.fresh) c.world_model.resume = false;
   if (o.outputs) c.outputs.directory = *o.outputs;
   if (o.socket) c.status.socket = *o.socket;
   if (o.record) c.outputs.record_path = *o.record;
@@ -131,6 +133,9 @@ int runUsard(int argc, char** argv) {
   cli.add_option("--record", o.record, "record every raw device sample into FILE (a ROS1 bag)");
   cli.add_option("--replay", o.replay,
                  "every device replays FILE (a usard recording or another ROS1 bag) instead of its backend");
+  cli.add_flag("--fresh", o.fresh,
+               "start a new mission: do not resume the world model an earlier run of this mission left in the "
+               "state folder");
   cli.add_option("--log-level", o.log_level, "trace, debug, info, warn or error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   cli.set_version_flag("--version", std::string("usard ") + USARD_VERSION);

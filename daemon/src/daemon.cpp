@@ -1,5 +1,7 @@
 #include "usard/daemon/daemon.hpp"
 
+#include <fcntl.h>
+#include <sys/file.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -35,6 +37,7 @@
 #include "usard/daemon/status_server.hpp"
 #include "usard/daemon/task_pool.hpp"
 #include "usard/daemon/trajectory_log.hpp"
+#include "usard/daemon/world_model_journal.hpp"
 #include "usard/drivers/driver_backends.hpp"
 #include "usard/hal/backend_registry.hpp"
 #include "usard/hal/clock.hpp"
@@ -184,6 +187,10 @@ struct Daemon::Parts {
   std::jthread recorder_thread;
   std::unique_ptr<DetectionLog> detection_log;  ///< detections.jsonl (world model on)
   std::jthread detection_log_thread;
+  std::unique_ptr<WorldModelJournal> journal;  ///< <outputs>/state (world model and journal on)
+  std::jthread journal_thread;
+  std::string resumed;  ///< what a start resumed, for the status
+  int state_lock{-1};   ///< flock on <outputs>/state/world-model.lock, held for the process's life
   std::vector<std::jthread> device_threads;
   std::jthread detection_thread;
   std::jthread fusion_thread;
@@ -201,6 +208,9 @@ struct Daemon::Parts {
   std::uint64_t failed_saves{0};
 
   Status createRunFolder();
+  /// The world model's journal in <outputs>/state: resumes the same
+  /// mission's objects, starts its thread.
+  Status openJournal();
 
   /// What each device did during the mission (main thread: watchHealth).
   struct DeviceRecord {
@@ -349,10 +359,18 @@ Status Daemon::start() {
   if (!socket_dir.empty()) {
     if (auto made = ensureDirectory(socket_dir.string()); !made) return made;
   }
+  // The socket first: a second daemon is refused before it touches the
+  // state folder. The world model resumes before anyone is answered.
   auto server =
       StatusServer::create(p.socket_path, p.config.status, [this](const StatusRequest& r) { return handle(r); });
   if (!server) return fail(server.error());
   p.server = std::move(*server);
+  if (p.config.world_model.enabled && p.config.world_model.journal) {
+    if (auto ok = p.openJournal(); !ok) {
+      p.server->stop();
+      return ok;
+    }
+  }
   p.server->start();
 
   if (p.loop_closure) {
@@ -404,6 +422,14 @@ void Daemon::stop() {
   }
   if (p.detection_thread.joinable()) p.detection_thread.join();
   if (p.fusion_thread.joinable()) p.fusion_thread.join();
+  // The journal after fusion, its only producer: it writes what is queued and
+  // a last snapshot; a simulated mission that ran to its end leaves the state
+  // marked clean (a new start is a new mission).
+  if (p.journal_thread.joinable()) {
+    if (p.fusion && p.fusion->missionComplete()) p.journal->markCleanEnd();
+    p.journal_thread.request_stop();
+    p.journal_thread.join();
+  }
   // The detection log after fusion, its only producer: it writes what is queued.
   if (p.detection_log_thread.joinable()) {
     p.detection_log_thread.request_stop();
@@ -487,6 +513,71 @@ std::string isoUtc(std::chrono::system_clock::time_point t) {
   return fmt::format("{}.{:03d}Z", utcText(t, "%Y-%m-%dT%H:%M:%S"), ms);
 }
 }  // namespace
+
+namespace {
+/// What makes a mission the same mission: a restart of it resumes its world
+/// model, another one starts afresh.
+std::string missionIdentity(const DaemonConfig& c) {
+  if (c.mode != RunMode::kSimulated) return "real\n";
+  // A replay's devices read a recording: that file is the mission.
+  const std::string source =
+      c.laser.backend == "replay" ? "replay " + c.laser.endpoint : "scenario " + c.simulation.scenario;
+  return fmt::format("sim\n{}\nseed {}\n", source, c.simulation.seed);
+}
+}  // namespace
+
+Status Daemon::Parts::openJournal() {
+  const std::string dir = (std::filesystem::path(output_root) / "state").string();
+  if (auto made = ensureDirectory(dir); !made) return made;
+  // One daemon per state folder (two on one outputs root, each with its own
+  // socket, would write one journal).
+  const std::string lock_path = (std::filesystem::path(dir) / "world-model.lock").string();
+  state_lock = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0640);
+  if (state_lock < 0 || ::flock(state_lock, LOCK_EX | LOCK_NB) != 0) {
+    return fail(Error::unavailable(fmt::format("{}: another usard uses this state folder ({})", lock_path,
+                                               std::error_code(errno, std::generic_category()).message())));
+  }
+  const std::string identity_path = (std::filesystem::path(dir) / "world-model.mission").string();
+  std::string previous;
+  {
+    std::ifstream in(identity_path);
+    std::ostringstream text;
+    text << in.rdbuf();
+    previous = text.str();
+  }
+  const std::string identity = missionIdentity(config);
+  RestoredState state = readWorldModelState(dir);
+  for (const auto& w : state.warnings) spdlog::warn("world model state: {}", w);
+  if (!config.world_model.resume) {
+    if (!state.objects.empty()) spdlog::info("--fresh: a new mission; {} objects left behind", state.objects.size());
+    state = {};
+  } else if (state.clean_end || previous != identity) {
+    if (!state.objects.empty()) {
+      spdlog::info("world model state in {} is of {}: a new mission", dir,
+                   state.clean_end ? "a mission that ended" : "another mission");
+    }
+    state = {};
+  } else if (!state.objects.empty()) {
+    resumed = fmt::format("{} objects (version {}, {} journal records)", state.objects.size(), state.model_version,
+                          state.journal_records);
+    spdlog::warn("resuming the world model from {}: {}", dir, resumed);
+  }
+  if (auto ok = writeFileAtomically(identity_path, identity); !ok) return ok;
+  JournalOptions o;
+  o.directory = dir;
+  o.fsync_period_s = config.world_model.journal_fsync_period_s;
+  o.snapshot_period_s = config.world_model.snapshot_period_s;
+  o.free_running = clock->isSimulated();
+  auto journal_made = WorldModelJournal::create(o, state);
+  if (!journal_made) return fail(journal_made.error());
+  journal = std::move(*journal_made);
+  fusion->attachJournal(journal.get(), state);
+  journal_thread = std::jthread([this](const std::stop_token& st) {
+    nameThisThread("usard-journal");
+    journal->run(st);
+  });
+  return {};
+}
 
 Status Daemon::Parts::createRunFolder() {
   namespace fs = std::filesystem;
@@ -852,6 +943,11 @@ nlohmann::json Daemon::statusJson() const {
       {"devices", devices},
       {"recording", p.recorder ? p.recorder->status() : nlohmann::json(nullptr)},
       {"detection_log", p.detection_log ? p.detection_log->status() : nlohmann::json(nullptr)},
+      {"journal", p.journal ? [&] {
+         nlohmann::json j = p.journal->status();
+         j["resumed"] = p.resumed;
+         return j;
+       }() : nlohmann::json(nullptr)},
       {"overflows_total", total_overflows},
       {"fusion",
        {{"fused_until_s", toSeconds(s.fused_until)},
@@ -935,6 +1031,8 @@ nlohmann::json Daemon::statusJson() const {
         {"newest", newestObjectJson(s)},
         {"merges", s.world_model_merges},
         {"reanchors", s.world_model_reanchors},
+        {"restored", s.world_model_restored},
+        {"journal_version", s.world_model_journal_version},
         {"object_list_growths", s.object_list_growths}}},
       {"mission_complete", s.mission_complete},
       {"status_server",

@@ -614,6 +614,76 @@ bool Fusion::serveOperator() noexcept {
   return any;
 }
 
+namespace {
+bool sameObjectState(const worldmodel::WorldObject& a, const worldmodel::WorldObject& b) noexcept {
+  return a.id == b.id && a.object_class == b.object_class && a.state == b.state && a.position == b.position &&
+         a.covariance == b.covariance && a.confidence == b.confidence && a.hits == b.hits && a.misses == b.misses &&
+         a.last_seen_s == b.last_seen_s && a.first_seen_s == b.first_seen_s && a.last_update_s == b.last_update_s &&
+         a.label_votes == b.label_votes && a.anchor_node == b.anchor_node && a.anchor_offset == b.anchor_offset &&
+         a.anchor_pose.x == b.anchor_pose.x && a.anchor_pose.y == b.anchor_pose.y &&
+         a.anchor_pose.yaw == b.anchor_pose.yaw;
+}
+}  // namespace
+
+void Fusion::attachJournal(WorldModelJournal* journal, const RestoredState& restored) {
+  journal_ = journal;
+  if (!world_model_ || journal_ == nullptr) return;
+  journaled_.reserve(FusionSnapshot::kReservedObjects);
+  for (worldmodel::WorldObject o : restored.objects) {
+    o.anchor_node = -1;  // the nodes were the old pose graph's
+    world_model_->model().restore(o);
+  }
+  // What is restored is in the journal's first snapshot already.
+  journaled_.assign(world_model_->model().objects().begin(), world_model_->model().objects().end());
+  journal_base_version_ = restored.model_version;
+  state_.world_model_restored = restored.objects.size();
+  publishWorldModel();
+  // The thread has not started: this is still the only writer. Readers see
+  // the restored objects from the first request on.
+  (void)publishSnapshot();
+}
+
+void Fusion::journalChanges() noexcept {
+  if (journal_ == nullptr || !world_model_) return;
+  const auto& objects = world_model_->model().objects();
+  const std::uint64_t version = journal_base_version_ + world_model_->model().version();
+  if (journal_resync_needed_) {
+    // Every object again, after a clear: only when the queue has room for all.
+    if (journal_->room() < objects.size() + 1) return;
+    bool ok = journal_->push({JournalRecordType::kClear, version, {}});
+    for (const auto& o : objects) ok = ok && journal_->push({JournalRecordType::kObject, version, o});
+    if (!ok) return;
+    journaled_.assign(objects.begin(), objects.end());
+    journal_resync_needed_ = false;
+    journal_->noteResynced();
+    return;
+  }
+  // Both lists are sorted by id: new ids are the largest, merges only erase.
+  bool ok = true;
+  std::size_t i = 0, j = 0;
+  while (ok && (i < objects.size() || j < journaled_.size())) {
+    if (j >= journaled_.size() || (i < objects.size() && objects[i].id < journaled_[j].id)) {
+      ok = journal_->push({JournalRecordType::kObject, version, objects[i++]});
+    } else if (i >= objects.size() || journaled_[j].id < objects[i].id) {
+      worldmodel::WorldObject gone;
+      gone.id = journaled_[j++].id;
+      ok = journal_->push({JournalRecordType::kRemoved, version, gone});
+    } else {
+      if (!sameObjectState(objects[i], journaled_[j]))
+        ok = journal_->push({JournalRecordType::kObject, version, objects[i]});
+      ++i;
+      ++j;
+    }
+  }
+  if (!ok) {
+    // The queue is full: degraded until a full resync gets through.
+    journal_resync_needed_ = true;
+    journal_->noteDegraded();
+    return;
+  }
+  journaled_.assign(objects.begin(), objects.end());
+}
+
 void Fusion::publishWorldModel() noexcept {
   const worldmodel::WorldModel& model = world_model_->model();
   const WorldModelFeedCounters& c = world_model_->counters();
@@ -624,9 +694,13 @@ void Fusion::publishWorldModel() noexcept {
   state_.hypotheses_bearing_only = c.bearing_only;
   state_.hypothesis_outcomes = c.outcomes;
   state_.world_model_merges = model.merges();
-  // The object lists only when an object changed.
+  // The object lists (and the journal) only when an object changed; a
+  // resync waits for room.
+  if (journal_resync_needed_) journalChanges();
   if (model.version() == state_.world_model_version) return;
   state_.world_model_version = model.version();
+  state_.world_model_journal_version = journal_base_version_ + model.version();
+  journalChanges();
   state_.victims.clear();
   state_.hazmats.clear();
   for (const worldmodel::WorldObject& o : model.objects()) {

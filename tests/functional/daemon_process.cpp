@@ -189,9 +189,10 @@ std::string configForThisBuild(const std::string& config, const std::string& dir
   return configForThisBuild(options, dir);
 }
 
-DaemonProcess::DaemonProcess(Options options) {
+DaemonProcess::DaemonProcess(Options options)
+    : root_(options.outputs_root.empty() ? dir_.path() : options.outputs_root) {
   const std::string config = configForThisBuild(options, dir_.path());
-  std::vector<std::string> argv{USARD_BIN, "--config", config, "--outputs", dir_.path()};
+  std::vector<std::string> argv{USARD_BIN, "--config", config, "--outputs", root_};
   argv.insert(argv.end(), options.extra_args.begin(), options.extra_args.end());
   pid_ = spawn(argv, options.env, dir_.path() + "/stdout.log", dir_.path() + "/stderr.log");
 }

@@ -78,6 +78,10 @@ class DaemonProcess {
     /// (configForThisBuild in daemon_process.cpp); the release build runs
     /// every mission at the configured rates.
     CameraRates camera_rates = CameraRates::kOneHertzUnderSanitizer;
+    /// The outputs root (with the state folder and the socket); empty: a
+    /// temporary folder of this process's own. Several runs share one to
+    /// resume a mission.
+    std::string outputs_root;
 
     static Options withArgs(std::vector<std::string> args) {
       Options o;
@@ -110,14 +114,15 @@ class DaemonProcess {
 
   std::string stderrText() const;
   /// This run's outputs: <root>/latest, the link to runs/<run id>.
-  std::string outputs() const { return dir_.path() + "/latest"; }
+  std::string outputs() const { return root_ + "/latest"; }
   /// The output root (--outputs): runs/, latest and the socket.
-  const std::string& outputsRoot() const { return dir_.path(); }
-  std::string socketPath() const { return dir_.path() + "/usard.sock"; }
+  const std::string& outputsRoot() const { return root_; }
+  std::string socketPath() const { return root_ + "/usard.sock"; }
   pid_t pid() const { return pid_; }
 
  private:
   TempDir dir_;
+  std::string root_;  ///< the outputs root: dir_ or Options::outputs_root
   pid_t pid_{-1};
   std::optional<int> exit_status_;
 };

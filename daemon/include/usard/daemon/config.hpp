@@ -109,6 +109,13 @@ struct WorldModelConfig {
   bool use_visual{true};
   bool use_thermal{true};
   bool negative_evidence{true};
+  /// Crash safety: every change goes to a journal in <outputs>/state, with
+  /// an fsync at this period (the most a power cut loses) and a snapshot
+  /// at this one; a start of the same mission resumes from it.
+  bool journal{true};
+  double journal_fsync_period_s{1.0};
+  double snapshot_period_s{30.0};
+  bool resume{true};  ///< false (usard --fresh): start a new mission
 };
 
 struct FusionConfig {

@@ -23,6 +23,7 @@
 #include "usard/daemon/snapshot.hpp"
 #include "usard/daemon/trajectory_log.hpp"
 #include "usard/daemon/world_model_feed.hpp"
+#include "usard/daemon/world_model_journal.hpp"
 #include "usard/hal/clock.hpp"
 #include "usard/hal/doorbell.hpp"
 #include "usard/hal/messages.hpp"
@@ -71,6 +72,12 @@ class Fusion {
   void setHypothesisSink(HypothesisSink* sink) noexcept {
     if (world_model_) world_model_->setSink(sink);
   }
+
+  /// Before run(): the objects a restart found in the state folder, which
+  /// the model starts from (anchored to no SLAM node: the pose graph is
+  /// new), and the journal each change goes to from then on. `journal` may
+  /// be null (no journal: nothing restored either).
+  void attachJournal(WorldModelJournal* journal, const RestoredState& restored);
 
   /// Any thread but this one: the operator's verdict on an object
   /// (kConfirmed or kDiscarded), applied by the fusion thread between
@@ -166,6 +173,13 @@ class Fusion {
   std::unique_ptr<WorldModelFeed> world_model_;
   void publishWorldModel() noexcept;
   OperatorRequests operator_requests_;
+  /// Crash safety: each change to an object goes to the journal, found by
+  /// comparing the model with what was last handed over (both by id).
+  WorldModelJournal* journal_{nullptr};
+  std::vector<worldmodel::WorldObject> journaled_;
+  std::uint64_t journal_base_version_{0};  ///< the restored model's version: journal versions go on from it
+  bool journal_resync_needed_{false};
+  void journalChanges() noexcept;
   /// Applies the operator's waiting verdicts; true when there were any.
   bool serveOperator() noexcept;
   FusionSnapshot state_{};  ///< the fusion thread's working copy

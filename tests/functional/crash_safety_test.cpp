@@ -1,0 +1,148 @@
+// Crash safety of the world model: usard killed with SIGKILL at random
+// moments of a simulated mission and started again on the same outputs
+// root resumes with every object it had committed to its journal, and the
+// mission's final result is that of a run without kills.
+
+#include <gtest/gtest.h>
+
+#include <signal.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <random>
+#include <string>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "daemon_process.hpp"
+#include "usard/testing/files.hpp"
+#include "usard/testing/sanitized.hpp"
+
+namespace usard::testing {
+namespace {
+
+using namespace std::chrono_literals;
+
+/// config/sim.yaml on dev-ward (objects from its first seconds), written into `dir`.
+std::string wardConfig(const std::string& dir) {
+  std::string text = shippedConfigText("config/sim.yaml");
+  const std::string scenario = "scenario: scenarios/office-loop.yaml";
+  const auto at = text.find(scenario);
+  EXPECT_NE(at, std::string::npos);
+  if (at != std::string::npos) {
+    text.replace(at, scenario.size(), "scenario: " + sourcePath("config/scenarios/dev-ward.yaml").string());
+  }
+  const std::string path = dir + "/ward.yaml";
+  std::ofstream(path) << text;
+  return path;
+}
+
+struct Seen {
+  double x{0}, y{0};
+  std::string state;
+};
+
+/// The objects of a `victims` reply, by id.
+std::map<std::uint32_t, Seen> objectsOf(const nlohmann::json& reply) {
+  std::map<std::uint32_t, Seen> out;
+  for (const auto& v : reply.at("result").at("victims")) {
+    out[v.at("id").get<std::uint32_t>()] = {v.at("x_m").get<double>(), v.at("y_m").get<double>(),
+                                            v.at("state").get<std::string>()};
+  }
+  return out;
+}
+
+DaemonProcess::Options wardRun(const std::string& root, const std::string& config, const std::string& duration) {
+  DaemonProcess::Options o = DaemonProcess::Options::withArgs({"--speed", "0", "--duration", duration});
+  o.config = config;
+  o.outputs_root = root;
+  return o;
+}
+
+TEST(CrashSafety, SigkillsAtRandomMomentsLoseNoCommittedObjectAndTheMissionEndsAsWithoutThem) {
+  TempDir scratch;
+  const std::string config = wardConfig(scratch.path());
+  const std::string root = scratch.path() + "/killed";
+  const std::string duration = kSanitizedBuild ? "20" : "40";
+  // Random moments, but the same ones on every run of the test.
+  std::mt19937 rng(20261222);
+  std::uniform_int_distribution<int> after_ms(kSanitizedBuild ? 1500 : 300, kSanitizedBuild ? 6000 : 2500);
+  const int kills = kSanitizedBuild ? 5 : 20;
+  std::map<std::uint32_t, Seen> committed;
+  int restored_runs = 0;
+  for (int k = 0; k < kills; ++k) {
+    DaemonProcess d(wardRun(root, config, duration));
+    ASSERT_TRUE(d.waitForSocket(30s)) << d.stderrText();
+    // Right after the start: every object committed before the last kill is back.
+    const auto first = d.request({{"cmd", "victims"}});
+    ASSERT_TRUE(first.has_value());
+    const auto back = objectsOf(*first);
+    for (const auto& [id, seen] : committed) {
+      EXPECT_TRUE(back.count(id) == 1) << "kill " << k << ": object " << id << " committed before the kill is lost\n"
+                                       << d.stderrText().substr(0, 1500);
+    }
+    if (!committed.empty() && back.size() >= committed.size()) ++restored_runs;
+    std::this_thread::sleep_for(std::chrono::milliseconds(after_ms(rng)));
+    // The objects of a published snapshot, then the journal version of a
+    // snapshot at least as new: once the journal writer has written that
+    // far, they are committed (a killed process loses nothing it wrote).
+    const auto listed = d.request({{"cmd", "victims"}});
+    const auto status = d.request({{"cmd", "status"}});
+    ASSERT_TRUE(listed && status);
+    const std::uint64_t version = status->at("result").at("world_model").at("journal_version").get<std::uint64_t>();
+    const auto deadline = std::chrono::steady_clock::now() + 2s;
+    bool caught_up = false;
+    while (!caught_up && std::chrono::steady_clock::now() < deadline) {
+      const auto s = d.request({{"cmd", "status"}});
+      caught_up = s && s->at("result").at("journal").at("written_version").get<std::uint64_t>() >= version;
+      if (!caught_up) std::this_thread::sleep_for(5ms);
+    }
+    ASSERT_TRUE(caught_up) << "the journal writer did not catch up within 2 s";
+    d.sendSignal(SIGKILL);
+    ASSERT_EQ(d.waitExit(10s), -SIGKILL);
+    committed = objectsOf(*listed);
+  }
+  EXPECT_GE(restored_runs, kills / 2) << "most restarts had objects to restore";
+  // The last start runs the mission to its end.
+  {
+    DaemonProcess d(wardRun(root, config, duration));
+    ASSERT_TRUE(d.waitExit(kSanitizedBuild ? 600s : 180s).has_value()) << d.stderrText();
+  }
+  // The same mission without kills.
+  const std::string clean_root = scratch.path() + "/clean";
+  {
+    DaemonProcess d(wardRun(clean_root, config, duration));
+    ASSERT_TRUE(d.waitExit(kSanitizedBuild ? 600s : 180s).has_value()) << d.stderrText();
+  }
+  const auto killed = nlohmann::json::parse(readWholeFile(root + "/latest/victims.json"));
+  const auto clean = nlohmann::json::parse(readWholeFile(clean_root + "/latest/victims.json"));
+  // Every confident object of the run without kills has one in the killed
+  // run within 0.5 m, and the other way round.
+  const auto confident = [](const nlohmann::json& doc) {
+    std::vector<std::pair<double, double>> out;
+    for (const auto& v : doc.at("victims")) {
+      if (v.at("confidence").get<double>() >= 0.8)
+        out.emplace_back(v.at("x_m").get<double>(), v.at("y_m").get<double>());
+    }
+    return out;
+  };
+  const auto a = confident(clean), b = confident(killed);
+  ASSERT_FALSE(a.empty()) << "the mission finds victims";
+  const auto covered = [](const auto& from, const auto& in) {
+    for (const auto& p : from) {
+      bool near = false;
+      for (const auto& q : in) near = near || std::hypot(p.first - q.first, p.second - q.second) <= 0.5;
+      if (!near) return false;
+    }
+    return true;
+  };
+  EXPECT_TRUE(covered(a, b)) << "an object of the run without kills is missing:\n" << killed.dump(1);
+  EXPECT_TRUE(covered(b, a)) << "the killed run has an object the clean run has not:\n" << clean.dump(1);
+}
+
+}  // namespace
+}  // namespace usard::testing
