@@ -40,6 +40,8 @@ find_package(TIFF REQUIRED)
 # libgeotiff ships no CMake package on Debian 12.
 find_path(GEOTIFF_INCLUDE_DIR geotiff/geotiff.h REQUIRED)
 find_library(GEOTIFF_LIBRARY geotiff REQUIRED)
+# PROJ: the UTM georeference of map.tif (an anchored map).
+find_package(PROJ 9 CONFIG REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 

@@ -25,7 +25,7 @@ usard_add_library(daemon
               usard::yaml_schema
               nlohmann_json::nlohmann_json
   PRIVATE_DEPS yaml-cpp spdlog::spdlog fmt::fmt CLI11::CLI11 Boost::headers PkgConfig::SYSTEMD
-               opencv_core opencv_imgproc opencv_imgcodecs ${GEOTIFF_LIBRARY} TIFF::TIFF)
+               opencv_core opencv_imgproc opencv_imgcodecs ${GEOTIFF_LIBRARY} TIFF::TIFF PROJ::proj)
 target_include_directories(usard_daemon PRIVATE ${GEOTIFF_INCLUDE_DIR})
 target_compile_definitions(usard_daemon PRIVATE USARD_VERSION="${PROJECT_VERSION}")
 target_link_libraries(usard_daemon PUBLIC fmt::fmt)

@@ -289,6 +289,14 @@ void readDocument(const YAML::Node& root, DaemonConfig& c, Context& ctx) {
     s.string("team", c.outputs.team);
     s.string("country", c.outputs.country);
     s.string("robot_name", c.outputs.robot_name);
+    if (s.has("anchor")) {
+      Section a = s.child("anchor");
+      c.outputs.has_anchor = true;
+      a.number("latitude_deg", c.outputs.anchor_latitude_deg, {-80, 84, "deg"}, true);
+      a.number("longitude_deg", c.outputs.anchor_longitude_deg, {-180, 180, "deg"}, true);
+      a.number("heading_deg", c.outputs.anchor_heading_deg, {-360, 360, "deg"}, true);
+      a.finish();
+    }
     s.finish();
   }
   {

@@ -1335,7 +1335,12 @@ Daemon::SaveReport Daemon::saveOutputs(std::string_view why) {
       } else {
         report.failed.push_back(ok.error().message);
       }
-      if (auto ok = writeGeoTiff(*map, path, objects, stem + ".tif"); ok) {
+      std::optional<GeoAnchor> anchor;
+      if (p.config.outputs.has_anchor) {
+        anchor = GeoAnchor{p.config.outputs.anchor_latitude_deg, p.config.outputs.anchor_longitude_deg,
+                           p.config.outputs.anchor_heading_deg};
+      }
+      if (auto ok = writeGeoTiff(*map, path, objects, stem + ".tif", anchor); ok) {
         report.written.push_back(stem + ".tif");
       } else {
         report.failed.push_back(ok.error().message);

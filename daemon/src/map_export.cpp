@@ -4,6 +4,7 @@
 #include <geotiff/geotiff.h>
 #include <geotiff/geotiffio.h>
 #include <geotiff/xtiffio.h>
+#include <proj.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -301,10 +302,50 @@ Status writeMapPng(const LogOddsGrid& grid, std::span<const Pose2D> path, std::s
   return writeFileAtomically(file, std::string(png.begin(), png.end()));
 }
 
+Expected<UtmPoint> utmOfMapOrigin(const GeoAnchor& anchor) {
+  if (!std::isfinite(anchor.latitude_deg) || !std::isfinite(anchor.longitude_deg) ||
+      !std::isfinite(anchor.heading_deg) || anchor.latitude_deg < -80.0 || anchor.latitude_deg > 84.0 ||
+      anchor.longitude_deg < -180.0 || anchor.longitude_deg > 180.0) {
+    return fail(Error::invalidArgument(
+        fmt::format("the anchor ({}, {}) is not in UTM's 80 S to 84 N", anchor.latitude_deg, anchor.longitude_deg)));
+  }
+  const int zone = std::clamp(static_cast<int>(std::floor((anchor.longitude_deg + 180.0) / 6.0)) + 1, 1, 60);
+  UtmPoint out;
+  out.epsg = (anchor.latitude_deg >= 0.0 ? 32600 : 32700) + zone;
+  PJ_CONTEXT* ctx = proj_context_create();
+  PJ* raw = proj_create_crs_to_crs(ctx, "EPSG:4326", fmt::format("EPSG:{}", out.epsg).c_str(), nullptr);
+  PJ* transform = raw != nullptr ? proj_normalize_for_visualization(ctx, raw) : nullptr;  // lon, lat order
+  PJ* utm = proj_create(ctx, fmt::format("EPSG:{}", out.epsg).c_str());
+  bool ok = transform != nullptr && utm != nullptr;
+  if (ok) {
+    const PJ_COORD en = proj_trans(transform, PJ_FWD, proj_coord(anchor.longitude_deg, anchor.latitude_deg, 0, 0));
+    out.easting_m = en.xy.x;
+    out.northing_m = en.xy.y;
+    // Grid north differs from true north by the meridian convergence.
+    const PJ_FACTORS f =
+        proj_factors(utm, proj_coord(proj_torad(anchor.longitude_deg), proj_torad(anchor.latitude_deg), 0, 0));
+    const double convergence = proj_errno(utm) == 0 ? f.meridian_convergence : 0.0;
+    out.grid_heading_rad = proj_torad(anchor.heading_deg) - convergence;
+    ok = std::isfinite(out.easting_m) && std::isfinite(out.northing_m);
+  }
+  if (utm != nullptr) proj_destroy(utm);
+  if (transform != nullptr) proj_destroy(transform);
+  if (raw != nullptr) proj_destroy(raw);
+  proj_context_destroy(ctx);
+  if (!ok) return fail(Error::internal(fmt::format("PROJ cannot project the anchor into EPSG:{}", out.epsg)));
+  return out;
+}
+
 Status writeGeoTiff(const LogOddsGrid& grid, std::span<const Pose2D> path, std::span<const MapObject> objects,
-                    const std::string& file) {
+                    const std::string& file, const std::optional<GeoAnchor>& anchor) {
   const cv::Mat image = renderOperatorMap(grid, path, objects);
   if (image.empty()) return fail(Error::invalidArgument("the map is empty"));
+  std::optional<UtmPoint> utm;
+  if (anchor) {
+    auto projected = utmOfMapOrigin(*anchor);
+    if (!projected) return fail(projected.error());
+    utm = *projected;
+  }
   const CellBox b = grid.bounds();
   const double res = grid.resolution();
   const int width = b.width(), height = b.height();
@@ -325,15 +366,30 @@ Status writeGeoTiff(const LogOddsGrid& grid, std::span<const Pose2D> path, std::
   // Pixel (0, 0)'s upper-left corner in the map frame, and the pixel size.
   const double upper_left_x = (b.min.x - 0.5) * res;
   const double upper_left_y = (b.max.y + 0.5) * res;
-  double tiepoint[6] = {0.0, 0.0, 0.0, upper_left_x, upper_left_y, 0.0};
-  double scale[3] = {res, res, 0.0};
-  TIFFSetField(tif, TIFFTAG_GEOTIEPOINTS, 6, tiepoint);
-  TIFFSetField(tif, TIFFTAG_GEOPIXELSCALE, 3, scale);
   GTIFKeySet(gtif, GTModelTypeGeoKey, TYPE_SHORT, 1, ModelTypeProjected);
   GTIFKeySet(gtif, GTRasterTypeGeoKey, TYPE_SHORT, 1, RasterPixelIsArea);
-  GTIFKeySet(gtif, ProjectedCSTypeGeoKey, TYPE_SHORT, 1, KvUserDefined);
   GTIFKeySet(gtif, ProjLinearUnitsGeoKey, TYPE_SHORT, 1, Linear_Meter);
-  GTIFKeySet(gtif, GTCitationGeoKey, TYPE_ASCII, 0, "usard map frame (local, metres)");
+  if (utm) {
+    // Pixel (col, row) to the map frame, (ulx + col res, uly - row res), then
+    // rotated by the grid heading h and moved to the origin's E, N:
+    //   E = E0 + x sin h - y cos h,  N = N0 + x cos h + y sin h.
+    const double sh = std::sin(utm->grid_heading_rad), ch = std::cos(utm->grid_heading_rad);
+    double m[16] = {res * sh, res * ch,  0, utm->easting_m + upper_left_x * sh - upper_left_y * ch,
+                    res * ch, -res * sh, 0, utm->northing_m + upper_left_x * ch + upper_left_y * sh,
+                    0,        0,         0, 0,
+                    0,        0,         0, 1};
+    TIFFSetField(tif, TIFFTAG_GEOTRANSMATRIX, 16, m);
+    GTIFKeySet(gtif, ProjectedCSTypeGeoKey, TYPE_SHORT, 1, static_cast<geocode_t>(utm->epsg));
+    const std::string citation = fmt::format("usard map, WGS 84 / UTM (EPSG:{})", utm->epsg);
+    GTIFKeySet(gtif, GTCitationGeoKey, TYPE_ASCII, 0, citation.c_str());
+  } else {
+    double tiepoint[6] = {0.0, 0.0, 0.0, upper_left_x, upper_left_y, 0.0};
+    double scale[3] = {res, res, 0.0};
+    TIFFSetField(tif, TIFFTAG_GEOTIEPOINTS, 6, tiepoint);
+    TIFFSetField(tif, TIFFTAG_GEOPIXELSCALE, 3, scale);
+    GTIFKeySet(gtif, ProjectedCSTypeGeoKey, TYPE_SHORT, 1, KvUserDefined);
+    GTIFKeySet(gtif, GTCitationGeoKey, TYPE_ASCII, 0, "usard map frame (local, metres)");
+  }
   GTIFWriteKeys(gtif);
   bool ok = true;
   std::vector<unsigned char> rgb(static_cast<std::size_t>(width) * 3);
@@ -389,10 +445,21 @@ Expected<GeoReference> readGeoReference(const std::string& file) {
     GTIFKeyGet(gtif, ProjLinearUnitsGeoKey, &units, 0, 1);
     ref.projected_user_defined = model == ModelTypeProjected && pcs == KvUserDefined;
     ref.metres = units == Linear_Meter;
+    ref.epsg = model == ModelTypeProjected && pcs != KvUserDefined ? static_cast<int>(pcs) : 0;
     GTIFFree(gtif);
   }
+  if (TIFFGetField(tif, TIFFTAG_GEOTRANSMATRIX, &count, &values) == 1 && count == 16) {
+    std::copy(values, values + 16, ref.transformation.begin());
+    ref.has_transformation = true;
+    ref.pixel_size_x = std::hypot(values[0], values[4]);
+    ref.pixel_size_y = std::hypot(values[1], values[5]);
+    ref.upper_left_x = values[3];
+    ref.upper_left_y = values[7];
+  }
   XTIFFClose(tif);
-  if (!have_tie || !have_scale) return fail(Error::invalidArgument(fmt::format("{}: no georeference", file)));
+  if (!ref.has_transformation && (!have_tie || !have_scale)) {
+    return fail(Error::invalidArgument(fmt::format("{}: no georeference", file)));
+  }
   return ref;
 }
 

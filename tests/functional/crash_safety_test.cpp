@@ -15,6 +15,7 @@
 #include <random>
 #include <string>
 #include <thread>
+#include <tuple>
 
 #include <nlohmann/json.hpp>
 
@@ -67,7 +68,10 @@ TEST(CrashSafety, SigkillsAtRandomMomentsLoseNoCommittedObjectAndTheMissionEndsA
   TempDir scratch;
   const std::string config = wardConfig(scratch.path());
   const std::string root = scratch.path() + "/killed";
-  const std::string duration = kSanitizedBuild ? "20" : "40";
+  // The whole mission: longer than any killed run gets (at --speed 0 about
+  // 5 simulated seconds per second, under a sanitizer too with its 1 Hz
+  // cameras, and a killed run lives at most 6 s).
+  const std::string duration = "40";
   // Random moments, but the same ones on every run of the test.
   std::mt19937 rng(20261222);
   std::uniform_int_distribution<int> after_ms(kSanitizedBuild ? 1500 : 300, kSanitizedBuild ? 6000 : 2500);
@@ -75,7 +79,9 @@ TEST(CrashSafety, SigkillsAtRandomMomentsLoseNoCommittedObjectAndTheMissionEndsA
   std::map<std::uint32_t, Seen> committed;
   int restored_runs = 0;
   for (int k = 0; k < kills; ++k) {
-    DaemonProcess d(wardRun(root, config, duration));
+    // Killed runs have no end of their own (a short mission under a
+    // sanitizer, whose cameras run at 1 Hz, ends in seconds).
+    DaemonProcess d(wardRun(root, config, "0"));
     ASSERT_TRUE(d.waitForSocket(30s)) << d.stderrText();
     // Right after the start: every object committed before the last kill is back.
     const auto first = d.request({{"cmd", "victims"}});
@@ -92,7 +98,8 @@ TEST(CrashSafety, SigkillsAtRandomMomentsLoseNoCommittedObjectAndTheMissionEndsA
     // far, they are committed (a killed process loses nothing it wrote).
     const auto listed = d.request({{"cmd", "victims"}});
     const auto status = d.request({{"cmd", "status"}});
-    ASSERT_TRUE(listed && status);
+    ASSERT_TRUE(listed.has_value()) << d.stderrText();
+    ASSERT_TRUE(status.has_value()) << d.stderrText();
     const std::uint64_t version = status->at("result").at("world_model").at("journal_version").get<std::uint64_t>();
     const auto deadline = std::chrono::steady_clock::now() + 2s;
     bool caught_up = false;
@@ -120,28 +127,36 @@ TEST(CrashSafety, SigkillsAtRandomMomentsLoseNoCommittedObjectAndTheMissionEndsA
   }
   const auto killed = nlohmann::json::parse(readWholeFile(root + "/latest/victims.json"));
   const auto clean = nlohmann::json::parse(readWholeFile(clean_root + "/latest/victims.json"));
-  // Every confident object of the run without kills has one in the killed
-  // run within 0.5 m, and the other way round.
-  const auto confident = [](const nlohmann::json& doc) {
-    std::vector<std::pair<double, double>> out;
+  const auto truth = nlohmann::json::parse(readWholeFile(clean_root + "/latest/truth.json"));
+  // The result by usar-eval's rule: which victims an estimate lies within
+  // 1 m of, and where the nearest estimate is. The killed run saw the start
+  // of the mission several times, so its confidences may be higher; which
+  // victims it found, and where, must be the same within 0.5 m.
+  const auto nearest = [](const nlohmann::json& doc, double x, double y) {
+    double best = 1e9, bx = 0, by = 0;
     for (const auto& v : doc.at("victims")) {
-      if (v.at("confidence").get<double>() >= 0.8)
-        out.emplace_back(v.at("x_m").get<double>(), v.at("y_m").get<double>());
+      const double d = std::hypot(v.at("x_m").get<double>() - x, v.at("y_m").get<double>() - y);
+      if (d < best) {
+        best = d;
+        bx = v.at("x_m").get<double>();
+        by = v.at("y_m").get<double>();
+      }
     }
-    return out;
+    return std::tuple<double, double, double>{best, bx, by};
   };
-  const auto a = confident(clean), b = confident(killed);
-  ASSERT_FALSE(a.empty()) << "the mission finds victims";
-  const auto covered = [](const auto& from, const auto& in) {
-    for (const auto& p : from) {
-      bool near = false;
-      for (const auto& q : in) near = near || std::hypot(p.first - q.first, p.second - q.second) <= 0.5;
-      if (!near) return false;
+  int found = 0;
+  for (const auto& victim : truth.at("victims")) {
+    const auto& p = victim.at("position_map");
+    const auto [dc, cx, cy] = nearest(clean, p[0].get<double>(), p[1].get<double>());
+    const auto [dk, kx, ky] = nearest(killed, p[0].get<double>(), p[1].get<double>());
+    const std::string id = victim.at("id").get<std::string>();
+    EXPECT_EQ(dc <= 1.0, dk <= 1.0) << id << ": found in one run and not in the other (" << dc << " m, " << dk << " m)";
+    if (dc <= 1.0 && dk <= 1.0) {
+      ++found;
+      EXPECT_LE(std::hypot(cx - kx, cy - ky), 0.5) << id << ": the two runs place it apart";
     }
-    return true;
-  };
-  EXPECT_TRUE(covered(a, b)) << "an object of the run without kills is missing:\n" << killed.dump(1);
-  EXPECT_TRUE(covered(b, a)) << "the killed run has an object the clean run has not:\n" << clean.dump(1);
+  }
+  EXPECT_GT(found, 0) << "the mission finds victims";
 }
 
 }  // namespace

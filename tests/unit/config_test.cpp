@@ -456,4 +456,22 @@ TEST(ConfigWorldModel, TheSectionIsReadAndChecked) {
 }
 
 }  // namespace
+TEST(ConfigOutputs, TheAnchorAndThePoiHeaderAreReadAndChecked) {
+  std::string text = simYaml();
+  const auto at = text.find("outputs:\n");
+  ASSERT_NE(at, std::string::npos);
+  text.insert(at + 9, "  team: Hector\n  anchor: {latitude_deg: 49.87, longitude_deg: 8.65, heading_deg: 30}\n");
+  const auto c = loadConfigText(text, usard::testing::sourcePath("config/test.yaml").string());
+  ASSERT_TRUE(c.has_value()) << describeConfigIssues(c.error());
+  EXPECT_EQ(c->outputs.team, "Hector");
+  EXPECT_TRUE(c->outputs.has_anchor);
+  EXPECT_DOUBLE_EQ(c->outputs.anchor_latitude_deg, 49.87);
+  EXPECT_DOUBLE_EQ(c->outputs.anchor_heading_deg, 30.0);
+  std::string bad = simYaml();
+  bad.insert(bad.find("outputs:\n") + 9, "  anchor: {latitude_deg: 88, heading_deg: 0}\n");
+  const auto issues = issuesOf(bad);
+  EXPECT_TRUE(hasConfigIssue(issues, "outputs.anchor.latitude_deg", "out of range")) << describeConfigIssues(issues);
+  EXPECT_TRUE(hasConfigIssue(issues, "outputs.anchor.longitude_deg", "")) << "a missing key is named";
+}
+
 }  // namespace usard::daemon

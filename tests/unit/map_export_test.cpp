@@ -6,8 +6,10 @@
 
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -193,6 +195,54 @@ TEST_F(MapExport, TheOperatorsPictureDrawsEachObjectWhereItIsInItsStatesColour) 
   const std::string png = (dir_ / "objects.png").string();
   ASSERT_TRUE(writeMapPng(g, {}, objects, png).has_value());
   EXPECT_TRUE(std::filesystem::file_size(png) > 0);
+}
+
+TEST(GeoAnchor, TheMapOriginIsProjectedIntoItsUtmZone) {
+  // On the equator at zone 31's central meridian: E = 500000 m, N = 0 m,
+  // and grid north is true north.
+  const auto c = utmOfMapOrigin({0.0, 3.0, 90.0});
+  ASSERT_TRUE(c.has_value()) << c.error().message;
+  EXPECT_EQ(c->epsg, 32631);
+  EXPECT_NEAR(c->easting_m, 500000.0, 1e-3);
+  EXPECT_NEAR(c->northing_m, 0.0, 1e-3);
+  EXPECT_NEAR(c->grid_heading_rad, std::numbers::pi / 2, 1e-9);
+  // Southern hemisphere, zone 33 (15 E): 327xx, false northing 10000 km.
+  const auto south = utmOfMapOrigin({-10.0, 15.0, 0.0});
+  ASSERT_TRUE(south.has_value());
+  EXPECT_EQ(south->epsg, 32733);
+  EXPECT_NEAR(south->easting_m, 500000.0, 1e-3);
+  EXPECT_LT(south->northing_m, 10'000'000.0);
+  // One degree east of the central meridian at 45 N, true north lies west
+  // of grid north by the convergence atan(tan 1° sin 45°) = 0.707°.
+  const auto east = utmOfMapOrigin({45.0, 4.0, 0.0});
+  ASSERT_TRUE(east.has_value());
+  EXPECT_NEAR(east->grid_heading_rad * 180.0 / std::numbers::pi, -0.707, 0.01);
+  EXPECT_FALSE(utmOfMapOrigin({85.0, 0.0, 0.0}).has_value()) << "UTM ends at 84 N";
+  EXPECT_FALSE(utmOfMapOrigin({std::nan(""), 0.0, 0.0}).has_value());
+}
+
+TEST_F(MapExport, AnAnchoredGeoTiffIsInUtmAndRotatedByTheHeading) {
+  const LogOddsGrid g = scannedRoom();
+  const std::string file = (dir_ / "utm.tif").string();
+  // The map's +x axis points east on the equator at 3 E.
+  ASSERT_TRUE(writeGeoTiff(g, {}, {}, file, GeoAnchor{0.0, 3.0, 90.0}).has_value());
+  const auto ref = readGeoReference(file);
+  ASSERT_TRUE(ref.has_value()) << ref.error().message;
+  EXPECT_EQ(ref->epsg, 32631);
+  EXPECT_FALSE(ref->projected_user_defined);
+  ASSERT_TRUE(ref->has_transformation);
+  EXPECT_NEAR(ref->pixel_size_x, 0.05, 1e-9);
+  // The map origin's pixel corner lands on (500000, 0) and a step along the
+  // map's x (a column) goes east, along its y (up a row) north.
+  const slam::CellBox b = g.bounds();
+  const auto& m = ref->transformation;
+  const double col = 0.5 - b.min.x, row = b.max.y + 0.5;  // the map origin, in pixels
+  EXPECT_NEAR(m[0] * col + m[1] * row + m[3], 500000.0, 1e-6);
+  EXPECT_NEAR(m[4] * col + m[5] * row + m[7], 0.0, 1e-6);
+  EXPECT_NEAR(m[0], 0.05, 1e-9) << "a column is 5 cm east";
+  EXPECT_NEAR(m[4], 0.0, 1e-9);
+  EXPECT_NEAR(m[5], -0.05, 1e-9) << "a row down is 5 cm south";
+  EXPECT_FALSE(writeGeoTiff(g, {}, {}, file, GeoAnchor{89.0, 0.0, 0.0}).has_value()) << "outside UTM: refused";
 }
 
 }  // namespace

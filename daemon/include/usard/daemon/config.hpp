@@ -54,6 +54,10 @@ struct OutputConfig {
   std::string team{"usard"};
   std::string country{"-"};
   std::string robot_name{"usard"};
+  /// outputs.anchor: the map origin's latitude, longitude and the heading of
+  /// its +x axis (clockwise from true north); map.tif is then in UTM.
+  bool has_anchor{false};
+  double anchor_latitude_deg{0.0}, anchor_longitude_deg{0.0}, anchor_heading_deg{0.0};
 };
 
 struct StatusConfig {

@@ -1,6 +1,8 @@
 #pragma once
 
+#include <array>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string>
 
@@ -51,10 +53,34 @@ struct MapObject {
 [[nodiscard]] Status writeMapPng(const slam::LogOddsGrid& grid, std::span<const Pose2D> path,
                                  std::span<const MapObject> objects, const std::string& file);
 
-/// The same picture as a GeoTIFF, georeferenced with libgeotiff in the map
-/// frame (user-defined projected system, metres).
+/// Where the map frame lies on the Earth, for incident command: its origin's
+/// latitude and longitude (WGS 84) and the direction of its +x axis,
+/// clockwise from true north.
+struct GeoAnchor {
+  double latitude_deg{0.0};
+  double longitude_deg{0.0};
+  double heading_deg{0.0};
+};
+
+/// The same picture as a GeoTIFF, georeferenced with libgeotiff: without an
+/// anchor in the map frame (user-defined projected system, metres); with one
+/// in the UTM zone of the anchor (WGS 84, EPSG 326xx north / 327xx south),
+/// through a model transformation that rotates the map onto the grid (the
+/// heading less the meridian convergence at the anchor, from PROJ).
 [[nodiscard]] Status writeGeoTiff(const slam::LogOddsGrid& grid, std::span<const Pose2D> path,
-                                  std::span<const MapObject> objects, const std::string& file);
+                                  std::span<const MapObject> objects, const std::string& file,
+                                  const std::optional<GeoAnchor>& anchor = std::nullopt);
+
+/// A map-frame point's UTM easting and northing [m] and the zone's EPSG code
+/// for `anchor`; an error for a latitude outside UTM's 80 S to 84 N or when
+/// PROJ cannot transform.
+struct UtmPoint {
+  double easting_m{0.0};
+  double northing_m{0.0};
+  int epsg{0};
+  double grid_heading_rad{0.0};  ///< the map's +x axis, clockwise from grid north
+};
+[[nodiscard]] Expected<UtmPoint> utmOfMapOrigin(const GeoAnchor& anchor);
 
 /// What a GeoTIFF says about where it is: the world position of the upper
 /// left corner and the pixel size, read back with libgeotiff.
@@ -67,6 +93,11 @@ struct GeoReference {
   int height{0};
   bool projected_user_defined{false};
   bool metres{false};
+  int epsg{0};  ///< the projected system's EPSG code, 0 for user-defined
+  /// The pixel-to-model transformation (row-major 4x4), when the file has one
+  /// instead of a tiepoint and pixel size (an Earth-referenced, rotated map).
+  bool has_transformation{false};
+  std::array<double, 16> transformation{};
 };
 [[nodiscard]] Expected<GeoReference> readGeoReference(const std::string& file);
 
