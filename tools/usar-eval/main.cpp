@@ -302,7 +302,9 @@ int main(int argc, char** argv) {
   missions->add_option("--threshold", m.threshold, "the operating point: objects at this confidence and above")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
-  missions->add_option("--out", m.out, "keep every run (config, log, outputs) under this folder");
+  auto* missions_out = missions->add_option("--out", m.out, "keep every run (config, log, outputs) under this folder");
+  missions->add_flag("--rescore", m.rescore, "score the runs already under --out again, without running them")
+      ->needs(missions_out);
   CLI11_PARSE(app, argc, argv);
   if (missions->parsed()) return usard::tools::runMissions(m);
   if (victims->parsed()) return usard::tools::runVictimEval(v);

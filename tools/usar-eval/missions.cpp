@@ -98,7 +98,16 @@ std::string lossStage(const fs::path& run, const nlohmann::json& victim, double 
     if (r.is_discarded() || !r.contains("t") || r.value("class", "") != "victim") continue;
     const auto at = r.value("map_xyz", nlohmann::json());
     if (!at.is_array() || at.size() != 3) {
-      if (r.value("distance", "") == "none") ++bearing_only;
+      // A bearing-only hypothesis whose ray (from the robot, camera offset
+      // neglected) passes within the radius of the victim, in front.
+      const auto robot = r.value("robot", nlohmann::json::array());
+      if (r.value("distance", "") == "none" && robot.size() == 3) {
+        const double heading = robot[2].get<double>() + r["z"].value("bearing_rad", 0.0);
+        const double dx = vx - robot[0].get<double>(), dy = vy - robot[1].get<double>();
+        const double along = dx * std::cos(heading) + dy * std::sin(heading);
+        const double across = std::abs(-dx * std::sin(heading) + dy * std::cos(heading));
+        if (along > 0.0 && along < 15.0 && across <= radius) ++bearing_only;
+      }
       continue;
     }
     if (std::hypot(at[0].get<double>() - vx, at[1].get<double>() - vy) > radius) continue;
@@ -107,8 +116,11 @@ std::string lossStage(const fs::path& run, const nlohmann::json& victim, double 
     if (r["object"].is_number()) ++objects[r["object"].get<std::uint32_t>()];
   }
   if (near == 0) {
-    return bearing_only > 0 ? "never placed within 1 m (not detected, or detected without a distance)"
-                            : "not detected (never in view, or the detectors missed it)";
+    return bearing_only > 0 ? fmt::format(
+                                  "no distance: {} bearing-only hypotheses point at it, none placed "
+                                  "within 1 m (a bearing-only hypothesis never creates an object)",
+                                  bearing_only)
+                            : "not detected: no hypothesis near it nor pointing at it (never in view, or missed)";
   }
   if (objects.empty()) return fmt::format("{} hypotheses within 1 m, all too weak (low score)", near);
   return fmt::format(
@@ -145,12 +157,16 @@ int runMissions(const MissionsArgs& args) {
   std::mutex print;
   std::size_t done = 0;
   const auto runOne = [&](Run& r) {
-    fs::create_directories(r.dir);
-    const std::string config = writeConfig(args, r.scenario, r.seed, kVariants[r.variant], r.dir);
-    r.exit_code = runUsard(args.usard,
-                           {"--config", config, "--outputs", (r.dir / "out").string(), "--speed", "0", "--duration",
-                            fmt::format("{}", missionSeconds(r.scenario))},
-                           r.dir / "usard.log");
+    if (args.rescore) {
+      r.exit_code = fs::exists(r.dir / "out" / "latest" / "victims.json") ? 0 : -1;
+    } else {
+      fs::create_directories(r.dir);
+      const std::string config = writeConfig(args, r.scenario, r.seed, kVariants[r.variant], r.dir);
+      r.exit_code = runUsard(args.usard,
+                             {"--config", config, "--outputs", (r.dir / "out").string(), "--speed", "0", "--duration",
+                              fmt::format("{}", missionSeconds(r.scenario))},
+                             r.dir / "usard.log");
+    }
     VictimEvalArgs e;
     e.estimate = (r.dir / "out" / "latest" / "victims.json").string();
     e.truth = (r.dir / "out" / "latest" / "truth.json").string();

@@ -20,6 +20,8 @@ struct MissionsArgs {
   std::vector<std::uint64_t> seeds{101, 102, 103};
   int jobs{1};            ///< missions at once
   double threshold{0.8};  ///< the operating point
+  /// Score the runs already under `out` again instead of running them.
+  bool rescore{false};
 };
 
 int runMissions(const MissionsArgs& args);
