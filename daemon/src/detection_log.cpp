@@ -12,6 +12,8 @@
 
 #include <fmt/format.h>
 
+#include "usard/daemon/persistence.hpp"
+
 namespace usard::daemon {
 namespace {
 
@@ -143,20 +145,12 @@ std::size_t DetectionLog::drainOnce() noexcept {
     std::lock_guard lock(error_mutex_);
     error_ = e.what();
   }
-  const char* data = buffer_.data();
-  std::size_t left = buffer_.size();
-  while (left > 0) {
-    const ssize_t w = ::write(fd_, data, left);
-    if (w < 0 && errno == EINTR) continue;
-    if (w <= 0) {
-      write_failures_.fetch_add(1, std::memory_order_relaxed);
-      std::lock_guard lock(error_mutex_);
-      error_ = fmt::format("cannot write '{}': {}", path_, w == 0 ? "no space written" : std::strerror(errno));
-      break;
-    }
-    data += w;
-    left -= static_cast<std::size_t>(w);
-    bytes_.fetch_add(static_cast<std::uint64_t>(w), std::memory_order_relaxed);
+  const WriteResult w = writeAll(fd_, buffer_);
+  bytes_.fetch_add(w.written, std::memory_order_relaxed);  // relaxed: a statistic
+  if (w.error != 0) {
+    write_failures_.fetch_add(1, std::memory_order_relaxed);
+    std::lock_guard lock(error_mutex_);
+    error_ = fmt::format("cannot write '{}': {}", path_, writeErrorText(w.error));
   }
   // release: pairs with flush()'s acquire; the bytes are written first.
   written_.fetch_add(n, std::memory_order_release);

@@ -64,23 +64,32 @@ Status commit(int fd, const std::string& tmp, const std::string& path) {
 }
 }  // namespace
 
+WriteResult writeAll(int fd, std::string_view bytes) noexcept {
+  WriteResult r;
+  while (r.written < bytes.size()) {
+    const ssize_t n = ::write(fd, bytes.data() + r.written, bytes.size() - r.written);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      r.error = n == 0 ? -1 : errno;
+      break;
+    }
+    r.written += static_cast<std::size_t>(n);
+  }
+  return r;
+}
+
+std::string writeErrorText(int error) {
+  return error == -1 ? std::string("no space written") : std::error_code(error, std::generic_category()).message();
+}
+
 Status writeFileAtomically(const std::string& path, const std::string& contents) {
   const std::string tmp = temporaryPathFor(path);
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0640);
   if (fd < 0) return fail(Error::io("cannot create '" + tmp + "': " + errnoText()));
-  const char* data = contents.data();
-  std::size_t left = contents.size();
-  while (left > 0) {
-    const ssize_t n = ::write(fd, data, left);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      const std::string why = n == 0 ? std::string("no space written") : errnoText();
-      ::close(fd);
-      ::unlink(tmp.c_str());
-      return fail(Error::io("cannot write '" + tmp + "': " + why));
-    }
-    data += n;
-    left -= static_cast<std::size_t>(n);
+  if (const WriteResult w = writeAll(fd, contents); w.error != 0) {
+    ::close(fd);
+    ::unlink(tmp.c_str());
+    return fail(Error::io("cannot write '" + tmp + "': " + writeErrorText(w.error)));
   }
   return commit(fd, tmp, path);
 }

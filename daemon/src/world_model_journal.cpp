@@ -393,20 +393,10 @@ std::size_t WorldModelJournal::drainOnce() {
     if (buffer_.size() > (1 << 16)) break;
   }
   if (n == 0) return 0;
-  const char* data = buffer_.data();
-  std::size_t left = buffer_.size();
-  while (left > 0) {
-    const ssize_t w = ::write(fd_, data, left);
-    if (w < 0 && errno == EINTR) continue;
-    if (w <= 0) {
-      // The records stay in the mirror: the next snapshot has them.
-      noteError(
-          fmt::format("cannot append to '{}': {}", journal_path_, w == 0 ? "no space written" : std::strerror(errno)));
-      snapshot_due_ = true;
-      break;
-    }
-    data += w;
-    left -= static_cast<std::size_t>(w);
+  if (const WriteResult w = writeAll(fd_, buffer_); w.error != 0) {
+    // The records stay in the mirror: the next snapshot has them.
+    noteError(fmt::format("cannot append to '{}': {}", journal_path_, writeErrorText(w.error)));
+    snapshot_due_ = true;
   }
   mirror_version_ = version;
   unsynced_ = true;

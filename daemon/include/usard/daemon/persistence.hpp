@@ -1,6 +1,7 @@
 #pragma once
 
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "usard/core/error.hpp"
@@ -22,6 +23,16 @@ std::string temporaryPathFor(const std::string& path);
 /// itself (libtiff): sets mode 0640 on `tmp`, fsyncs it, renames it over
 /// `path` and fsyncs the directory. On failure `tmp` is removed.
 Status publishTemporaryFile(const std::string& tmp, const std::string& path);
+
+/// Writes all of `bytes` to `fd`, going on after short writes and EINTR.
+/// `error` is 0, the errno of the failed write, or -1 when write(2) wrote
+/// nothing (a full device can answer so); writeErrorText names it.
+struct WriteResult {
+  std::size_t written{0};
+  int error{0};
+};
+WriteResult writeAll(int fd, std::string_view bytes) noexcept;
+std::string writeErrorText(int error);
 
 /// Creates `dir` and its parents if missing.
 Status ensureDirectory(const std::string& dir);
