@@ -16,32 +16,12 @@
 #include <nlohmann/json.hpp>
 
 #include "usard/daemon/detection_log.hpp"
+#include "usard/testing/scratch_dir.hpp"
 
 namespace usard::daemon {
 namespace {
 
 using namespace std::chrono_literals;
-
-/// A folder of this test's own, removed afterwards.
-class DetectionLogDir {
- public:
-  DetectionLogDir() {
-    path_ = std::filesystem::temp_directory_path() /
-            ("usard-detlog-" + std::to_string(::getpid()) + "-" + std::to_string(counter_++));
-    std::filesystem::create_directories(path_);
-  }
-  ~DetectionLogDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  DetectionLogDir(const DetectionLogDir&) = delete;
-  DetectionLogDir& operator=(const DetectionLogDir&) = delete;
-  [[nodiscard]] std::string path() const { return path_.string(); }
-
- private:
-  static inline int counter_ = 0;
-  std::filesystem::path path_;
-};
 
 HypothesisRecord hotspotRecord(double t, std::uint32_t object) {
   HypothesisRecord r;
@@ -89,7 +69,8 @@ TEST(DetectionLog, EachHypothesisIsALineWithItsZItsOutcomeAndItsObject) {
 }
 
 TEST(DetectionLog, TheWriterThreadWritesEveryRecordAndAFlushWaitsForThem) {
-  DetectionLogDir dir;
+  testing::ScratchDir dir("usard-detlog");
+  std::filesystem::create_directories(dir.path());
   const std::string path = dir.path() + "/detections.jsonl";
   auto log = DetectionLog::create(path, /*free_running=*/false);
   ASSERT_TRUE(log.has_value()) << log.error().message;
@@ -104,7 +85,8 @@ TEST(DetectionLog, TheWriterThreadWritesEveryRecordAndAFlushWaitsForThem) {
 }
 
 TEST(DetectionLog, ARealTimeProducerDropsWhatTheFullQueueCannotTakeAndTheLogSaysSo) {
-  DetectionLogDir dir;
+  testing::ScratchDir dir("usard-detlog");
+  std::filesystem::create_directories(dir.path());
   const std::string path = dir.path() + "/detections.jsonl";
   auto log = DetectionLog::create(path, /*free_running=*/false);
   ASSERT_TRUE(log.has_value());

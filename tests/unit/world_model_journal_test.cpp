@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "usard/daemon/world_model_journal.hpp"
+#include "usard/testing/scratch_dir.hpp"
 
 namespace usard::daemon {
 namespace {
@@ -136,29 +137,8 @@ TEST(WorldModelJournal, ARecordWithAValidCrcButImpossibleValuesIsRefused) {
   EXPECT_EQ(r.records.size(), 1U);
 }
 
-/// A state folder of this test's own.
-class JournalDir {
- public:
-  JournalDir()
-      : path_(std::filesystem::temp_directory_path() /
-              ("usard-journal-" + std::to_string(::getpid()) + "-" + std::to_string(counter_++))) {
-    std::filesystem::remove_all(path_);
-  }
-  ~JournalDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  JournalDir(const JournalDir&) = delete;
-  JournalDir& operator=(const JournalDir&) = delete;
-  [[nodiscard]] std::string path() const { return path_.string(); }
-
- private:
-  static inline int counter_ = 0;
-  std::filesystem::path path_;
-};
-
 TEST(WorldModelJournal, WhatTheWriterWroteIsWhatAStartReadsBackAndACleanEndStartsAfresh) {
-  JournalDir dir;
+  testing::ScratchDir dir("usard-journal");
   JournalOptions o;
   o.directory = dir.path();
   o.snapshot_period_s = 0.05;  // snapshots while it runs, too
@@ -198,7 +178,7 @@ TEST(WorldModelJournal, WhatTheWriterWroteIsWhatAStartReadsBackAndACleanEndStart
 }
 
 TEST(WorldModelJournal, ACorruptSnapshotFallsBackToThePreviousOneAndAnEmptyFolderIsNoState) {
-  JournalDir dir;
+  testing::ScratchDir dir("usard-journal");
   EXPECT_TRUE(readWorldModelState(dir.path()).objects.empty()) << "no folder at all";
   std::filesystem::create_directories(dir.path());
   EXPECT_TRUE(readWorldModelState(dir.path()).objects.empty()) << "an empty folder";
