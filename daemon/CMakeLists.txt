@@ -9,6 +9,7 @@ usard_add_library(daemon
     src/device_runner.cpp
     src/fusion.cpp
     src/loop_closure_worker.cpp
+    src/map_state.cpp
     src/map_export.cpp
     src/node_anchors.cpp
     src/notifier.cpp
@@ -29,7 +30,7 @@ usard_add_library(daemon
 target_include_directories(usard_daemon PRIVATE ${GEOTIFF_INCLUDE_DIR})
 target_compile_definitions(usard_daemon PRIVATE USARD_VERSION="${PROJECT_VERSION}")
 target_link_libraries(usard_daemon PUBLIC fmt::fmt)
-usard_fuzz_coverage(src/config.cpp src/status_protocol.cpp src/world_model_journal.cpp)
+usard_fuzz_coverage(src/config.cpp src/status_protocol.cpp src/world_model_journal.cpp src/map_state.cpp)
 
 add_executable(usard main.cpp)
 target_link_libraries(usard PRIVATE usard::daemon)

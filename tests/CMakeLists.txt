@@ -140,6 +140,8 @@ usard_add_test(unit_daemon LABELS unit
     unit/detection_log_test.cpp
     unit/poi_report_test.cpp
     unit/world_model_journal_test.cpp
+    unit/map_state_test.cpp
+    unit/latency_histogram_test.cpp
   LIBS usard::daemon opencv_videoio)
 
 # Its own binary: it replaces the global operator new. (Not under TSan:

@@ -70,6 +70,7 @@ struct Overrides {
   std::optional<std::string> replay;
   std::optional<std::string> log_level;
   bool fresh{false};
+  bool real_time_merge{false};
 };
 
 std::vector<ConfigIssue> applyOverrides(DaemonConfig& c, const Overrides& o) {
@@ -96,6 +97,11 @@ std::vector<ConfigIssue> applyOverrides(DaemonConfig& c, const Overrides& o) {
     }
   }
   if (o.seed) c.simulation.seed = *o.seed;
+  if (o.real_time_merge) c.simulation.real_time_merge = true;
+  if (c.mode == RunMode::kSimulated && c.simulation.real_time_merge && c.simulation.speed <= 0.0) {
+    bad(o.real_time_merge ? "--real-time-merge" : "simulation.merge",
+        "real-time merging needs a paced clock: speed > 0 (0 runs as fast as possible)");
+  }
   if (o.fresh) c.world_model.resume = false;
   if (o.outputs) c.outputs.directory = *o.outputs;
   if (o.socket) c.status.socket = *o.socket;
@@ -133,6 +139,8 @@ int runUsard(int argc, char** argv) {
   cli.add_option("--record", o.record, "record every raw device sample into FILE (a ROS1 bag)");
   cli.add_option("--replay", o.replay,
                  "every device replays FILE (a usard recording or another ROS1 bag) instead of its backend");
+  cli.add_flag("--real-time-merge", o.real_time_merge,
+               "simulated mode: fuse the streams as on the robot (simulation.merge: real_time; needs --speed > 0)");
   cli.add_flag("--fresh", o.fresh,
                "start a new mission: do not resume the world model an earlier run of this mission left in the "
                "state folder");
@@ -248,6 +256,7 @@ int runUsard(int argc, char** argv) {
       (void)daemon.saveOutputs(name);
     }
     daemon.watchHealth();
+    daemon.saveMapStateIfDue();
     if (daemon.shutdownRequested()) {
       reason = "shutdown request";
       break;

@@ -265,6 +265,13 @@ void readDocument(const YAML::Node& root, DaemonConfig& c, Context& ctx) {
     std::string at_end = c.simulation.exit_at_mission_end ? "exit" : "keep-running";
     s.string("at_mission_end", at_end, {"exit", "keep-running"});
     c.simulation.exit_at_mission_end = at_end == "exit";
+    std::string merge = c.simulation.real_time_merge ? "real_time" : "lockstep";
+    s.string("merge", merge, {"lockstep", "real_time"});
+    c.simulation.real_time_merge = merge == "real_time";
+    if (c.simulation.real_time_merge && c.simulation.speed <= 0.0) {
+      ctx.report(s.mark(), s.path() + ".merge",
+                 "real_time needs a paced clock: speed > 0 (0 runs as fast as possible)");
+    }
     if (c.mode == RunMode::kReal && s.present()) {
       if (s.has("speed") && c.simulation.speed != 1.0) {
         ctx.report(s.mark(), s.path() + ".speed", "real mode runs in real time; speed must be 1");
@@ -352,6 +359,7 @@ void readDocument(const YAML::Node& root, DaemonConfig& c, Context& ctx) {
     s.boolean("journal", c.world_model.journal);
     s.number("journal_fsync_period_s", c.world_model.journal_fsync_period_s, {0.0, 60.0, "s"});
     s.number("snapshot_period_s", c.world_model.snapshot_period_s, {1.0, 86400.0, "s"});
+    s.number("map_state_period_s", c.world_model.map_state_period_s, {0.0, 86400.0, "s"});
     s.boolean("resume", c.world_model.resume);
     s.finish();
   }

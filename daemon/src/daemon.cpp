@@ -29,6 +29,7 @@
 #include "usard/daemon/device_runner.hpp"
 #include "usard/daemon/fusion.hpp"
 #include "usard/daemon/map_export.hpp"
+#include "usard/daemon/map_state.hpp"
 #include "usard/daemon/persistence.hpp"
 #include "usard/daemon/poi_report.hpp"
 #include "usard/daemon/recorder.hpp"
@@ -189,8 +190,10 @@ struct Daemon::Parts {
   std::jthread detection_log_thread;
   std::unique_ptr<WorldModelJournal> journal;  ///< <outputs>/state (world model and journal on)
   std::jthread journal_thread;
-  std::string resumed;  ///< what a start resumed, for the status
-  int state_lock{-1};   ///< flock on <outputs>/state/world-model.lock, held for the process's life
+  std::string resumed;           ///< what a start resumed, for the status
+  std::string state_dir;         ///< <outputs>/state once the journal is open
+  double next_map_state_s{0.0};  ///< clock time of the next map state
+  int state_lock{-1};            ///< flock on <outputs>/state/world-model.lock, held for the process's life
   std::vector<std::jthread> device_threads;
   std::jthread detection_thread;
   std::jthread fusion_thread;
@@ -548,19 +551,39 @@ Status Daemon::Parts::openJournal() {
   const std::string identity = missionIdentity(config);
   RestoredState state = readWorldModelState(dir);
   for (const auto& w : state.warnings) spdlog::warn("world model state: {}", w);
+  RestoredMap map = readMapState(dir);
+  for (const auto& w : map.warnings) spdlog::warn("map state: {}", w);
   if (!config.world_model.resume) {
     if (!state.objects.empty()) spdlog::info("--fresh: a new mission; {} objects left behind", state.objects.size());
     state = {};
+    map = {};
   } else if (state.clean_end || previous != identity) {
-    if (!state.objects.empty()) {
+    if (!state.objects.empty() || map.map) {
       spdlog::info("world model state in {} is of {}: a new mission", dir,
                    state.clean_end ? "a mission that ended" : "another mission");
     }
     state = {};
-  } else if (!state.objects.empty()) {
-    resumed = fmt::format("{} objects (version {}, {} journal records)", state.objects.size(), state.model_version,
-                          state.journal_records);
-    spdlog::warn("resuming the world model from {}: {}", dir, resumed);
+    map = {};
+  } else {
+    if (!state.objects.empty()) {
+      resumed = fmt::format("{} objects (version {}, {} journal records)", state.objects.size(), state.model_version,
+                            state.journal_records);
+    }
+    if (map.map && (!config.slam.enabled || config.slam.localization_only)) {
+      map = {};  // nothing maps on: a fixed map or no SLAM
+    } else if (map.map && std::fabs(map.map->grid.resolution() - config.slam.resolution_m) > 1e-9) {
+      spdlog::warn("map state: its resolution {} m is not slam.resolution_m {} m: not used", map.map->grid.resolution(),
+                   config.slam.resolution_m);
+      map = {};
+    }
+    if (map.map) {
+      const slam::CellBox b = map.map->grid.bounds();
+      resumed += fmt::format("{}a map of {:.1f} x {:.1f} m, saved at t = {:.1f} s with the robot at ({:.2f}, {:.2f})",
+                             resumed.empty() ? "" : "; ", b.width() * map.map->grid.resolution(),
+                             b.height() * map.map->grid.resolution(), map.map->time_s, map.map->robot_pose.x,
+                             map.map->robot_pose.y);
+    }
+    if (!resumed.empty()) spdlog::warn("resuming the mission from {}: {}", dir, resumed);
   }
   if (auto ok = writeFileAtomically(identity_path, identity); !ok) return ok;
   JournalOptions o;
@@ -572,6 +595,12 @@ Status Daemon::Parts::openJournal() {
   if (!journal_made) return fail(journal_made.error());
   journal = std::move(*journal_made);
   fusion->attachJournal(journal.get(), state);
+  if (map.map) {
+    // Maps on from where the mission was, once the scans relocalise in it.
+    if (loop_closure) loop_closure->setPriorMap(std::make_shared<const slam::LogOddsGrid>(map.map->grid));
+    fusion->resumeMap(map.map->grid, map.map->robot_pose);
+  }
+  state_dir = dir;
   journal_thread = std::jthread([this](const std::stop_token& st) {
     nameThisThread("usard-journal");
     journal->run(st);
@@ -1004,6 +1033,9 @@ nlohmann::json Daemon::statusJson() const {
         {"yaw_rate_rad_s", s.yaw_rate_rad_s},
         {"gyro_bias_z_rad_s", s.gyro_bias_z_rad_s},
         {"localization_only", s.localization_only},
+        {"map_resumed", s.map_resumed},
+        {"map_relocalized_s",
+         std::isnan(s.map_relocalized_s) ? nlohmann::json(nullptr) : nlohmann::json(s.map_relocalized_s)},
         {"loop_closure", loopClosureJson(p, s)}}},
       {"trajectory",
        {{"points", p.trajectory.size()}, {"capacity", p.trajectory.capacity()}, {"dropped", p.trajectory.dropped()}}},
@@ -1033,6 +1065,20 @@ nlohmann::json Daemon::statusJson() const {
         {"reanchors", s.world_model_reanchors},
         {"restored", s.world_model_restored},
         {"journal_version", s.world_model_journal_version},
+        {"update_latency",
+         [&s, &p] {
+           const auto ms = [](double v) { return std::isnan(v) ? nlohmann::json(nullptr) : nlohmann::json(v); };
+           if (!(p.config.mode == RunMode::kReal || p.config.simulation.real_time_merge)) {
+             return nlohmann::json{{"measured", false}, {"why", "a lockstep simulation delays placement on purpose"}};
+           }
+           return nlohmann::json{{"measured", true},
+                                 {"samples", s.update_latency_samples},
+                                 {"p50_ms", ms(s.update_latency_p50_ms)},
+                                 {"p99_ms", ms(s.update_latency_p99_ms)},
+                                 {"max_ms", ms(s.update_latency_max_ms)},
+                                 {"detector_p50_ms", ms(s.detector_time_p50_ms)},
+                                 {"detector_p99_ms", ms(s.detector_time_p99_ms)}};
+         }()},
         {"object_list_growths", s.object_list_growths}}},
       {"mission_complete", s.mission_complete},
       {"status_server",
@@ -1224,6 +1270,49 @@ std::string Daemon::missionSummary() const {
   return fmt::format("{}; during the mission: {}", line, fmt::join(problems, "; "));
 }
 
+std::optional<slam::LogOddsGrid> Daemon::currentMap(std::string& missing) {
+  Parts& p = *parts_;
+  // The map belongs to the thread that builds it: with loop closure, every
+  // node's scan at its optimised pose (over the map of the mission before a
+  // restart), built while the loop-closure thread waits; otherwise the
+  // front end's map, copied while fusion waits.
+  constexpr auto kPauseTimeout = std::chrono::seconds(2);
+  std::optional<slam::LogOddsGrid> map;
+  if (p.loop_closure && p.loop_closure->report().graph.nodes > 0) {
+    slam::LogOddsGridOptions grid;
+    grid.resolution_m = p.config.slam.resolution_m;
+    map = p.loop_closure->buildMapNow(grid, p.config.laserInRobot(), kPauseTimeout);
+    if (!map) missing = "the loop-closure thread did not pause for the map within 2 s";
+  } else if (p.config.slam.enabled && p.fusion) {
+    map = p.fusion->copyMap(kPauseTimeout);
+    if (!map) missing = "the fusion thread did not pause for the map within 2 s";
+  }
+  return map;
+}
+
+void Daemon::saveMapStateIfDue() {
+  Parts& p = *parts_;
+  if (!p.journal || p.config.world_model.map_state_period_s <= 0.0) return;
+  const double now = toSeconds(p.clock->now());
+  if (now < p.next_map_state_s) return;
+  // While relocalising the pose is a guess, and nothing new is mapped.
+  Pose2D pose;
+  {
+    // A lease is held briefly: the map below may take a while.
+    const auto snapshot = p.snapshots.read();
+    if (snapshot->localization == FusionSnapshot::Localization::kRelocalizing) return;
+    pose = snapshot->pose.pose;
+  }
+  std::lock_guard lock(p.save_mutex);
+  std::string missing;
+  const auto map = currentMap(missing);
+  if (!map || map->empty()) return;  // tried again on the next loop
+  p.next_map_state_s = now + p.config.world_model.map_state_period_s;
+  if (auto ok = writeMapState(p.state_dir, *map, pose, now); !ok) {
+    spdlog::error("map state not written: {} (the previous one stays)", ok.error().message);
+  }
+}
+
 Daemon::SaveReport Daemon::saveOutputs(std::string_view why) {
   Parts& p = *parts_;
   std::lock_guard lock(p.save_mutex);
@@ -1283,20 +1372,20 @@ Daemon::SaveReport Daemon::saveOutputs(std::string_view why) {
                                                 p.config.thermal_camera.height)};
       put("truth.json", hal::sim::truthDocument(*p.sim_world, cameras, until).dump(1) + "\n");
     }
-    // The map belongs to the thread that builds it: with loop closure, every
-    // node's scan at its optimised pose, built while the loop-closure thread
-    // waits; otherwise the front end's map, copied while fusion waits.
-    constexpr auto kPauseTimeout = std::chrono::seconds(2);
-    std::optional<slam::LogOddsGrid> map;
     std::string map_missing;
-    if (p.loop_closure && p.loop_closure->report().graph.nodes > 0) {
-      slam::LogOddsGridOptions grid;
-      grid.resolution_m = p.config.slam.resolution_m;
-      map = p.loop_closure->buildMapNow(grid, p.config.laserInRobot(), kPauseTimeout);
-      if (!map) map_missing = "the loop-closure thread did not pause for the map within 2 s";
-    } else if (p.config.slam.enabled && p.fusion) {
-      map = p.fusion->copyMap(kPauseTimeout);
-      if (!map) map_missing = "the fusion thread did not pause for the map within 2 s";
+    const std::optional<slam::LogOddsGrid> map = currentMap(map_missing);
+    bool relocalizing = false;
+    Pose2D pose_now;
+    {
+      const auto snapshot = p.snapshots.read();
+      relocalizing = snapshot->localization == FusionSnapshot::Localization::kRelocalizing;
+      pose_now = snapshot->pose.pose;
+    }
+    if (map && !map->empty() && p.journal && !relocalizing) {
+      // The state a restart of this mission maps on from.
+      if (auto ok = writeMapState(p.state_dir, *map, pose_now, toSeconds(p.clock->now())); !ok) {
+        report.failed.push_back(ok.error().message);
+      }
     }
     // The objects as one snapshot has them: map.png, map.tif and pois.csv
     // number them alike.

@@ -33,7 +33,7 @@ Fusion::Fusion(const DaemonConfig& config, hal::Clock& clock, FusionInputs input
       doorbell_(doorbell),
       snapshots_(snapshots),
       trajectory_(trajectory),
-      real_time_(!clock.isSimulated()),
+      real_time_(!clock.isSimulated() || config.simulation.real_time_merge),
       max_latency_(durationFromSeconds(config.fusion.max_sensor_latency_s)),
       snapshot_period_(durationFromSeconds(1.0 / config.fusion.snapshot_rate_hz)),
       trajectory_period_(durationFromSeconds(1.0 / config.outputs.trajectory_rate_hz)),
@@ -119,7 +119,8 @@ void Fusion::run(const std::stop_token& stop) noexcept {
     const std::uint32_t ticket = doorbell_.ticket();
     if (serveOperator()) publishSnapshot();
     int fused = 0;
-    while (fused < kBatch) {
+    // An object's update goes out at once, not at the next snapshot period.
+    while (fused < kBatch && !update_pending_) {
       std::array<MergeSource, 4> views{inputs_.wheels.mergeView(), inputs_.imu.mergeView(), inputs_.laser.mergeView(),
                                        inputs_.detections.mergeView()};
       MergeSource& detections = views[kDetectionInput];
@@ -158,7 +159,7 @@ void Fusion::run(const std::stop_token& stop) noexcept {
       dispatch(*next);
       ++fused;
     }
-    if (state_.fused_until >= next_snapshot_ || fused == 0) publishSnapshot();
+    if (state_.fused_until >= next_snapshot_ || fused == 0 || update_pending_) publishSnapshot();
     if (fused == 0) doorbell_.waitFor(ticket, kFusionIdleWait);
   }
   map_pause_.setRunning(false);
@@ -216,7 +217,8 @@ void Fusion::noteTime(TimePoint t, std::size_t input) noexcept {
     }
     state_.compass_disturbed = ekf_->counters(state::MeasurementKind::kCompass).disturbed;
   }
-  pose_history_.add(toSeconds(t), state_.pose);
+  // The world model places hypotheses only from poses that are not guesses.
+  if (state_.localization != FusionSnapshot::Localization::kRelocalizing) pose_history_.add(toSeconds(t), state_.pose);
   noteInputHealth(t, input);
   for (std::size_t i = 0; i < state::kMotionInputs; ++i) {
     const auto motion = static_cast<state::MotionInput>(i);
@@ -411,10 +413,12 @@ void Fusion::fuse(const hal::LaserScan& s) noexcept {
                          front_end_->options().laser_in_robot, scan_points_);
     const auto& x = ekf_->state();
     const Pose2D prediction{x[state::kX], x[state::kY], normalizeAngle(x[state::kYaw])};
+    const bool resuming = front_end_->resuming();
     const slam::FrontEndResult r = front_end_->addScan(scan_points_, prediction);
     state_.match_score = r.score;
-    if (front_end_->localizationOnly()) {
+    if (front_end_->localizationOnly() || resuming) {
       applyLocalization(r, toSeconds(s.header.sample_time));
+      if (resuming && !front_end_->resuming()) state_.map_relocalized_s = toSeconds(s.header.sample_time);
     } else if (r.matched && r.score >= slam_config_.min_match_score && state_.wheel_samples == 0 &&
                state_.imu_samples == 0) {
       // Scan-only (a laser alone, as in many public bags): nothing predicts
@@ -488,6 +492,8 @@ void Fusion::applyLocalization(const slam::FrontEndResult& r, double time_s) noe
   switch (front_end_->localizationState()) {
     case slam::LocalizationState::kTracking: state_.localization = L::kTracking; break;
     case slam::LocalizationState::kLost: state_.localization = L::kLost; break;
+    // A restart's search is over: mapping on from the relocalised pose.
+    case slam::LocalizationState::kMapping: state_.localization = L::kTracking; break;
     default: state_.localization = L::kRelocalizing; break;
   }
   if (!r.matched) return;
@@ -580,7 +586,9 @@ void Fusion::fuse(const hal::DetectionBatch& s) noexcept {
   }
   state_.detections_overflow += s.overflow();
   ++state_.detection_batches;
-  if (!pose_history_.at(toSeconds(frame_time), kMaxPoseExtrapolationS)) {
+  // A pose that is only a guess (relocalising on a map) places nothing.
+  if (state_.localization == FusionSnapshot::Localization::kRelocalizing ||
+      !pose_history_.at(toSeconds(frame_time), kMaxPoseExtrapolationS)) {
     state_.detections_unplaced += count;
     return;
   }
@@ -592,8 +600,14 @@ void Fusion::fuse(const hal::DetectionBatch& s) noexcept {
   if (front_end_ && !front_end_->map(0).empty()) {
     map.emplace(front_end_->map(0), slam::between(correction_, Pose2D{}));
   }
+  const std::uint64_t version_before = world_model_->model().version();
   (void)world_model_->addBatch(s, pose_history_, kMaxPoseExtrapolationS, map ? &*map : nullptr, anchors_.current());
   publishWorldModel();
+  if (world_model_->model().version() != version_before && !update_pending_) {
+    update_pending_ = true;
+    pending_frame_time_ = frame_time;
+    pending_processing_s_ = s.processing_time_s;
+  }
 }
 
 OperatorRequests::Outcome Fusion::requestVerdict(std::uint32_t object_id, worldmodel::ObjectState verdict,
@@ -640,6 +654,15 @@ void Fusion::attachJournal(WorldModelJournal* journal, const RestoredState& rest
   publishWorldModel();
   // The thread has not started: this is still the only writer. Readers see
   // the restored objects from the first request on.
+  (void)publishSnapshot();
+}
+
+void Fusion::resumeMap(const slam::LogOddsGrid& map, const Pose2D& last_pose) {
+  if (!front_end_ || front_end_->localizationOnly()) return;
+  const std::array<Pose2D, 2> guesses{last_pose, start_pose_};
+  front_end_->resumeMapping(map, guesses);
+  state_.map_resumed = true;
+  state_.localization = FusionSnapshot::Localization::kRelocalizing;
   (void)publishSnapshot();
 }
 
@@ -730,6 +753,21 @@ bool Fusion::publishSnapshot() noexcept {
   *draft = state_;
   if (!snapshots_.publish()) return false;
   next_snapshot_ = state_.fused_until + snapshot_period_;
+  if (update_pending_) {
+    update_pending_ = false;
+    if (real_time_) {
+      // This version is visible now; the next snapshot reports the sample.
+      const double detector_ms = 1e3 * pending_processing_s_;
+      update_latency_.add(1e3 * toSeconds(clock_.now() - pending_frame_time_) - detector_ms);
+      detector_time_.add(detector_ms);
+      state_.update_latency_p50_ms = update_latency_.quantileMs(0.5);
+      state_.update_latency_p99_ms = update_latency_.quantileMs(0.99);
+      state_.update_latency_max_ms = update_latency_.maxMs();
+      state_.update_latency_samples = update_latency_.count();
+      state_.detector_time_p50_ms = detector_time_.quantileMs(0.5);
+      state_.detector_time_p99_ms = detector_time_.quantileMs(0.99);
+    }
+  }
   return true;
 }
 

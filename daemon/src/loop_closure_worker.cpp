@@ -126,7 +126,12 @@ std::optional<slam::LogOddsGrid> LoopClosureWorker::buildMapNow(const slam::LogO
   std::optional<slam::LogOddsGrid> map;
   (void)graph_pause_.whilePaused(
       [&] {
-        if (graph_.nodeCount() > 0) map.emplace(graph_.buildMap(grid, laser_in_robot));
+        if (prior_map_) {
+          map.emplace(*prior_map_);
+          graph_.drawNodes(*map, laser_in_robot);
+        } else if (graph_.nodeCount() > 0) {
+          map.emplace(graph_.buildMap(grid, laser_in_robot));
+        }
       },
       timeout, &bell_);
   return map;
@@ -144,7 +149,10 @@ Pose2D LoopClosureWorker::correctionAt(double time_s) const noexcept {
 
 slam::LogOddsGrid LoopClosureWorker::rebuildMap(const slam::LogOddsGridOptions& grid,
                                                 const Pose2D& laser_in_robot) const {
-  return graph_.buildMap(grid, laser_in_robot);
+  if (!prior_map_) return graph_.buildMap(grid, laser_in_robot);
+  slam::LogOddsGrid map(*prior_map_);
+  graph_.drawNodes(map, laser_in_robot);
+  return map;
 }
 
 }  // namespace usard::daemon

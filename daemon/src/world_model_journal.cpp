@@ -17,81 +17,11 @@
 #include <spdlog/spdlog.h>
 #include <boost/crc.hpp>
 
+#include "usard/daemon/little_endian.hpp"
 #include "usard/daemon/persistence.hpp"
 
 namespace usard::daemon {
 namespace {
-
-// Little-endian field writers and a bounds-checked reader.
-void putU8(std::string& out, std::uint8_t v) {
-  out.push_back(static_cast<char>(v));
-}
-void putU32(std::string& out, std::uint32_t v) {
-  for (int i = 0; i < 4; ++i) out.push_back(static_cast<char>((v >> (8 * i)) & 0xff));
-}
-void putU64(std::string& out, std::uint64_t v) {
-  for (int i = 0; i < 8; ++i) out.push_back(static_cast<char>((v >> (8 * i)) & 0xff));
-}
-void putI64(std::string& out, std::int64_t v) {
-  putU64(out, static_cast<std::uint64_t>(v));
-}
-void putF64(std::string& out, double v) {
-  putU64(out, std::bit_cast<std::uint64_t>(v));
-}
-void putF32(std::string& out, float v) {
-  putU32(out, std::bit_cast<std::uint32_t>(v));
-}
-
-class Reader {
- public:
-  explicit Reader(std::span<const std::uint8_t> bytes) : bytes_(bytes) {}
-  bool u8(std::uint8_t& v) {
-    if (left() < 1) return fail();
-    v = bytes_[at_++];
-    return true;
-  }
-  bool u32(std::uint32_t& v) {
-    if (left() < 4) return fail();
-    v = 0;
-    for (int i = 0; i < 4; ++i) v |= static_cast<std::uint32_t>(bytes_[at_++]) << (8 * i);
-    return true;
-  }
-  bool u64(std::uint64_t& v) {
-    if (left() < 8) return fail();
-    v = 0;
-    for (int i = 0; i < 8; ++i) v |= static_cast<std::uint64_t>(bytes_[at_++]) << (8 * i);
-    return true;
-  }
-  bool i64(std::int64_t& v) {
-    std::uint64_t u = 0;
-    if (!u64(u)) return false;
-    v = static_cast<std::int64_t>(u);
-    return true;
-  }
-  bool f64(double& v) {
-    std::uint64_t u = 0;
-    if (!u64(u)) return false;
-    v = std::bit_cast<double>(u);
-    return true;
-  }
-  bool f32(float& v) {
-    std::uint32_t u = 0;
-    if (!u32(u)) return false;
-    v = std::bit_cast<float>(u);
-    return true;
-  }
-  [[nodiscard]] std::size_t left() const { return bytes_.size() - at_; }
-  [[nodiscard]] bool ok() const { return ok_; }
-
- private:
-  bool fail() {
-    ok_ = false;
-    return false;
-  }
-  std::span<const std::uint8_t> bytes_;
-  std::size_t at_{0};
-  bool ok_{true};
-};
 
 void putObject(std::string& out, const worldmodel::WorldObject& o) {
   putU32(out, o.id);
@@ -117,7 +47,7 @@ void putObject(std::string& out, const worldmodel::WorldObject& o) {
   putF64(out, o.anchor_pose.yaw);
 }
 
-bool readObject(Reader& in, worldmodel::WorldObject& o) {
+bool readObject(LittleEndianReader& in, worldmodel::WorldObject& o) {
   std::uint8_t cls = 0, state = 0;
   if (!in.u32(o.id) || !in.u8(cls) || !in.u8(state)) return false;
   if (cls >= worldmodel::kObjectClasses || state > static_cast<std::uint8_t>(worldmodel::ObjectState::kDiscarded)) {
@@ -192,7 +122,7 @@ JournalReadResult readJournal(std::span<const std::uint8_t> bytes, std::string_v
     std::size_t at = magic.size();
     result.good_bytes = at;
     while (at < bytes.size()) {
-      Reader frame(bytes.subspan(at));
+      LittleEndianReader frame(bytes.subspan(at));
       std::uint32_t length = 0, crc = 0;
       if (!frame.u32(length) || !frame.u32(crc) || (length <= kMaxJournalPayload && frame.left() < length)) {
         result.end = JournalReadResult::End::kTornTail;
@@ -211,7 +141,7 @@ JournalReadResult readJournal(std::span<const std::uint8_t> bytes, std::string_v
         result.message = fmt::format("the record at byte {} fails its CRC: read up to it", at);
         return result;
       }
-      Reader in(payload);
+      LittleEndianReader in(payload);
       JournalRecord r;
       std::uint8_t type = 0;
       bool ok = in.u8(type) && in.u64(r.model_version);

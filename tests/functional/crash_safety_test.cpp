@@ -9,10 +9,12 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <random>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <tuple>
@@ -78,14 +80,25 @@ TEST(CrashSafety, SigkillsAtRandomMomentsLoseNoCommittedObjectAndTheMissionEndsA
   const int kills = kSanitizedBuild ? 5 : 20;
   std::map<std::uint32_t, Seen> committed;
   int restored_runs = 0;
+  int map_resumed_runs = 0, relocalized_runs = 0;
   for (int k = 0; k < kills; ++k) {
+    // A kill between keeping the newest as the previous and writing the new
+    // one leaves only the previous, which a restart uses.
+    const bool had_map = std::filesystem::exists(root + "/state/map-state.bin") ||
+                         std::filesystem::exists(root + "/state/map-state.prev");
     // Killed runs have no end of their own (a short mission under a
     // sanitizer, whose cameras run at 1 Hz, ends in seconds).
     DaemonProcess d(wardRun(root, config, "0"));
     ASSERT_TRUE(d.waitForSocket(30s)) << d.stderrText();
-    // Right after the start: every object committed before the last kill is back.
+    // Right after the start: every object committed before the last kill is
+    // back, and the map the mission saved is what SLAM maps on from.
     const auto first = d.request({{"cmd", "victims"}});
     ASSERT_TRUE(first.has_value());
+    const auto started = d.request({{"cmd", "status"}});
+    ASSERT_TRUE(started.has_value());
+    const bool map_resumed = started->at("result").at("slam").at("map_resumed").get<bool>();
+    EXPECT_EQ(map_resumed, had_map) << "kill " << k;
+    map_resumed_runs += map_resumed ? 1 : 0;
     const auto back = objectsOf(*first);
     for (const auto& [id, seen] : committed) {
       EXPECT_TRUE(back.count(id) == 1) << "kill " << k << ": object " << id << " committed before the kill is lost\n"
@@ -109,11 +122,18 @@ TEST(CrashSafety, SigkillsAtRandomMomentsLoseNoCommittedObjectAndTheMissionEndsA
       if (!caught_up) std::this_thread::sleep_for(5ms);
     }
     ASSERT_TRUE(caught_up) << "the journal writer did not catch up within 2 s";
+    if (map_resumed && !status->at("result").at("slam").at("map_relocalized_s").is_null()) ++relocalized_runs;
     d.sendSignal(SIGKILL);
     ASSERT_EQ(d.waitExit(10s), -SIGKILL);
     committed = objectsOf(*listed);
   }
   EXPECT_GE(restored_runs, kills / 2) << "most restarts had objects to restore";
+  EXPECT_GE(map_resumed_runs, kills / 2) << "most restarts had a map to map on from";
+  // Relocalised before the kill (the simulation starts again where the
+  // mission started, one of the places searched).
+  EXPECT_GE(relocalized_runs, map_resumed_runs / 2);
+  std::printf("%d kills: %d restarts restored objects, %d mapped on from the saved map, %d relocalised in it\n", kills,
+              restored_runs, map_resumed_runs, relocalized_runs);
   // The last start runs the mission to its end.
   {
     DaemonProcess d(wardRun(root, config, duration));
@@ -157,6 +177,25 @@ TEST(CrashSafety, SigkillsAtRandomMomentsLoseNoCommittedObjectAndTheMissionEndsA
     }
   }
   EXPECT_GT(found, 0) << "the mission finds victims";
+  // The last run mapped on from the map the killed runs left, in their
+  // frame: its path ends where the run without kills ends.
+  const auto lastPose = [](const std::string& csv) {
+    std::istringstream in(csv);
+    std::string line, last;
+    while (std::getline(in, line)) {
+      if (!line.empty()) last = line;
+    }
+    double t = 0, x = 0, y = 0;
+    EXPECT_EQ(std::sscanf(last.c_str(), "%lf,%lf,%lf", &t, &x, &y), 3) << last;
+    return std::pair<double, double>{x, y};
+  };
+  const auto [kx, ky] = lastPose(readWholeFile(root + "/latest/trajectory.csv"));
+  const auto [cx, cy] = lastPose(readWholeFile(clean_root + "/latest/trajectory.csv"));
+  EXPECT_LE(std::hypot(kx - cx, ky - cy), 0.3)
+      << "killed (" << kx << ", " << ky << "), clean (" << cx << ", " << cy << ")";
+  const auto final_status = nlohmann::json::parse(readWholeFile(root + "/latest/status.json"));
+  EXPECT_TRUE(final_status.at("slam").at("map_resumed").get<bool>());
+  EXPECT_FALSE(final_status.at("slam").at("map_relocalized_s").is_null());
 }
 
 }  // namespace

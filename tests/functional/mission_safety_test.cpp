@@ -200,9 +200,9 @@ TEST(MissionSafety, AWriteErrorStillWritesEveryFileThatFits) {
   EXPECT_EQ(run.exit_code, 74) << "outputs not all written is EX_IOERR\n" << run.err;
   const std::string dir = fs::canonical(root.path() + "/latest").string();
   // Sizes in this run: status.json about 9 kB, trajectory.csv 3 kB, map.tif
-  // 6 kB, pois.csv 0.1 kB; truth.json 22 kB, the operator's map.png 23 kB
-  // and map.pgm 100 kB do not fit. map.tif comes after map.pgm and map.png:
-  // a failure stops nothing.
+  // 6 kB, pois.csv 0.1 kB; truth.json 22 kB, the operator's map.png 23 kB,
+  // map.pgm 100 kB and the state folder's map-state.bin do not fit. map.tif
+  // comes after map.pgm and map.png: a failure stops nothing.
   for (const char* fits : {"run.json", "status.json", "victims.json", "hazmats.json", "pois.csv", "trajectory.csv",
                            "map.tif", "detections.jsonl"}) {
     EXPECT_TRUE(fs::exists(dir + "/" + fits)) << fits << " fits and must be written\n" << run.err;
@@ -212,7 +212,8 @@ TEST(MissionSafety, AWriteErrorStillWritesEveryFileThatFits) {
     EXPECT_NE(run.err.find(std::string(too_large) + ".tmp': File too large"), std::string::npos) << run.err;
   }
   EXPECT_FALSE(fs::exists(dir + "/map.yaml")) << "map.yaml names map.pgm: it goes only with it";
-  EXPECT_NE(run.err.find("3 failed; everything stays in memory"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("map-state.bin.tmp': File too large"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("4 failed; everything stays in memory"), std::string::npos) << run.err;
   for (const auto& e : fs::directory_iterator(dir)) {
     EXPECT_NE(e.path().filename().string().rfind('.', 0), 0U) << "a temporary file is left: " << e.path();
   }

@@ -82,6 +82,23 @@ TEST(Config, SimYamlHasTheDefaultRates) {
   EXPECT_EQ(r->wheel_encoders.rate_hz, 50);
 }
 
+TEST(Config, RealTimeMergingOfASimulationNeedsAPacedClock) {
+  auto lockstep = loadConfigText(simYaml(), usard::testing::sourcePath("config/sim.yaml").string());
+  ASSERT_TRUE(lockstep.has_value());
+  EXPECT_FALSE(lockstep->simulation.real_time_merge) << "a simulation is deterministic unless asked";
+  auto real_time = loadConfigText(editLine(simYaml(), "speed:", "speed: 1\n  merge: real_time"),
+                                  usard::testing::sourcePath("config/sim.yaml").string());
+  ASSERT_TRUE(real_time.has_value());
+  EXPECT_TRUE(real_time->simulation.real_time_merge);
+  const auto issues = issuesOf(editLine(simYaml(), "speed:", "speed: 0\n  merge: real_time"));
+  ASSERT_EQ(issues.size(), 1U);
+  EXPECT_EQ(issues[0].key, "simulation.merge");
+  EXPECT_NE(issues[0].message.find("paced clock"), std::string::npos) << issues[0].message;
+  const auto unknown = issuesOf(editLine(simYaml(), "speed:", "speed: 1\n  merge: sometimes"));
+  ASSERT_EQ(unknown.size(), 1U);
+  EXPECT_EQ(unknown[0].key, "simulation.merge");
+}
+
 TEST(Config, UnknownKeyIsNamedWithItsLine) {
   const std::string text = editLine(simYaml(), "beams:", "beamz: 1081");
   const auto issues = issuesOf(text);

@@ -1,11 +1,15 @@
 // Localisation on a fixed map: relocalising from a rough start pose, never
 // changing the map, "lost" when the scans stop fitting, found again, and
-// no relocalisation where the map looks the same in two places.
+// no relocalisation where the map looks the same in two places; and a
+// restarted mission's mapping on from the map it saved.
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <memory>
 #include <numbers>
+#include <optional>
 
 #include "slam_test_world.hpp"
 #include "usard/core/slam/branch_and_bound_matcher.hpp"
@@ -128,6 +132,103 @@ TEST(Localization, RefusesToRelocaliseWhereTheMapLooksTheSameInTwoPlaces) {
     EXPECT_FALSE(r.matched);
   }
   EXPECT_EQ(front_end.localizationState(), LocalizationState::kRelocalizing);
+}
+
+TEST(ResumedMapping, ARestartRelocalisesOnTheSavedMapFromItsGuessesThenMapsOnWithoutChangingItBefore) {
+  const auto world = roomWorld();
+  // What the mission had mapped before the restart: the room's left half.
+  const LogOddsGrid saved = mapOf(world, {{-3, -1, -1.0}, {-3, 2, 2.5}, {-4, 0, 0.5}});
+  FrontEndOptions o;
+  ScanMatchingFrontEnd front_end(o);
+  const auto path = drive(25);
+  // The pose the mission saved is 0.5 m and 15 degrees off where the robot
+  // is now (it was pushed); the mission's start is elsewhere entirely.
+  const std::array<Pose2D, 2> guesses{Pose2D{path[0].x + 0.4, path[0].y + 0.3, path[0].yaw - 15 * kOneDegree},
+                                      Pose2D{0, 0, 0}};
+  front_end.resumeMapping(saved, guesses);
+  EXPECT_TRUE(front_end.resuming());
+  EXPECT_FALSE(front_end.localizationOnly());
+  EXPECT_EQ(front_end.localizationState(), LocalizationState::kRelocalizing);
+  const std::size_t known_before = front_end.map(0).knownCells();
+  EXPECT_EQ(known_before, saved.knownCells());
+  // The filter's prediction is a reset one (the origin), as a restart has.
+  FrontEndResult first = front_end.addScan(scanFrom(world, path[0]), Pose2D{0, 0, 0});
+  EXPECT_TRUE(first.matched);
+  EXPECT_FALSE(first.map_updated) << "nothing is mapped from a pose found once";
+  EXPECT_TRUE(front_end.resuming());
+  EXPECT_EQ(front_end.map(0).knownCells(), known_before);
+  EXPECT_NEAR(first.pose.pose.x, path[0].x, 0.03);
+  EXPECT_NEAR(first.pose.pose.y, path[0].y, 0.03);
+  // The second find agrees with the first moved by the odometry: found.
+  const FrontEndResult second =
+      front_end.addScan(scanFrom(world, path[1]), compose(front_end.pose(), between(path[0], path[1])));
+  EXPECT_TRUE(second.matched);
+  EXPECT_FALSE(front_end.resuming());
+  EXPECT_EQ(front_end.localizationState(), LocalizationState::kMapping);
+  EXPECT_TRUE(second.map_updated) << "the scan that relocalised is the first one mapped";
+  EXPECT_NEAR(second.pose.pose.x, path[1].x, 0.03);
+  EXPECT_NEAR(second.pose.pose.y, path[1].y, 0.03);
+  EXPECT_NEAR(second.pose.pose.yaw, path[1].yaw, 0.5 * kOneDegree);
+  // Mapping on: the pose tracks, and the map grows from the saved one.
+  for (std::size_t i = 2; i < path.size(); ++i) {
+    const FrontEndResult r =
+        front_end.addScan(scanFrom(world, path[i]), compose(front_end.pose(), between(path[i - 1], path[i])));
+    EXPECT_TRUE(r.matched) << "scan " << i;
+    EXPECT_NEAR(r.pose.pose.x, path[i].x, 0.03) << "scan " << i;
+    EXPECT_NEAR(r.pose.pose.y, path[i].y, 0.03) << "scan " << i;
+  }
+  EXPECT_GT(front_end.map(0).knownCells(), known_before);
+}
+
+TEST(ResumedMapping, WithSubmapsTheSavedMapIsTheFirstSubmapAndItsOriginIsTheFirstPoseMappedFromIt) {
+  const auto world = roomWorld();
+  const LogOddsGrid saved = mapOf(world, {{-3, -1, -1.0}, {-3, 2, 2.5}});
+  FrontEndOptions o;
+  o.submap_scans = 3;
+  o.update_distance_m = 0.05;  // every scan of the drive is mapped
+  ScanMatchingFrontEnd front_end(o);
+  const auto path = drive(12);
+  const std::array<Pose2D, 1> guesses{path[0]};
+  front_end.resumeMapping(saved, guesses);
+  std::optional<Pose2D> first_mapped;
+  std::vector<std::shared_ptr<const Submap>> finished;
+  for (std::size_t i = 0; i < path.size(); ++i) {
+    const std::optional<Pose2D> prediction =
+        i == 0 ? std::optional(path[0]) : std::optional(compose(front_end.pose(), between(path[i - 1], path[i])));
+    const FrontEndResult r = front_end.addScan(scanFrom(world, path[i]), prediction);
+    if (r.map_updated && !first_mapped) first_mapped = r.pose.pose;
+    for (auto& s : front_end.takeFinishedSubmaps()) finished.push_back(std::move(s));
+  }
+  ASSERT_TRUE(first_mapped.has_value());
+  ASSERT_FALSE(finished.empty());
+  const Submap& prior = *finished.front();
+  EXPECT_EQ(prior.origin.x, first_mapped->x);
+  EXPECT_EQ(prior.origin.y, first_mapped->y);
+  EXPECT_EQ(prior.scans, 2 * o.submap_scans);
+  // It holds the saved map and what was mapped into it since.
+  EXPECT_GT(prior.map.level(0).knownCells(), saved.knownCells());
+  if (finished.size() > 1) {
+    EXPECT_LT(finished[1]->map.level(0).knownCells(), prior.map.level(0).knownCells());
+  }
+}
+
+TEST(ResumedMapping, ScansOfAnotherPlaceNeverRelocaliseAndMapNothing) {
+  const auto world = roomWorld();
+  const LogOddsGrid saved = mapOf(world, {{0, 0, 0}, {3, 1, 1.0}, {-3, -1, -1.0}});
+  const std::vector<testing::Segment> elsewhere{
+      {{-4, -2.6}, {-1, -2.6}}, {{-1, -2.6}, {-1, -0.2}}, {{-1, -0.2}, {-4, -0.2}}, {{-4, -0.2}, {-4, -2.6}}};
+  FrontEndOptions o;
+  ScanMatchingFrontEnd front_end(o);
+  const std::array<Pose2D, 1> guesses{Pose2D{-2.5, -1.4, 0.0}};
+  front_end.resumeMapping(saved, guesses);
+  const std::size_t known = front_end.map(0).knownCells();
+  for (int i = 0; i < 6; ++i) {
+    const FrontEndResult r = front_end.addScan(scanFrom(elsewhere, {-2.5, -1.4, 0.0}), std::nullopt);
+    EXPECT_FALSE(r.map_updated);
+  }
+  EXPECT_TRUE(front_end.resuming());
+  EXPECT_EQ(front_end.localizationState(), LocalizationState::kRelocalizing);
+  EXPECT_EQ(front_end.map(0).knownCells(), known);
 }
 
 TEST(BranchAndBound, ReportsARunnerUpWhereTheMapRepeatsItself) {

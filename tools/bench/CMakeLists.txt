@@ -30,3 +30,10 @@ usard_target_warnings(hog_bench)
 add_executable(world_model_bench world_model_bench.cpp)
 target_link_libraries(world_model_bench PRIVATE usard::worldmodel benchmark::benchmark)
 usard_target_warnings(world_model_bench)
+
+# Crash safety: the fusion thread's hand-off to the journal against writing
+# the record itself (measured in the same run), an fsync per record, and the
+# map state's encoding and atomic write.
+add_executable(journal_bench journal_bench.cpp)
+target_link_libraries(journal_bench PRIVATE usard::daemon benchmark::benchmark)
+usard_target_warnings(journal_bench)

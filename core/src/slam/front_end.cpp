@@ -116,6 +116,15 @@ void ScanMatchingFrontEnd::useFixedMap(const LogOddsGrid& map, const Pose2D& sta
   finished_.clear();
   active_.push_back(std::make_shared<Submap>(
       Submap{next_submap_id_++, Pose2D{}, MultiResolutionMap::fromFinest(map, options_.levels), 0, true}));
+  buildRelocalizer();
+  fixed_map_ = true;
+  last_update_pose_.reset();
+  mean_score_ = 0.0;
+  matched_scans_ = 0;
+  relocalize(start);
+}
+
+void ScanMatchingFrontEnd::buildRelocalizer() {
   BranchAndBoundOptions search;
   search.linear_window_m = options_.relocalization_linear_window_m;
   search.angular_window_rad = options_.relocalization_angular_window_rad;
@@ -123,11 +132,74 @@ void ScanMatchingFrontEnd::useFixedMap(const LogOddsGrid& map, const Pose2D& sta
   search.ambiguity_radius_m = options_.relocalization_ambiguity_radius_m;
   search.ambiguity_floor = options_.relocalization_max_ambiguity;
   relocalizer_ = std::make_unique<BranchAndBoundMatcher>(active_.front()->map.level(0), search);
-  fixed_map_ = true;
+}
+
+void ScanMatchingFrontEnd::resumeMapping(const LogOddsGrid& map, std::span<const Pose2D> guesses) {
+  options_.grid = map.options();
+  active_.clear();
+  finished_.clear();
+  // Its origin is set where the scans relocalise: the pose graph takes a
+  // submap's origin to be the pose of the first scan inserted into it.
+  active_.push_back(std::make_shared<Submap>(
+      Submap{next_submap_id_++, Pose2D{}, MultiResolutionMap::fromFinest(map, options_.levels), 0, false}));
+  buildRelocalizer();
+  resume_guesses_.assign(guesses.begin(), guesses.end());
+  resuming_ = true;
+  fixed_map_ = false;
   last_update_pose_.reset();
   mean_score_ = 0.0;
   matched_scans_ = 0;
-  relocalize(start);
+  state_ = LocalizationState::kRelocalizing;
+  good_in_row_ = 0;
+  poor_in_row_ = 0;
+}
+
+bool ScanMatchingFrontEnd::relocalizeWhileResuming(std::span<const Eigen::Vector2d> points_robot, const Pose2D& guess,
+                                                   FrontEndResult& out) {
+  out.matched_against = {active_.front()->id, active_.front()->origin};
+  out.searched = true;
+  ++searches_;
+  MatchResult match;
+  double fit = 0.0;
+  if (points_robot.size() >= 3) {
+    if (good_in_row_ == 0) {
+      // The first find: the best of the prediction and every guess.
+      std::vector<Pose2D> starts{guess};
+      starts.insert(starts.end(), resume_guesses_.begin(), resume_guesses_.end());
+      for (const Pose2D& start : starts) {
+        const MatchResult m = relocalizeAround(points_robot, start);
+        const double f = m.valid ? relocalizer_->scoreAt(points_robot, m.pose) : 0.0;
+        if (m.valid && f > fit) {
+          match = m;
+          fit = f;
+        }
+      }
+    } else {
+      // A second find must agree with the first moved by the prediction.
+      match = relocalizeAround(points_robot, guess);
+      if (match.valid && (std::hypot(match.pose.x - guess.x, match.pose.y - guess.y) > 0.3 ||
+                          std::fabs(normalizeAngle(match.pose.yaw - guess.yaw)) > 0.2)) {
+        match.valid = false;
+      }
+      fit = match.valid ? relocalizer_->scoreAt(points_robot, match.pose) : 0.0;
+    }
+  }
+  const bool good = match.valid && fit >= options_.lost_score;
+  good_in_row_ = good ? good_in_row_ + 1 : 0;
+  pose_ = good ? match.pose : guess;
+  out.matched = good;
+  out.score = fit;
+  out.iterations = match.iterations;
+  out.pose.pose = pose_;
+  if (good) out.pose.covariance = match.covariance;
+  if (good_in_row_ < options_.found_after_scans) return false;
+  // Found: map on from here. The relocaliser's pyramid is not needed again.
+  resuming_ = false;
+  resume_guesses_.clear();
+  relocalizer_.reset();
+  state_ = LocalizationState::kMapping;
+  active_.front()->origin = pose_;
+  return true;
 }
 
 void ScanMatchingFrontEnd::relocalize(const Pose2D& start) {
@@ -305,7 +377,10 @@ FrontEndResult ScanMatchingFrontEnd::addScan(std::span<const Eigen::Vector2d> po
   const Pose2D guess = prediction.value_or(pose_);
   if (fixed_map_) return addScanOnFixedMap(points_robot, guess);
   FrontEndResult out;
-  if (active_.front()->map.empty() || points_robot.size() < 3) {
+  if (resuming_) {
+    if (!relocalizeWhileResuming(points_robot, guess, out)) return out;
+    // Relocalised on this scan: it is the first one mapped from here.
+  } else if (active_.front()->map.empty() || points_robot.size() < 3) {
     pose_ = guess;
     out.pose.pose = guess;
   } else {

@@ -218,6 +218,11 @@ PoseGraph::Extent PoseGraph::extent() const noexcept {
 
 LogOddsGrid PoseGraph::buildMap(const LogOddsGridOptions& grid, const Pose2D& laser_in_robot) const {
   LogOddsGrid map(grid);
+  drawNodes(map, laser_in_robot);
+  return map;
+}
+
+void PoseGraph::drawNodes(LogOddsGrid& map, const Pose2D& laser_in_robot) const {
   std::vector<Eigen::Vector2d> world;
   for (const Node& n : nodes_) {
     const Pose2D pose = toPose(n.global);
@@ -227,7 +232,6 @@ LogOddsGrid PoseGraph::buildMap(const LogOddsGridOptions& grid, const Pose2D& la
     const Pose2D laser = compose(pose, laser_in_robot);
     map.applyScan({laser.x, laser.y}, world);
   }
-  return map;
 }
 
 std::vector<PoseGraph::ConstraintView> PoseGraph::constraints() const {

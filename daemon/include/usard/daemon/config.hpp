@@ -36,6 +36,13 @@ struct SimulationConfig {
   double speed{1.0};        ///< 1 = real time, 0 = as fast as possible
   double duration_s{30.0};  ///< simulated mission length; 0 = no end
   bool exit_at_mission_end{true};
+  /// simulation.merge: "lockstep" fuses the simulated streams in time order
+  /// whatever the pace (the same seed gives the same results); "real_time"
+  /// fuses them as on the robot, never waiting for a late one beyond
+  /// fusion.max_sensor_latency_s and placing detections as soon as their
+  /// poses are known (hardware-in-the-loop benches, latency measurements;
+  /// needs speed > 0, and results then depend on timing).
+  bool real_time_merge{false};
 };
 
 struct OutputConfig {
@@ -119,6 +126,9 @@ struct WorldModelConfig {
   bool journal{true};
   double journal_fsync_period_s{1.0};
   double snapshot_period_s{30.0};
+  /// The map a restart maps on from (state/map-state.bin), at this period
+  /// of the daemon's clock and on every save; 0: on saves only.
+  double map_state_period_s{10.0};
   bool resume{true};  ///< false (usard --fresh): start a new mission
 };
 

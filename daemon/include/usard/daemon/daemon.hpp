@@ -3,6 +3,7 @@
 #include <atomic>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <thread>
@@ -11,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "usard/core/error.hpp"
+#include "usard/core/slam/log_odds_grid.hpp"
 #include "usard/daemon/config.hpp"
 
 namespace usard::daemon {
@@ -53,6 +55,10 @@ class Daemon {
   /// in memory for the next save. Any thread; one save at a time. `why`
   /// goes into the log ("request", "autosave", "SIGUSR1", "shutdown", ...).
   SaveReport saveOutputs(std::string_view why);
+  /// Main thread, every loop: every world_model.map_state_period_s of the
+  /// daemon's clock, the map a restart of this mission maps on from
+  /// (state/map-state.bin). Saves write it too.
+  void saveMapStateIfDue();
 
   /// After a failed start: removes this run's folder (it holds only
   /// run.json) and the output root if this run created them, and points
@@ -90,6 +96,8 @@ class Daemon {
   std::string verdictReply(const struct StatusRequest& request);
   /// Points <root>/latest at this run's folder (start()).
   void publishRun();
+  /// The whole map now (see saveOutputs); nullopt with `missing` saying why.
+  std::optional<slam::LogOddsGrid> currentMap(std::string& missing);
 
   std::unique_ptr<Parts> parts_;
   std::atomic<bool> shutdown_requested_{false};

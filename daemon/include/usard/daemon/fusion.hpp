@@ -15,6 +15,7 @@
 #include "usard/core/state/pose_history.hpp"
 #include "usard/core/state/robot_state_ekf.hpp"
 #include "usard/daemon/config.hpp"
+#include "usard/daemon/latency_histogram.hpp"
 #include "usard/daemon/loop_closure_worker.hpp"
 #include "usard/daemon/node_anchors.hpp"
 #include "usard/daemon/operator_requests.hpp"
@@ -78,6 +79,13 @@ class Fusion {
   /// new), and the journal each change goes to from then on. `journal` may
   /// be null (no journal: nothing restored either).
   void attachJournal(WorldModelJournal* journal, const RestoredState& restored);
+
+  /// Before run(): the map a restart of the mission found in the state
+  /// folder. SLAM maps on from it once the scans have relocalised in it,
+  /// searching around the robot's `last_pose` there and the mission's start
+  /// (a robot restarted where it stopped, a simulation started again);
+  /// until then localisation is "relocalizing" and no detection is placed.
+  void resumeMap(const slam::LogOddsGrid& map, const Pose2D& last_pose);
 
   /// Any thread but this one: the operator's verdict on an object
   /// (kConfirmed or kDiscarded), applied by the fusion thread between
@@ -172,6 +180,15 @@ class Fusion {
   /// The world model, fed from the detection batches (null when disabled).
   std::unique_ptr<WorldModelFeed> world_model_;
   void publishWorldModel() noexcept;
+  /// From a detection frame's time to the snapshot that shows the objects
+  /// it changed (what a socket request then reads), less the detector's own
+  /// time; and the detector's time itself. Measured only with real-time
+  /// merging: a lockstep simulation delays placement on purpose.
+  LatencyHistogram update_latency_;
+  LatencyHistogram detector_time_;
+  bool update_pending_{false};
+  TimePoint pending_frame_time_{};
+  double pending_processing_s_{0.0};
   OperatorRequests operator_requests_;
   /// Crash safety: each change to an object goes to the journal, found by
   /// comparing the model with what was last handed over (both by id).

@@ -103,6 +103,10 @@ class LoopClosureWorker {
   [[nodiscard]] RingStats nodeQueueStats() const noexcept { return nodes_.stats(); }
   [[nodiscard]] RingStats submapQueueStats() const noexcept { return submaps_.stats(); }
 
+  /// Before the thread starts: what was mapped before a restart. The maps
+  /// built below start from it, so that they hold the whole mission.
+  void setPriorMap(std::shared_ptr<const slam::LogOddsGrid> prior) noexcept { prior_map_ = std::move(prior); }
+
   /// Only once the thread has stopped: the map rebuilt from every node at
   /// its optimised pose, and the optimised poses with their times.
   [[nodiscard]] slam::LogOddsGrid rebuildMap(const slam::LogOddsGridOptions& grid, const Pose2D& laser_in_robot) const;
@@ -140,6 +144,7 @@ class LoopClosureWorker {
   SnapshotMailbox<LoopClosureReport> report_;
   SharedSnapshots<OptimizedNodes> optimized_nodes_;
   OwnerPause graph_pause_;  ///< map builders (saves) park the thread
+  std::shared_ptr<const slam::LogOddsGrid> prior_map_;
 };
 
 }  // namespace usard::daemon

@@ -121,6 +121,11 @@ struct FusionSnapshot {
   std::uint64_t world_model_reanchors{0};        ///< loop-closure corrections the objects moved with
   std::uint64_t world_model_restored{0};         ///< objects a restart found in the state folder
   std::uint64_t world_model_journal_version{0};  ///< this version's number in the journal
+  /// Frame time to the snapshot showing its update, less the detector's time
+  /// (real-time merging only; NaN before the first).
+  double update_latency_p50_ms{NAN}, update_latency_p99_ms{NAN}, update_latency_max_ms{NAN};
+  std::uint64_t update_latency_samples{0};
+  double detector_time_p50_ms{NAN}, detector_time_p99_ms{NAN};
 
   /// A snapshot whose object lists are reserved (the initial version).
   static FusionSnapshot reserved() {
@@ -136,6 +141,8 @@ struct FusionSnapshot {
   enum class Localization : std::uint8_t { kOff, kInitializing, kTracking, kRelocalizing, kLost, kDeadReckoning };
   Localization localization{Localization::kOff};
   bool localization_only{false};  ///< on a saved map, which never changes
+  bool map_resumed{false};        ///< a restart maps on from the mission's saved map
+  double map_relocalized_s{NAN};  ///< when the scans relocalised in it
   /// Loop closure: the correction from the front end's frame to the
   /// optimised map frame that the published pose includes.
   Pose2D loop_correction{};

@@ -153,6 +153,16 @@ class ScanMatchingFrontEnd {
   void useFixedMap(const LogOddsGrid& map, const Pose2D& start);
   /// Searches around `start` on the next scans until the pose is found.
   void relocalize(const Pose2D& start);
+  /// A mission that restarts: maps on from `map` (the state it saved) once
+  /// the scans have relocalised in it. Until then (state kRelocalizing) each
+  /// scan is searched for around the prediction and each of `guesses` (the
+  /// last pose it saved, the mission's start), nothing is inserted, and a
+  /// caller with its own filter restarts it at pose() after every matched
+  /// scan. With submaps, `map` is the first submap's content, so that loop
+  /// closure can close against what was mapped before the restart.
+  void resumeMapping(const LogOddsGrid& map, std::span<const Pose2D> guesses);
+  /// True from resumeMapping until the scans have relocalised.
+  [[nodiscard]] bool resuming() const noexcept { return resuming_; }
   [[nodiscard]] bool localizationOnly() const noexcept { return fixed_map_; }
   [[nodiscard]] LocalizationState localizationState() const noexcept { return state_; }
   [[nodiscard]] const Pose2D& pose() const noexcept { return pose_; }
@@ -183,6 +193,9 @@ class ScanMatchingFrontEnd {
   MatchResult relocalizeAround(std::span<const Eigen::Vector2d> points, const Pose2D& guess) const;
   void trackLocalization(bool good) noexcept;
   FrontEndResult addScanOnFixedMap(std::span<const Eigen::Vector2d> points_robot, const Pose2D& guess);
+  /// One scan of the search after resumeMapping; true once relocalised.
+  bool relocalizeWhileResuming(std::span<const Eigen::Vector2d> points_robot, const Pose2D& guess, FrontEndResult& out);
+  void buildRelocalizer();
 
   FrontEndOptions options_;
   std::shared_ptr<Submap> newSubmap(const Pose2D& origin);
@@ -197,6 +210,8 @@ class ScanMatchingFrontEnd {
   std::size_t searches_{0};
   std::size_t unconfirmed_{0};
   bool fixed_map_{false};
+  bool resuming_{false};
+  std::vector<Pose2D> resume_guesses_;
   LocalizationState state_{LocalizationState::kMapping};
   int poor_in_row_{0};
   int good_in_row_{0};

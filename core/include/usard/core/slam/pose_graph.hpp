@@ -117,6 +117,9 @@ class PoseGraph {
   [[nodiscard]] Extent extent() const noexcept;
   /// A map from every node's scan at its optimised pose.
   [[nodiscard]] LogOddsGrid buildMap(const LogOddsGridOptions& grid, const Pose2D& laser_in_robot) const;
+  /// Every node's scan at its optimised pose, drawn into `map` (a map that
+  /// holds what was mapped before, as after a restart).
+  void drawNodes(LogOddsGrid& map, const Pose2D& laser_in_robot) const;
 
   /// A constraint as the graph holds it: the node's pose relative to the
   /// node that started the submap.
