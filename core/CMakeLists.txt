@@ -42,6 +42,7 @@ usard_fuzz_coverage(src/slam/carmen_log.cpp)
 usard_add_library(worldmodel
   SOURCES
     src/worldmodel/assignment.cpp
+    src/worldmodel/bearing_triangulation.cpp
     src/worldmodel/camera_calibration.cpp
     src/worldmodel/camera_model.cpp
     src/worldmodel/evaluation.cpp

@@ -99,6 +99,7 @@ usard_add_test(unit_worldmodel LABELS unit no_threads
     unit/worldmodel_calibration_test.cpp
     unit/worldmodel_grid_query_test.cpp
     unit/worldmodel_evaluation_test.cpp
+    unit/worldmodel_triangulation_test.cpp
   LIBS usard::worldmodel opencv_calib3d)
 
 usard_add_test(unit_hal LABELS unit

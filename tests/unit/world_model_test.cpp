@@ -260,7 +260,7 @@ TEST(WorldModel, PhiPenalisesAHypothesisTheMapPutsBehindAWallAndPsiAnImplausible
   EXPECT_TRUE(model.objects().empty());
 }
 
-TEST(WorldModel, BadHypothesesAreRefusedAndBearingOnlyOnesNeverCreate) {
+TEST(WorldModel, BadHypothesesAreRefusedAndOneBearingAloneCreatesNothing) {
   WorldModel model({});
   std::vector<Hypothesis> hyps{victimAt({3, 0, 0.5}, std::nan("")), victimAt({3, 0, 0.5}, 0.7),
                                victimAt({3, 0, 0.5}, 0.7)};

@@ -55,6 +55,7 @@ std::string_view hypothesisOutcomeName(HypothesisOutcome o) noexcept {
     case HypothesisOutcome::kNoDistance: return "no_distance";
     case HypothesisOutcome::kLowWeight: return "low_weight";
     case HypothesisOutcome::kInvalid: return "invalid";
+    case HypothesisOutcome::kTriangulated: return "triangulated";
   }
   return "unknown";
 }
@@ -64,7 +65,7 @@ int WorldObject::bestLabel() const noexcept {
   return *best > 0.0F ? static_cast<int>(best - label_votes.begin()) : -1;
 }
 
-WorldModel::WorldModel(WorldModelOptions options) : options_(options) {
+WorldModel::WorldModel(WorldModelOptions options) : options_(options), triangulator_(options.triangulation) {
   objects_.reserve(options_.reserve_objects);
   association_.reserve(options_.reserve_hypotheses, options_.reserve_objects);
   cost_.reserve(options_.reserve_hypotheses * options_.reserve_objects);
@@ -170,27 +171,57 @@ void WorldModel::update(const Frame& frame, const MapQuery* map, std::span<Hypot
       const Hypothesis& hyp = frame.hypotheses[h];
       HypothesisResult& r = results[h];
       const int j = assignment_[i];
+      if (j < 0 && hyp.distance_source == DistanceSource::kNone) {
+        // A ray: kept, until it and others from elsewhere cross.
+        BearingRay ray;
+        ray.object_class = object_class;
+        ray.sensor = frame.sensor;
+        ray.time_s = frame.time_s;
+        ray.origin = origin;
+        Measurement unit = hyp.z;
+        unit[kDistance] = 1.0;
+        ray.direction = (view.unproject(unit) - origin).normalized();
+        ray.angular_variance = std::max(hyp.covariance(kBearing, kBearing), hyp.covariance(kElevation, kElevation)) +
+                               robot_covariance(2, 2);
+        ray.position_variance = 0.5 * (robot_covariance(0, 0) + robot_covariance(1, 1));
+        ray.lambda = r.lambda;
+        const std::optional<Triangulation> t = triangulator_.addOrTriangulate(ray);
+        if (!t) continue;  // stays kNoDistance
+        WorldObject o = newObject(object_class, t->position, t->covariance, frame);
+        // What the rays would have done to it one by one, its height prior
+        // now that it has one.
+        const double psi = heightWeight(c, t->position.z());
+        double miss = 1.0;
+        o.first_seen_s = frame.time_s;
+        for (const BearingRay& used : t->rays) {
+          miss *= 1.0 - std::clamp(used.lambda * psi, 0.0, 1.0);
+          const auto k = static_cast<std::size_t>(used.sensor);
+          ++o.hits[k];
+          o.last_seen_s[k] = std::max(o.last_seen_s[k], used.time_s);
+          o.first_seen_s = std::min(o.first_seen_s, used.time_s);
+        }
+        o.confidence = 1.0 - miss;
+        updateState(o);
+        r.outcome = HypothesisOutcome::kTriangulated;
+        r.object_id = o.id;
+        objects_.push_back(o);
+        seen_this_frame_.push_back(1);
+        changed = true;
+        continue;
+      }
       if (j < 0) {
-        if (hyp.distance_source == DistanceSource::kNone) continue;  // stays kNoDistance
         // A new object where the hypothesis puts it.
-        WorldObject o;
-        o.id = next_id_++;
-        o.object_class = object_class;
-        o.position = view.unproject(hyp.z);
         const Eigen::Matrix3d g = view.jacobianUnprojectMeasurement(hyp.z);
         const Eigen::Matrix3d gy = view.jacobianUnprojectRobot(hyp.z);
-        o.covariance = symmetric(g * hyp.covariance * g.transpose() + gy * robot_covariance * gy.transpose());
+        WorldObject o =
+            newObject(object_class, view.unproject(hyp.z),
+                      symmetric(g * hyp.covariance * g.transpose() + gy * robot_covariance * gy.transpose()), frame);
         o.confidence = r.lambda;
         o.hits[sensor] = 1;
         o.last_seen_s[sensor] = frame.time_s;
-        o.first_seen_s = frame.time_s;
-        o.last_update_s = frame.time_s;
         if (hyp.label >= 0 && static_cast<std::size_t>(hyp.label) < o.label_votes.size()) {
           o.label_votes[static_cast<std::size_t>(hyp.label)] += static_cast<float>(hyp.label_confidence * r.lambda);
         }
-        o.anchor_node = frame.anchor_node;
-        o.anchor_pose = frame.anchor_pose;
-        o.anchor_offset = inverseTransformPoint(frame.anchor_pose, o.position);
         updateState(o);
         r.outcome = HypothesisOutcome::kCreated;
         r.object_id = o.id;
@@ -251,6 +282,21 @@ void WorldModel::update(const Frame& frame, const MapQuery* map, std::span<Hypot
   }
   if (applyNegativeEvidence(frame, map, seen_this_frame_)) changed = true;
   if (changed) ++version_;
+}
+
+WorldObject WorldModel::newObject(ObjectClass object_class, const Eigen::Vector3d& position,
+                                  const Eigen::Matrix3d& covariance, const Frame& frame) {
+  WorldObject o;
+  o.id = next_id_++;
+  o.object_class = object_class;
+  o.position = position;
+  o.covariance = covariance;
+  o.first_seen_s = frame.time_s;
+  o.last_update_s = frame.time_s;
+  o.anchor_node = frame.anchor_node;
+  o.anchor_pose = frame.anchor_pose;
+  o.anchor_offset = inverseTransformPoint(frame.anchor_pose, o.position);
+  return o;
 }
 
 bool WorldModel::applyNegativeEvidence(const Frame& frame, const MapQuery* map, std::span<const int> seen_this_frame) {

@@ -116,7 +116,8 @@ struct FusionSnapshot {
   std::uint64_t world_model_frames{0};
   std::uint64_t world_model_hypotheses{0};
   std::uint64_t hypotheses_laser_distance{0}, hypotheses_box_distance{0}, hypotheses_bearing_only{0};
-  std::array<std::uint64_t, 6> hypothesis_outcomes{};  ///< by worldmodel::HypothesisOutcome
+  std::array<std::uint64_t, worldmodel::kHypothesisOutcomes>
+      hypothesis_outcomes{};  ///< by worldmodel::HypothesisOutcome
   std::uint64_t world_model_merges{0};
   std::uint64_t world_model_reanchors{0};        ///< loop-closure corrections the objects moved with
   std::uint64_t world_model_restored{0};         ///< objects a restart found in the state folder

@@ -61,7 +61,7 @@ struct WorldModelFeedCounters {
   std::uint64_t with_laser_distance{0};
   std::uint64_t with_box_distance{0};
   std::uint64_t bearing_only{0};
-  std::array<std::uint64_t, 6> outcomes{};  ///< by worldmodel::HypothesisOutcome
+  std::array<std::uint64_t, worldmodel::kHypothesisOutcomes> outcomes{};  ///< by worldmodel::HypothesisOutcome
 };
 
 /// One hypothesis and what became of it: a line of detections.jsonl.

@@ -28,6 +28,7 @@
 
 #include "usard/core/pose.hpp"
 #include "usard/core/worldmodel/assignment.hpp"
+#include "usard/core/worldmodel/bearing_triangulation.hpp"
 #include "usard/core/worldmodel/measurement.hpp"
 #include "usard/core/worldmodel/object_class.hpp"
 
@@ -46,7 +47,7 @@ inline bool isFrozen(ObjectState s) noexcept {
 enum class DistanceSource : std::uint8_t {
   kLaser,     ///< the laser's beams inside the box's bearing span
   kBoxPrior,  ///< the box's height through the class's size prior
-  kNone,      ///< bearing only: updates an object, never creates one
+  kNone,      ///< bearing only: updates an object, or creates one where rays from several places cross
 };
 
 /// One detection in one frame, in the sensor's frame.
@@ -71,7 +72,11 @@ enum class HypothesisOutcome : std::uint8_t {
   kNoDistance,  ///< bearing only, and no object to update
   kLowWeight,   ///< lambda below the minimum (low score, off the map, implausible height)
   kInvalid,     ///< NaN or out-of-range values
+  /// Bearing only, no object to update, but it and earlier rays from other
+  /// places cross: a new object there (BearingTriangulator).
+  kTriangulated,
 };
+inline constexpr std::size_t kHypothesisOutcomes = 7;
 std::string_view hypothesisOutcomeName(HypothesisOutcome o) noexcept;
 
 /// What happened to one hypothesis, and the weights that decided it.
@@ -157,6 +162,7 @@ struct SensorOptions {
 struct WorldModelOptions {
   std::array<ClassOptions, kObjectClasses> classes{};
   std::array<SensorOptions, kSensors> sensors{};
+  TriangulationOptions triangulation{};
   std::size_t reserve_objects{256};
   std::size_t reserve_hypotheses{64};
 };
@@ -205,6 +211,7 @@ class WorldModel {
   [[nodiscard]] const WorldObject* find(std::uint32_t id) const noexcept;
   [[nodiscard]] std::uint64_t version() const noexcept { return version_; }
   [[nodiscard]] std::uint64_t merges() const noexcept { return merges_; }
+  [[nodiscard]] const BearingTriangulator& triangulator() const noexcept { return triangulator_; }
   [[nodiscard]] const WorldModelOptions& options() const noexcept { return options_; }
 
   /// Restores an object as it was (journal replay, snapshots). Keeps ids unique.
@@ -217,6 +224,9 @@ class WorldModel {
   void updateState(WorldObject& o) const noexcept;
   void mergeConverged(ObjectClass c);
   WorldObject* findMutable(std::uint32_t id) noexcept;
+  /// A new object of `frame`'s time and anchor, not yet in the list.
+  WorldObject newObject(ObjectClass object_class, const Eigen::Vector3d& position, const Eigen::Matrix3d& covariance,
+                        const Frame& frame);
 
   WorldModelOptions options_;
   std::vector<WorldObject> objects_;
@@ -224,6 +234,7 @@ class WorldModel {
   std::uint64_t version_{0};
   std::uint64_t merges_{0};
   GlobalNearestNeighbour association_;
+  BearingTriangulator triangulator_;
   // Scratch, reserved once.
   std::vector<double> cost_;
   std::vector<int> assignment_;
