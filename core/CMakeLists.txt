@@ -29,6 +29,7 @@ usard_add_library(slam
     src/slam/log_odds_grid.cpp
     src/slam/pose_graph.cpp
     src/slam/scan_matcher.cpp
+    src/slam/timestamps.cpp
     src/slam/trajectory_metrics.cpp
   PUBLIC_DEPS usard::core
   PRIVATE_DEPS fmt::fmt Ceres::ceres)

@@ -81,6 +81,7 @@ usard_add_test(unit_slam LABELS unit no_threads
     unit/slam_grid_test.cpp
     unit/slam_matcher_test.cpp
     unit/slam_carmen_metrics_test.cpp
+    unit/slam_timestamps_test.cpp
     unit/slam_loop_closure_test.cpp
     unit/slam_localization_test.cpp
     unit/robot_state_ekf_test.cpp
@@ -192,6 +193,12 @@ if(NOT USARD_SANITIZER_TREE)
   add_test(NAME install_layout
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/check-install.sh ${PROJECT_BINARY_DIR})
   set_tests_properties(install_layout PROPERTIES LABELS functional TIMEOUT 120)
+
+  # Offline SLAM (tools/slam) by scan index and node id.
+  usard_add_test(unit_offline_slam LABELS unit no_threads
+    SOURCES unit/offline_slam_test.cpp
+    LIBS usard::offline_slam)
+  target_include_directories(unit_offline_slam PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/unit)
 
   # usar-slam and usar-eval on the real CARMEN snippet in ../shared/data.
   add_test(NAME slam_tools

@@ -143,10 +143,6 @@ LoopClosureReport LoopClosureWorker::report() const {
   return r;
 }
 
-Pose2D LoopClosureWorker::correctionAt(double time_s) const noexcept {
-  return graph_.correctionAt(time_s);
-}
-
 slam::LogOddsGrid LoopClosureWorker::rebuildMap(const slam::LogOddsGridOptions& grid,
                                                 const Pose2D& laser_in_robot) const {
   if (!prior_map_) return graph_.buildMap(grid, laser_in_robot);

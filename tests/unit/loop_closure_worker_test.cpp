@@ -103,9 +103,9 @@ TEST(LoopClosureWorker, HandsBackTheCorrectionThatRemovesADrift) {
   EXPECT_NEAR(normalizeAngle(undone.yaw - truth.back().yaw), 0.0, 0.01);
   // An observation from the first lap needs no correction, one from the
   // second the same as the latest node.
-  const Pose2D early = worker.correctionAt(5.0);
+  const Pose2D early = worker.correctionOfNode(5);
   EXPECT_NEAR(std::hypot(early.x, early.y), 0.0, 0.05);
-  const Pose2D late = worker.correctionAt(50.0);
+  const Pose2D late = worker.correctionOfNode(static_cast<int>(worker.nodeCount()) - 1);
   EXPECT_NEAR(late.x, c.x, 0.05);
   std::vector<Pose2D> optimized;
   for (std::size_t i = 0; i < worker.nodeCount(); ++i) optimized.push_back(worker.optimizedPose(static_cast<int>(i)));

@@ -25,6 +25,7 @@
 #include "exit_codes.hpp"
 #include "faults.hpp"
 #include "missions.hpp"
+#include "usard/core/slam/timestamps.hpp"
 #include "usard/core/slam/trajectory_metrics.hpp"
 #include "usard/tools/offline_slam.hpp"
 #include "usard/tools/progress_bar.hpp"
@@ -56,23 +57,22 @@ struct Evaluation {
   usard::slam::ErrorStretch worst;
 };
 
-/// Pairs estimate and reference poses by time (the nearest within 5 ms).
+/// Pairs estimate and reference poses by time (the nearest within 5 ms),
+/// or by index when the times cannot be used (said on stderr).
 std::optional<std::string> align(const std::vector<TimedPose>& estimate, const std::vector<TimedPose>& reference,
                                  std::vector<usard::Pose2D>& est, std::vector<usard::Pose2D>& ref) {
   est.clear();
   ref.clear();
-  std::size_t j = 0;
-  for (const auto& e : estimate) {
-    while (j + 1 < reference.size() &&
-           std::fabs(reference[j + 1].time_s - e.time_s) <= std::fabs(reference[j].time_s - e.time_s)) {
-      ++j;
-    }
-    if (j < reference.size() && std::fabs(reference[j].time_s - e.time_s) < 0.005) {
-      est.push_back(e.pose);
-      ref.push_back(reference[j].pose);
-    }
+  std::vector<double> te, tr;
+  for (const auto& p : estimate) te.push_back(p.time_s);
+  for (const auto& p : reference) tr.push_back(p.time_s);
+  const usard::slam::PosePairing pairing = usard::slam::pairPoses(te, tr, 0.005);
+  if (!pairing.error.empty()) return pairing.error;
+  if (pairing.by_index) std::cerr << "usar-eval: " << pairing.note << '\n';
+  for (const auto& [i, j] : pairing.pairs) {
+    est.push_back(estimate[i].pose);
+    ref.push_back(reference[j].pose);
   }
-  if (est.size() < 2) return "fewer than two poses of the estimate have a reference pose at the same time";
   return std::nullopt;
 }
 

@@ -76,6 +76,11 @@ int main(int argc, char** argv) {
                                                                        [](const auto& s) { return !s.rear; })),
                                 "scans");
   const auto result = usard::tools::runOfflineSlam(*log, options, front_end, [&](std::size_t n) { bar.update(n); });
+  if (!result.timestamps.usable()) {
+    std::cerr << "usar-slam: warning: the log's scan times are " << result.timestamps.describe()
+              << ": SLAM went by scan index and node id; trajectory.txt keeps the log's times, so pair it with a "
+                 "reference by index (usar-eval slam does so itself)\n";
+  }
   if (auto s = usard::tools::writeTrajectoryFile(out + "/trajectory.txt", result.trajectory); !s) {
     std::cerr << "usar-slam: " << s.error().message << '\n';
     return kExitIo;
@@ -104,7 +109,8 @@ int main(int argc, char** argv) {
                        r.matched ? 1 : 0, r.searched ? 1 : 0, r.map_updated ? 1 : 0);
     }
   }
-  const nlohmann::json timing = usard::tools::timingSummary(result, front_end);
+  nlohmann::json timing = usard::tools::timingSummary(result, front_end);
+  timing["timestamps"] = result.timestamps.describe();
   std::ofstream(out + "/timing.json") << timing.dump(2) << '\n';
   std::cout << fmt::format("{} scans, front end {:.3f} ms/scan mean ({:.3f} ms p95), {} searches, map {} m^2\n",
                            result.trajectory.size(), timing["front_end_ms"]["mean"].get<double>(),

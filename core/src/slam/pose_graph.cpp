@@ -70,16 +70,11 @@ Pose2D PoseGraph::localToGlobal(const Pose2D& local) const noexcept {
   return compose(toPose(it->second.global), between(it->second.origin_local, local));
 }
 
-Pose2D PoseGraph::correctionAt(double time_s) const noexcept {
-  if (nodes_.empty()) return {};
-  const auto after =
-      std::lower_bound(nodes_.begin(), nodes_.end(), time_s, [](const Node& n, double t) { return n.time_s < t; });
-  auto nearest = after == nodes_.end() ? std::prev(after) : after;
-  if (after != nodes_.begin() && after != nodes_.end() && time_s - std::prev(after)->time_s < after->time_s - time_s) {
-    nearest = std::prev(after);
-  }
+Pose2D PoseGraph::correctionOfNode(int node) const noexcept {
+  if (node < 0 || static_cast<std::size_t>(node) >= nodes_.size()) return {};
+  const Node& n = nodes_[static_cast<std::size_t>(node)];
   // correction = global * local^-1
-  return compose(toPose(nearest->global), between(nearest->local, Pose2D{}));
+  return compose(toPose(n.global), between(n.local, Pose2D{}));
 }
 
 Pose2D PoseGraph::globalPose(int node) const noexcept {

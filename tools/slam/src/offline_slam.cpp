@@ -128,7 +128,7 @@ OfflineSlamResult runOfflineSlam(const slam::CarmenLog& log, const OfflineSlamOp
     result.front_end_seconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
     const slam::LocalizationState state = front_end.localizationState();
     // As in the daemon: the scans that went into the map are the graph's
-    // nodes; the others follow the correction of the node nearest in time.
+    // nodes; the others follow the correction of the node nearest in scan order.
     if (loop_closure && (r.inserted_count > 0 || graph.nodeCount() == 0)) {
       result.node_scans.push_back(result.trajectory.size());
       for (auto& submap : front_end.takeFinishedSubmaps()) graph.addFinishedSubmap(std::move(submap));
@@ -159,6 +159,12 @@ OfflineSlamResult runOfflineSlam(const slam::CarmenLog& log, const OfflineSlamOp
     }
     if (progress) progress(++done);
   }
+  {
+    std::vector<double> times;
+    times.reserve(result.trajectory.size());
+    for (const auto& p : result.trajectory) times.push_back(p.time_s);
+    result.timestamps = slam::checkTimestamps(times);
+  }
   result.searches = front_end.searches();
   result.mean_score = scored > 0 ? score_sum / static_cast<double>(scored) : 0.0;
   if (loop_closure && graph.nodeCount() > 0) {
@@ -166,7 +172,19 @@ OfflineSlamResult runOfflineSlam(const slam::CarmenLog& log, const OfflineSlamOp
     result.optimization_seconds.push_back(graph.statistics().last_optimization_s);
     result.pose_graph = graph.statistics();
     result.constraints = graph.constraints();
-    for (auto& p : result.trajectory) p.pose = slam::compose(graph.correctionAt(p.time_s), p.pose);
+    // Every scan follows the correction of the node nearest to it in scan
+    // order (by index: a log's times may repeat or go backwards).
+    std::size_t k = 0;
+    for (std::size_t i = 0; i < result.trajectory.size(); ++i) {
+      while (k + 1 < result.node_scans.size() && result.node_scans[k + 1] <= i) ++k;
+      std::size_t nearest = k;
+      if (k + 1 < result.node_scans.size() && result.node_scans[k] < i &&
+          result.node_scans[k + 1] - i < i - result.node_scans[k]) {
+        nearest = k + 1;
+      }
+      result.trajectory[i].pose =
+          slam::compose(graph.correctionOfNode(static_cast<int>(nearest)), result.trajectory[i].pose);
+    }
     result.map = graph.buildMap(options.front_end.grid, options.front_end.laser_in_robot);
   } else {
     result.map = front_end.map(0);

@@ -119,9 +119,8 @@ class LoopClosureWorker {
                                                              std::chrono::milliseconds timeout);
   [[nodiscard]] std::size_t nodeCount() const noexcept { return graph_.nodeCount(); }
   [[nodiscard]] Pose2D optimizedPose(int node) const noexcept { return graph_.globalPose(node); }
-  /// The correction for an observation made at `time_s` (world-model
-  /// objects are re-anchored with it): that of the node nearest in time.
-  [[nodiscard]] Pose2D correctionAt(double time_s) const noexcept;
+  /// Only once the thread has stopped: the correction of a node, by id.
+  [[nodiscard]] Pose2D correctionOfNode(int node) const noexcept { return graph_.correctionOfNode(node); }
 
   void wake() noexcept { bell_.ring(); }
 

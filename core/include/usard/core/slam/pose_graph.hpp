@@ -100,10 +100,11 @@ class PoseGraph {
   [[nodiscard]] Pose2D globalPose(int node) const noexcept;
   [[nodiscard]] double nodeTime(int node) const noexcept;
   [[nodiscard]] std::span<const Eigen::Vector2d> nodePoints(int node) const noexcept;
-  /// The correction (global = correction * local) of the node nearest in
-  /// time to `time_s`: what re-anchors an observation made then. Identity
-  /// with no nodes.
-  [[nodiscard]] Pose2D correctionAt(double time_s) const noexcept;
+  /// The correction (global = correction * local) of a node: what
+  /// re-anchors an observation made from it. By node id, never by time: the
+  /// times of a log need not be unique (see checkTimestamps). Identity for
+  /// an id that is not a node.
+  [[nodiscard]] Pose2D correctionOfNode(int node) const noexcept;
   /// The current local-to-global correction applied to a front-end pose.
   [[nodiscard]] Pose2D localToGlobal(const Pose2D& local) const noexcept;
   [[nodiscard]] const PoseGraphStatistics& statistics() const noexcept { return stats_; }

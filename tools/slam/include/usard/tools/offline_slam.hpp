@@ -11,6 +11,7 @@
 #include "usard/core/slam/carmen_log.hpp"
 #include "usard/core/slam/front_end.hpp"
 #include "usard/core/slam/pose_graph.hpp"
+#include "usard/core/slam/timestamps.hpp"
 
 namespace usard::tools {
 
@@ -67,6 +68,9 @@ struct OfflineSlamResult {
   /// and how often tracking was lost, on a fixed map.
   std::array<std::size_t, 4> scans_by_state{};
   std::size_t times_lost{0};
+  /// The front-laser scans' times: SLAM goes by scan index and node id
+  /// whatever they are, but a reader of the trajectory's times must know.
+  slam::TimestampReport timestamps{};
 };
 
 /// Runs the SLAM pipeline over a log's front-laser scans. `progress` is
