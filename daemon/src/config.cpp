@@ -356,6 +356,7 @@ void readDocument(const YAML::Node& root, DaemonConfig& c, Context& ctx) {
     s.boolean("use_visual", c.world_model.use_visual);
     s.boolean("use_thermal", c.world_model.use_thermal);
     s.boolean("negative_evidence", c.world_model.negative_evidence);
+    s.boolean("triangulation", c.world_model.triangulation);
     s.boolean("journal", c.world_model.journal);
     s.number("journal_fsync_period_s", c.world_model.journal_fsync_period_s, {0.0, 60.0, "s"});
     s.number("snapshot_period_s", c.world_model.snapshot_period_s, {1.0, 86400.0, "s"});

@@ -53,6 +53,7 @@ Fusion::Fusion(const DaemonConfig& config, hal::Clock& clock, FusionInputs input
     o.use_visual = config.world_model.use_visual;
     o.use_thermal = config.world_model.use_thermal;
     for (auto& sensor : o.model.sensors) sensor.negative_evidence = config.world_model.negative_evidence;
+    o.model.triangulation.enabled = config.world_model.triangulation;
     o.model.sensors[static_cast<std::size_t>(worldmodel::Sensor::kVisual)].miss_probability =
         config.world_model.visual_miss_probability;
     o.model.sensors[static_cast<std::size_t>(worldmodel::Sensor::kThermal)].miss_probability =

@@ -21,6 +21,12 @@ namespace {
 
 constexpr double kAngleSigma = 0.01;  // rad
 
+TriangulationOptions enabled() {
+  TriangulationOptions o;
+  o.enabled = true;
+  return o;
+}
+
 /// A ray from `from` at `target`, its direction off by `noise` (rad) in
 /// bearing and elevation.
 BearingRay rayAt(const Eigen::Vector3d& from, const Eigen::Vector3d& target, double time_s, double bearing_noise = 0.0,
@@ -45,7 +51,7 @@ TEST(BearingTriangulator, RaysFromAMovingRobotCrossAtTheVictimWithinTheirCovaria
   int inside_3_sigma = 0, within_1m = 0;
   constexpr int kTrials = 200;
   for (int trial = 0; trial < kTrials; ++trial) {
-    BearingTriangulator t({});
+    BearingTriangulator t(enabled());
     std::optional<Triangulation> found;
     int rays = 0;
     // The robot drives along y = 0 at 0.3 m a frame, the camera 0.5 m up.
@@ -69,12 +75,12 @@ TEST(BearingTriangulator, RaysFromAMovingRobotCrossAtTheVictimWithinTheirCovaria
 
 TEST(BearingTriangulator, RaysFromOnePlaceOrParallelRaysMakeNothing) {
   const Eigen::Vector3d victim(4.0, 1.5, 0.2);
-  BearingTriangulator standing({});
+  BearingTriangulator standing(enabled());
   for (int i = 0; i < 20; ++i) {
     // The robot turns in place: many directions, no baseline.
     EXPECT_FALSE(standing.addOrTriangulate(rayAt({0, 0, 0.5}, victim + Eigen::Vector3d(0, 0.05 * i, 0), i)));
   }
-  BearingTriangulator parallel({});
+  BearingTriangulator parallel(enabled());
   for (int i = 0; i < 20; ++i) {
     // Something far away straight ahead while the robot drives towards it.
     EXPECT_FALSE(parallel.addOrTriangulate(rayAt({0.2 * i, 0, 0.5}, {200.0, 0, 0.5}, i)));
@@ -83,7 +89,7 @@ TEST(BearingTriangulator, RaysFromOnePlaceOrParallelRaysMakeNothing) {
 
 TEST(BearingTriangulator, TwoRaysAtTwoThingsMakeNoGhostAndTheThirdViewFindsTheRealOne) {
   const Eigen::Vector3d a(4.0, 2.0, 0.2), b(4.0, -2.0, 0.2);
-  BearingTriangulator t({});
+  BearingTriangulator t(enabled());
   // A from (0,0), B from (1,0): they cross at a ghost between them.
   EXPECT_FALSE(t.addOrTriangulate(rayAt({0.0, 0, 0.5}, a, 0)));
   EXPECT_FALSE(t.addOrTriangulate(rayAt({1.0, 0, 0.5}, b, 1)));
@@ -99,7 +105,7 @@ TEST(BearingTriangulator, TwoRaysAtTwoThingsMakeNoGhostAndTheThirdViewFindsTheRe
 
 TEST(BearingTriangulator, RaysOlderThanTheWindowAndOfAnotherClassDoNotCount) {
   const Eigen::Vector3d victim(4.0, 1.5, 0.2);
-  TriangulationOptions o;
+  TriangulationOptions o = enabled();
   o.window_s = 5.0;
   BearingTriangulator t(o);
   EXPECT_FALSE(t.addOrTriangulate(rayAt({0.0, 0, 0.5}, victim, 0.0)));
@@ -112,8 +118,14 @@ TEST(BearingTriangulator, RaysOlderThanTheWindowAndOfAnotherClassDoNotCount) {
   EXPECT_TRUE(t.addOrTriangulate(rayAt({2.0, 0, 0.5}, victim, 12.0)).has_value());
 }
 
+TEST(BearingTriangulator, OffItKeepsNothingAndMakesNothing) {
+  BearingTriangulator off({});
+  for (int i = 0; i < 10; ++i) EXPECT_FALSE(off.addOrTriangulate(rayAt({0.3 * i, 0, 0.5}, {4.0, 1.5, 0.2}, i)));
+  EXPECT_EQ(off.kept(), 0U);
+}
+
 TEST(BearingTriangulator, AFullStoreDropsItsOldestRayAndCountsIt) {
-  TriangulationOptions o;
+  TriangulationOptions o = enabled();
   o.max_rays = 4;
   BearingTriangulator t(o);
   for (int i = 0; i < 6; ++i) {
@@ -125,6 +137,7 @@ TEST(BearingTriangulator, AFullStoreDropsItsOldestRayAndCountsIt) {
 
 TEST(WorldModel, BearingOnlyHypothesesFromAMovingRobotCreateOneObjectThatLaterBearingsUpdate) {
   WorldModelOptions options;
+  options.triangulation = enabled();
   WorldModel model(options);
   SensorMount mount;
   mount.z_m = 0.5;

@@ -72,13 +72,14 @@ int BearingTriangulator::countViews(std::span<const int> indices, const BearingR
 }
 
 std::optional<Triangulation> BearingTriangulator::addOrTriangulate(const BearingRay& ray) {
+  if (!options_.enabled) return std::nullopt;
   // Forget what is too old to belong with this ray.
   std::erase_if(rays_, [&](const BearingRay& r) { return ray.time_s - r.time_s > options_.window_s; });
   const double min_cos = std::cos(options_.min_parallax_rad);
   Eigen::Vector3d best_point = Eigen::Vector3d::Zero();
   double best_miss = 0.0;
   best_support_.clear();
-  if (options_.enabled) {
+  {
     for (std::size_t s = 0; s < rays_.size(); ++s) {
       const BearingRay& other = rays_[s];
       if (other.object_class != ray.object_class) continue;

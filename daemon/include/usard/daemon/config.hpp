@@ -120,6 +120,10 @@ struct WorldModelConfig {
   bool use_visual{true};
   bool use_thermal{true};
   bool negative_evidence{true};
+  /// Objects from crossing bearing-only rays (BearingTriangulator). Off by
+  /// default: on the development scenario it found no victim the model
+  /// missed and added false objects among the thermal clutter.
+  bool triangulation{false};
   /// Crash safety: every change goes to a journal in <outputs>/state, with
   /// an fsync at this period (the most a power cut loses) and a snapshot
   /// at this one; a start of the same mission resumes from it.

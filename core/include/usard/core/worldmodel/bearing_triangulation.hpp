@@ -41,7 +41,10 @@ struct BearingRay {
 };
 
 struct TriangulationOptions {
-  bool enabled{true};
+  /// Off by default (world_model.triangulation): among thermal clutter
+  /// (many small lukewarm blobs a frame) chance crossings pass the test, and
+  /// the objects they make then take up the clutter's later rays.
+  bool enabled{false};
   std::size_t max_rays{128};  ///< kept at once (all classes); the oldest goes first
   double window_s{20.0};      ///< rays older than this are forgotten
   double min_parallax_rad{0.1};
