@@ -22,12 +22,7 @@ using slam::testing::Segment;
 /// pillars along it: a loop the robot closes after one lap.
 std::vector<Segment> ringCorridor() {
   std::vector<Segment> w;
-  const auto box = [&](double x0, double y0, double x1, double y1) {
-    w.push_back({{x0, y0}, {x1, y0}});
-    w.push_back({{x1, y0}, {x1, y1}});
-    w.push_back({{x1, y1}, {x0, y1}});
-    w.push_back({{x0, y1}, {x0, y0}});
-  };
+  const auto box = [&](double x0, double y0, double x1, double y1) { slam::testing::addBox(w, x0, y0, x1, y1); };
   box(-10, -10, 10, 10);
   box(-8, -8, 8, 8);
   for (int k = -3; k <= 3; k += 2) {

@@ -22,14 +22,17 @@ struct Segment {
 
 /// A 12 m x 8 m room with a pillar, a cabinet and an alcove: enough structure
 /// to fix all three degrees of freedom.
+/// The four walls of the box from (x0, y0) to (x1, y1), added to `w`.
+inline void addBox(std::vector<Segment>& w, double x0, double y0, double x1, double y1) {
+  w.push_back({{x0, y0}, {x1, y0}});
+  w.push_back({{x1, y0}, {x1, y1}});
+  w.push_back({{x1, y1}, {x0, y1}});
+  w.push_back({{x0, y1}, {x0, y0}});
+}
+
 inline std::vector<Segment> roomWorld() {
   std::vector<Segment> w;
-  const auto box = [&](double x0, double y0, double x1, double y1) {
-    w.push_back({{x0, y0}, {x1, y0}});
-    w.push_back({{x1, y0}, {x1, y1}});
-    w.push_back({{x1, y1}, {x0, y1}});
-    w.push_back({{x0, y1}, {x0, y0}});
-  };
+  const auto box = [&](double x0, double y0, double x1, double y1) { addBox(w, x0, y0, x1, y1); };
   w.push_back({{-6, -4}, {6, -4}});
   w.push_back({{6, -4}, {6, 1}});
   w.push_back({{6, 1}, {7.5, 1}});  // alcove

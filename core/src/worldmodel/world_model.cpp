@@ -201,11 +201,7 @@ void WorldModel::update(const Frame& frame, const MapQuery* map, std::span<Hypot
           o.first_seen_s = std::min(o.first_seen_s, used.time_s);
         }
         o.confidence = 1.0 - miss;
-        updateState(o);
-        r.outcome = HypothesisOutcome::kTriangulated;
-        r.object_id = o.id;
-        objects_.push_back(o);
-        seen_this_frame_.push_back(1);
+        addObject(o, HypothesisOutcome::kTriangulated, r);
         changed = true;
         continue;
       }
@@ -222,11 +218,7 @@ void WorldModel::update(const Frame& frame, const MapQuery* map, std::span<Hypot
         if (hyp.label >= 0 && static_cast<std::size_t>(hyp.label) < o.label_votes.size()) {
           o.label_votes[static_cast<std::size_t>(hyp.label)] += static_cast<float>(hyp.label_confidence * r.lambda);
         }
-        updateState(o);
-        r.outcome = HypothesisOutcome::kCreated;
-        r.object_id = o.id;
-        objects_.push_back(o);
-        seen_this_frame_.push_back(1);
+        addObject(o, HypothesisOutcome::kCreated, r);
         changed = true;
         continue;
       }
@@ -297,6 +289,14 @@ WorldObject WorldModel::newObject(ObjectClass object_class, const Eigen::Vector3
   o.anchor_pose = frame.anchor_pose;
   o.anchor_offset = inverseTransformPoint(frame.anchor_pose, o.position);
   return o;
+}
+
+void WorldModel::addObject(WorldObject& o, HypothesisOutcome outcome, HypothesisResult& result) {
+  updateState(o);
+  result.outcome = outcome;
+  result.object_id = o.id;
+  objects_.push_back(o);
+  seen_this_frame_.push_back(1);
 }
 
 bool WorldModel::applyNegativeEvidence(const Frame& frame, const MapQuery* map, std::span<const int> seen_this_frame) {

@@ -227,6 +227,8 @@ class WorldModel {
   /// A new object of `frame`'s time and anchor, not yet in the list.
   WorldObject newObject(ObjectClass object_class, const Eigen::Vector3d& position, const Eigen::Matrix3d& covariance,
                         const Frame& frame);
+  /// Puts a new object in the list, seen in this frame, and says so in `result`.
+  void addObject(WorldObject& o, HypothesisOutcome outcome, HypothesisResult& result);
 
   WorldModelOptions options_;
   std::vector<WorldObject> objects_;
