@@ -116,11 +116,12 @@ std::string lossStage(const fs::path& run, const nlohmann::json& victim, double 
     if (r["object"].is_number()) ++objects[r["object"].get<std::uint32_t>()];
   }
   if (near == 0) {
-    return bearing_only > 0 ? fmt::format(
-                                  "no distance: {} bearing-only hypotheses point at it, none placed "
-                                  "within 1 m (a bearing-only hypothesis never creates an object)",
-                                  bearing_only)
-                            : "not detected: no hypothesis near it nor pointing at it (never in view, or missed)";
+    return bearing_only > 0
+               ? fmt::format(
+                     "no distance: {} bearing-only hypotheses point at it, none placed "
+                     "within 1 m (bearing-only hypotheses make an object only by triangulation, off by default)",
+                     bearing_only)
+               : "not detected: no hypothesis near it nor pointing at it (never in view, or missed)";
   }
   if (objects.empty()) return fmt::format("{} hypotheses within 1 m, all too weak (low score)", near);
   return fmt::format(
