@@ -172,6 +172,7 @@ void WorldModel::update(const Frame& frame, const MapQuery* map, std::span<Hypot
       HypothesisResult& r = results[h];
       const int j = assignment_[i];
       if (j < 0 && hyp.distance_source == DistanceSource::kNone) {
+        if (!triangulator_.options().enabled) continue;  // stays kNoDistance
         // A ray: kept, until it and others from elsewhere cross.
         BearingRay ray;
         ray.object_class = object_class;
