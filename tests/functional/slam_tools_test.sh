@@ -18,6 +18,21 @@ head -c 2 "$out/run/map.pgm" | grep -q P5 || { echo "map.pgm is not a PGM"; exit
 grep -q 'ATE       RMSE 0.0000 m' "$out/self" || { cat "$out/self"; exit 1; }
 grep -q 'RPE K=1 .* 2 pairs  translation 0.0000' "$out/self" || { cat "$out/self"; exit 1; }
 
+# Times that cannot pair poses (all 0, as some public logs have them):
+# paired by index, and said so.
+awk '/^#/ {print; next} {$1 = "0.000000"; print}' "$out/run/trajectory.txt" >"$out/zero.txt"
+"$eval" slam --estimate "$out/zero.txt" --reference "$out/zero.txt" >"$out/zself" 2>"$out/zerr"
+grep -q 'paired by index' "$out/zerr" || { cat "$out/zerr"; exit 1; }
+grep -q 'ATE       RMSE 0.0000 m' "$out/zself" || { cat "$out/zself"; exit 1; }
+
+# The suite on a one-log suite made of the snippet: each run in a process of
+# its own, its peak RSS and map memory printed.
+mkdir -p "$out/suite"
+gzip -c "$data/carmen/raw-snippet.clf" >"$out/suite/snippet-seed1.log.gz"
+cp "$out/run/trajectory.txt" "$out/suite/snippet.ref.txt"
+"$eval" slam --carmen-suite "$out/suite" --logs snippet --seeds 1 >"$out/suiteout" 2>&1 || { cat "$out/suiteout"; exit 1; }
+grep -Eq 'snippet +seed 1 +peak RSS +[0-9.]+ MB +map +[0-9.]+ MB' "$out/suiteout" || { cat "$out/suiteout"; exit 1; }
+
 # Localisation only on the map just saved: the map is not changed and the
 # timing summary says where the scans were.
 "$slam" --carmen "$data/carmen/raw-snippet.clf" --out "$out/loc" --map "$out/run/map.yaml" >"$out/loclog" 2>&1 ||

@@ -8,8 +8,15 @@
 //       single-frame detection AP for OpenCV's HOG and ours (and a det.txt),
 //       window-level parity of ours with OpenCV's, a precision-recall PNG
 
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
 #include <array>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -114,6 +121,59 @@ int evaluateFiles(const std::string& estimate_path, const std::string& reference
   return 0;
 }
 
+/// One run of the suite, in a child process of its own so that its peak
+/// RSS is its own (wait4's ru_maxrss): it reads the log, runs the SLAM and
+/// writes trajectory.txt and timing.json (and the maps with --out) into
+/// `run_dir`. Returns the child's exit status (an exit code of this tool)
+/// and its peak RSS in bytes.
+std::pair<int, std::size_t> runOneInChild(const std::string& path, const std::string& run_dir, bool maps,
+                                          const usard::tools::SlamCliOptions& cli) {
+  std::cout.flush();
+  std::cerr.flush();
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    std::cerr << "usar-eval: fork: " << std::strerror(errno) << '\n';
+    return {kExitIo, 0};
+  }
+  if (pid == 0) {
+    const int rc = [&] {
+      auto log = usard::tools::readCarmenFile(path);
+      if (!log) {
+        std::cerr << "usar-eval: " << log.error().message << '\n';
+        return kExitNoInput;
+      }
+      const auto options = usard::tools::toOfflineOptions(cli);
+      usard::slam::ScanMatchingFrontEnd front_end(options.front_end);
+      usard::tools::ProgressBar bar(log->scans.size(), "scans");
+      const auto result = usard::tools::runOfflineSlam(*log, options, front_end, [&](std::size_t n) { bar.update(n); });
+      if (auto s = usard::tools::writeTrajectoryFile(run_dir + "/trajectory.txt", result.trajectory); !s) {
+        std::cerr << "usar-eval: " << s.error().message << '\n';
+        return kExitIo;
+      }
+      if (maps) {
+        if (auto s = usard::tools::writeMaps(*result.map, result.trajectory, run_dir); !s) {
+          std::cerr << "usar-eval: " << s.error().message << '\n';
+          return kExitIo;
+        }
+      }
+      nlohmann::json timing = usard::tools::timingSummary(result, front_end);
+      timing["timestamps"] = result.timestamps.describe();
+      std::ofstream(run_dir + "/timing.json") << timing.dump(2) << '\n';
+      return 0;
+    }();
+    std::cout.flush();
+    std::cerr.flush();
+    ::_exit(rc);
+  }
+  int status = 0;
+  rusage usage{};
+  if (::wait4(pid, &status, 0, &usage) != pid) return {kExitIo, 0};
+  const int rc = WIFEXITED(status) ? WEXITSTATUS(status) : kExitIo;
+  if (WIFSIGNALED(status))
+    std::cerr << "usar-eval: " << path << ": the run died of signal " << WTERMSIG(status) << '\n';
+  return {rc, static_cast<std::size_t>(usage.ru_maxrss) * 1024};  // ru_maxrss is in KiB on Linux
+}
+
 int runSuite(const std::string& dir, const std::string& out, const usard::tools::SlamCliOptions& cli,
              const std::vector<std::string>& logs, const std::vector<int>& seeds) {
   struct Row {
@@ -122,9 +182,21 @@ int runSuite(const std::string& dir, const std::string& out, const usard::tools:
     Evaluation eval;
     double ms_per_scan;
     std::size_t searches;
+    std::size_t peak_rss_bytes;
+    std::size_t map_bytes;
+    std::size_t rejected_closures;
   };
   std::vector<Row> rows;
   bool all_ok = true;
+  // Without --out the runs' files go to a folder of this process's own.
+  const std::string scratch = (fs::temp_directory_path() / fmt::format("usar-eval-suite-{}", ::getpid())).string();
+  struct Cleanup {
+    std::string dir;
+    ~Cleanup() {
+      std::error_code ec;
+      if (!dir.empty()) fs::remove_all(dir, ec);
+    }
+  } cleanup{out.empty() ? scratch : std::string()};
   for (const auto& name : logs) {
     auto reference = usard::tools::readTrajectoryFile(dir + "/" + name + ".ref.txt");
     if (!reference) {
@@ -133,41 +205,36 @@ int runSuite(const std::string& dir, const std::string& out, const usard::tools:
     }
     for (int seed : seeds) {
       const std::string path = fmt::format("{}/{}-seed{}.log.gz", dir, name, seed);
-      auto log = usard::tools::readCarmenFile(path);
-      if (!log) {
-        std::cerr << "usar-eval: " << log.error().message << '\n';
-        return kExitNoInput;
+      const std::string run_dir = fmt::format("{}/{}-seed{}", out.empty() ? scratch : out, name, seed);
+      std::error_code ec;
+      fs::create_directories(run_dir, ec);
+      if (ec) {
+        std::cerr << "usar-eval: " << run_dir << ": " << ec.message() << '\n';
+        return kExitIo;
       }
       std::cerr << fmt::format("{} seed {}:\n", name, seed);
-      const auto options = usard::tools::toOfflineOptions(cli);
-      usard::slam::ScanMatchingFrontEnd front_end(options.front_end);
-      usard::tools::ProgressBar bar(log->scans.size(), "scans");
-      const auto result = usard::tools::runOfflineSlam(*log, options, front_end, [&](std::size_t n) { bar.update(n); });
+      const auto [rc, peak_rss] = runOneInChild(path, run_dir, !out.empty(), cli);
+      if (rc != 0) return rc;
+      auto trajectory = usard::tools::readTrajectoryFile(run_dir + "/trajectory.txt");
+      if (!trajectory) {
+        std::cerr << "usar-eval: " << trajectory.error().message << '\n';
+        return kExitIo;
+      }
       std::vector<usard::Pose2D> est, ref;
-      if (auto why = align(result.trajectory, *reference, est, ref)) {
+      if (auto why = align(*trajectory, *reference, est, ref)) {
         std::cerr << "usar-eval: " << path << ": " << *why << '\n';
         return kExitDataError;
       }
-      const auto timing = usard::tools::timingSummary(result, front_end);
-      rows.push_back({name, seed, evaluate(est, ref), timing["front_end_ms"]["mean"].get<double>(), result.searches});
-      if (!out.empty()) {
-        const std::string run_dir = fmt::format("{}/{}-seed{}", out, name, seed);
-        std::error_code ec;
-        fs::create_directories(run_dir, ec);
-        if (ec) {
-          std::cerr << "usar-eval: " << run_dir << ": " << ec.message() << '\n';
-          return kExitIo;
-        }
-        if (auto s = usard::tools::writeTrajectoryFile(run_dir + "/trajectory.txt", result.trajectory); !s) {
-          std::cerr << "usar-eval: " << s.error().message << '\n';
-          return kExitIo;
-        }
-        if (auto s = usard::tools::writeMaps(*result.map, result.trajectory, run_dir); !s) {
-          std::cerr << "usar-eval: " << s.error().message << '\n';
-          return kExitIo;
-        }
-        std::ofstream(run_dir + "/timing.json") << timing.dump(2) << '\n';
+      nlohmann::json timing;
+      try {
+        timing = nlohmann::json::parse(std::ifstream(run_dir + "/timing.json"));
+      } catch (const std::exception& e) {
+        std::cerr << "usar-eval: " << run_dir << "/timing.json: " << e.what() << '\n';
+        return kExitIo;
       }
+      rows.push_back({name, seed, evaluate(est, ref), timing["front_end_ms"]["mean"].get<double>(),
+                      timing["searches"].get<std::size_t>(), peak_rss, timing["map"]["memory_bytes"].get<std::size_t>(),
+                      timing["loop_closure"]["rejected_closures"].get<std::size_t>()});
     }
   }
   std::cout << "\nATE [m] (usard / hector_mapping), goal <= " << kGoalAte << " m\n";
@@ -202,6 +269,15 @@ int runSuite(const std::string& dir, const std::string& out, const usard::tools:
         r.eval.rpe[0].rotation_deg.mean, r.eval.rpe[0].rotation_deg.stddev, r.eval.rpe[1].translation_m.mean,
         r.eval.rpe[1].translation_m.stddev, r.eval.rpe[1].rotation_deg.mean, r.eval.rpe[2].translation_m.mean,
         r.eval.rpe[2].translation_m.stddev, r.eval.rpe[2].rotation_deg.mean, r.ms_per_scan, r.searches);
+  }
+  std::cout << "\nper run: peak RSS of the run's own process, the final map's memory (its log-odds, probability and "
+               "bookkeeping arrays), their ratio, and loop closures rejected\n";
+  for (const auto& r : rows) {
+    const double mb = 1024.0 * 1024.0;
+    std::cout << fmt::format(
+        "{:<14} seed {}  peak RSS {:>8.1f} MB  map {:>7.1f} MB  ratio {:>5.1f}  rejected closures {}\n", r.log, r.seed,
+        static_cast<double>(r.peak_rss_bytes) / mb, static_cast<double>(r.map_bytes) / mb,
+        static_cast<double>(r.peak_rss_bytes) / std::max(1.0, static_cast<double>(r.map_bytes)), r.rejected_closures);
   }
   std::cout << "\nper run: where the ATE comes from: the tenth of the run (consecutive scans) with the most squared "
                "error after the fit; 10% means an even spread\n";
