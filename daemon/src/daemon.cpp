@@ -190,8 +190,15 @@ struct Daemon::Parts {
   std::jthread detection_log_thread;
   std::unique_ptr<WorldModelJournal> journal;  ///< <outputs>/state (world model and journal on)
   std::jthread journal_thread;
-  std::string resumed;           ///< what a start resumed, for the status
-  std::string state_dir;         ///< <outputs>/state once the journal is open
+  std::string resumed;    ///< what a start resumed, for the status
+  std::string state_dir;  ///< <outputs>/state once the journal is open
+  /// The robot's pose for a map state: none while relocalising (the pose is
+  /// a guess, and nothing new is mapped). The lease is held only briefly.
+  std::optional<Pose2D> mapStatePose() const {
+    const auto snapshot = snapshots.read();
+    if (snapshot->localization == FusionSnapshot::Localization::kRelocalizing) return std::nullopt;
+    return snapshot->pose.pose;
+  }
   double next_map_state_s{0.0};  ///< clock time of the next map state
   int state_lock{-1};            ///< flock on <outputs>/state/world-model.lock, held for the process's life
   std::vector<std::jthread> device_threads;
@@ -1295,20 +1302,14 @@ void Daemon::saveMapStateIfDue() {
   if (!p.journal || p.config.world_model.map_state_period_s <= 0.0) return;
   const double now = toSeconds(p.clock->now());
   if (now < p.next_map_state_s) return;
-  // While relocalising the pose is a guess, and nothing new is mapped.
-  Pose2D pose;
-  {
-    // A lease is held briefly: the map below may take a while.
-    const auto snapshot = p.snapshots.read();
-    if (snapshot->localization == FusionSnapshot::Localization::kRelocalizing) return;
-    pose = snapshot->pose.pose;
-  }
+  const std::optional<Pose2D> pose = p.mapStatePose();
+  if (!pose) return;
   std::lock_guard lock(p.save_mutex);
   std::string missing;
   const auto map = currentMap(missing);
   if (!map || map->empty()) return;  // tried again on the next loop
   p.next_map_state_s = now + p.config.world_model.map_state_period_s;
-  if (auto ok = writeMapState(p.state_dir, *map, pose, now); !ok) {
+  if (auto ok = writeMapState(p.state_dir, *map, *pose, now); !ok) {
     spdlog::error("map state not written: {} (the previous one stays)", ok.error().message);
   }
 }
@@ -1374,16 +1375,10 @@ Daemon::SaveReport Daemon::saveOutputs(std::string_view why) {
     }
     std::string map_missing;
     const std::optional<slam::LogOddsGrid> map = currentMap(map_missing);
-    bool relocalizing = false;
-    Pose2D pose_now;
-    {
-      const auto snapshot = p.snapshots.read();
-      relocalizing = snapshot->localization == FusionSnapshot::Localization::kRelocalizing;
-      pose_now = snapshot->pose.pose;
-    }
-    if (map && !map->empty() && p.journal && !relocalizing) {
+    const std::optional<Pose2D> pose_now = p.mapStatePose();
+    if (map && !map->empty() && p.journal && pose_now) {
       // The state a restart of this mission maps on from.
-      if (auto ok = writeMapState(p.state_dir, *map, pose_now, toSeconds(p.clock->now())); !ok) {
+      if (auto ok = writeMapState(p.state_dir, *map, *pose_now, toSeconds(p.clock->now())); !ok) {
         report.failed.push_back(ok.error().message);
       }
     }

@@ -156,8 +156,7 @@ std::pair<int, std::size_t> runOneInChild(const std::string& path, const std::st
           return kExitIo;
         }
       }
-      nlohmann::json timing = usard::tools::timingSummary(result, front_end);
-      timing["timestamps"] = result.timestamps.describe();
+      const nlohmann::json timing = usard::tools::timingSummary(result, front_end);
       std::ofstream(run_dir + "/timing.json") << timing.dump(2) << '\n';
       return 0;
     }();

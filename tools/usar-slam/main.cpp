@@ -109,8 +109,7 @@ int main(int argc, char** argv) {
                        r.matched ? 1 : 0, r.searched ? 1 : 0, r.map_updated ? 1 : 0);
     }
   }
-  nlohmann::json timing = usard::tools::timingSummary(result, front_end);
-  timing["timestamps"] = result.timestamps.describe();
+  const nlohmann::json timing = usard::tools::timingSummary(result, front_end);
   std::ofstream(out + "/timing.json") << timing.dump(2) << '\n';
   std::cout << fmt::format("{} scans, front end {:.3f} ms/scan mean ({:.3f} ms p95), {} searches, map {} m^2\n",
                            result.trajectory.size(), timing["front_end_ms"]["mean"].get<double>(),

@@ -114,6 +114,7 @@ nlohmann::json timingSummary(const OfflineSlamResult& result, const slam::ScanMa
       {"searches", result.searches},
       {"map_updates", result.map_updates},
       {"mean_score", result.mean_score},
+      {"timestamps", result.timestamps.describe()},
       {"map",
        {{"resolution_m", map.resolution()},
         {"width_cells", map.bounds().width()},
