@@ -25,6 +25,7 @@ usard_add_library(slam
   SOURCES
     src/slam/branch_and_bound_matcher.cpp
     src/slam/carmen_log.cpp
+    src/slam/compact_grid.cpp
     src/slam/front_end.cpp
     src/slam/log_odds_grid.cpp
     src/slam/pose_graph.cpp

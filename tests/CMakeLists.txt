@@ -79,6 +79,7 @@ usard_add_test(unit_core LABELS unit
 usard_add_test(unit_slam LABELS unit no_threads
   SOURCES
     unit/slam_grid_test.cpp
+    unit/slam_compact_grid_test.cpp
     unit/slam_matcher_test.cpp
     unit/slam_carmen_metrics_test.cpp
     unit/slam_timestamps_test.cpp

@@ -32,6 +32,17 @@ gzip -c "$data/carmen/raw-snippet.clf" >"$out/suite/snippet-seed1.log.gz"
 cp "$out/run/trajectory.txt" "$out/suite/snippet.ref.txt"
 "$eval" slam --carmen-suite "$out/suite" --logs snippet --seeds 1 >"$out/suiteout" 2>&1 || { cat "$out/suiteout"; exit 1; }
 grep -Eq 'snippet +seed 1 +peak RSS +[0-9.]+ MB +map +[0-9.]+ MB' "$out/suiteout" || { cat "$out/suiteout"; exit 1; }
+# With loop closure: the closures rejected per reason, and each one in a file.
+"$eval" slam --carmen-suite "$out/suite" --logs snippet --seeds 1 --loop-closure --out "$out/lc" >"$out/lcout" 2>&1 ||
+  { cat "$out/lcout"; exit 1; }
+grep -Eq 'snippet +seed 1 +accepted +[0-9]+ +rejected: ambiguous +[0-9]+ +poor refinement +[0-9]+ +inconsistent +[0-9]+' \
+  "$out/lcout" || { cat "$out/lcout"; exit 1; }
+grep -Eq 'snippet +seed 1 .* graph +[0-9.]+ MB' "$out/lcout" || { cat "$out/lcout"; exit 1; }
+head -1 "$out/lc/snippet-seed1/rejected-closures.txt" | grep -q '^# scan submap_first_scan reason' ||
+  { echo "no rejected-closures.txt"; exit 1; }
+"$slam" --carmen "$data/carmen/raw-snippet.clf" --out "$out/lcrun" --loop-closure \
+  --rejected-closures "$out/rejected.txt" >"$out/lclog" 2>&1 || { cat "$out/lclog"; exit 1; }
+head -1 "$out/rejected.txt" | grep -q '^# scan submap_first_scan reason' || { cat "$out/lclog"; exit 1; }
 
 # Localisation only on the map just saved: the map is not changed and the
 # timing summary says where the scans were.

@@ -139,5 +139,71 @@ TEST(LoopClosure, WrongClosuresAreSetAsideAndTheMapStaysRight) {
   EXPECT_LT(absoluteTrajectoryError(optimized, run.truth).rmse_m, 0.05);
 }
 
+TEST(LoopClosure, ASearchPyramidCacheOfOneFindsTheSameClosuresAsOneThatHoldsThemAll) {
+  const DriftingRun run = loopWithDrift();
+  PoseGraphOptions options;
+  options.loop_node_stride = 2;
+  options.matcher_cache_size = 1;  // every search in another submap rebuilds
+  PoseGraph small(options);
+  feedRun(run, small);
+  options.matcher_cache_size = 64;
+  PoseGraph large(options);
+  feedRun(run, large);
+  EXPECT_GT(small.statistics().matcher_builds, large.statistics().matcher_builds);
+  EXPECT_LE(large.statistics().matcher_builds, large.statistics().submaps) << "each finished submap built once at most";
+  EXPECT_LT(small.statistics().matcher_bytes, large.statistics().matcher_bytes);
+  const auto a = small.constraints();
+  const auto b = large.constraints();
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].node, b[i].node);
+    EXPECT_EQ(a[i].submap_first_node, b[i].submap_first_node);
+    EXPECT_EQ(a[i].relative.x, b[i].relative.x);
+    EXPECT_EQ(a[i].relative.yaw, b[i].relative.yaw);
+  }
+  EXPECT_GT(large.memoryBytes(), large.statistics().submap_bytes);
+}
+
+TEST(LoopClosure, EachRejectedClosureIsReportedWithItsReason) {
+  const DriftingRun run = loopWithDrift();
+  PoseGraphOptions options;
+  options.loop_node_stride = 2;
+  options.max_ambiguity_ratio = 0.97;
+  PoseGraph graph(options);
+  feedRun(run, graph);
+  const Pose2D truth = between(run.truth[0], run.truth[45]);
+  graph.addLoopClosure(0, 45, {truth.x + 1.5, truth.y - 0.4, truth.yaw});
+  graph.optimize();
+  const auto& stats = graph.statistics();
+  const auto rejected = graph.rejectedClosures();
+  std::size_t ambiguous = 0, poor = 0, inconsistent = 0;
+  bool injected_reported = false;
+  for (const RejectedClosure& r : rejected) {
+    EXPECT_GE(r.node, 0);
+    EXPECT_LT(static_cast<std::size_t>(r.node), graph.nodeCount());
+    EXPECT_EQ(r.submap_first_node, r.submap * kSubmapNodes);
+    switch (r.reason) {
+      case ClosureRejection::kAmbiguous:
+        ++ambiguous;
+        EXPECT_GE(r.runner_up, 0.97 * r.score);
+        break;
+      case ClosureRejection::kPoorRefinement:
+        ++poor;
+        EXPECT_LT(r.score, options.min_loop_score);
+        break;
+      case ClosureRejection::kInconsistent:
+        ++inconsistent;
+        EXPECT_GT(r.residual_sigmas, options.loop_reject_sigmas);
+        injected_reported = injected_reported || (r.node == 45 && r.submap == 0);
+        break;
+    }
+  }
+  EXPECT_EQ(ambiguous, stats.ambiguous_closures);
+  EXPECT_EQ(poor, stats.poor_closures);
+  EXPECT_EQ(inconsistent, stats.rejected_closures);
+  EXPECT_TRUE(injected_reported) << "the injected wrong closure is listed as inconsistent";
+  EXPECT_STREQ(toString(ClosureRejection::kInconsistent), "inconsistent");
+}
+
 }  // namespace
 }  // namespace usard::slam

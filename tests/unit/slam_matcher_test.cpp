@@ -144,6 +144,66 @@ TEST(ScanMatcher, ACorridorLeavesItsLengthUnobservableAndTheCovarianceSaysSo) {
   EXPECT_GT(m.covariance(0, 0), 10.0 * m.covariance(1, 1));
 }
 
+TEST(FrontEnd, InAFeaturelessCorridorOdometryCarriesTheLengthAndTheMatchTheRest) {
+  // 200 m long: its ends are out of range. The map is drawn from scans
+  // every 0.5 m with dense beams, and the scan matched sees 5 m: there the
+  // mapped walls are solid, so that neither their ends nor the gaps of
+  // grazing beams tell anything along the corridor.
+  const std::vector<testing::Segment> corridor{{{-100, -1}, {100, -1}}, {{-100, 1}, {100, 1}}};
+  const auto short_scan = [&](const Pose2D& p) { return scanFrom(corridor, p, 1081, 1.5 * std::numbers::pi, 5.0); };
+  FrontEndOptions o;
+  o.search_enabled = false;
+  o.degenerate_ratio = 0.05;
+  ScanMatchingFrontEnd fe(o);
+  for (int i = 0; i <= 20; ++i) {
+    const Pose2D p{-10.0 + 0.5 * i, 0.0, 0.0};
+    (void)fe.addScan(scanFrom(corridor, p, 4000, 1.5 * std::numbers::pi, 20.0), p);
+  }
+  const std::size_t before = fe.degenerateScans();
+  // The odometry overshoots along the corridor and is off across it.
+  const Pose2D truth{0.3, 0.1, 0.03};
+  const Pose2D prediction{0.36, 0.18, 0.05};
+  const FrontEndResult r = fe.addScan(short_scan(truth), prediction);
+  ASSERT_TRUE(r.matched);
+  EXPECT_TRUE(r.degenerate);
+  EXPECT_EQ(fe.degenerateScans(), before + 1);
+  EXPECT_NEAR(r.pose.pose.y, truth.y, 0.01) << "across the corridor the match corrects the odometry";
+  EXPECT_NEAR(r.pose.pose.yaw, truth.yaw, 0.3 * kDeg);
+  // Along it the odometry's pose stands (the weak direction is the
+  // corridor's axis to within the yaw), with the odometry's uncertainty.
+  EXPECT_NEAR(r.pose.pose.x, prediction.x, 0.01);
+  const double step = std::hypot(prediction.x - 0.0, prediction.y - 0.0);  // from the last pose, (0, 0)
+  const double sigma = o.degenerate_sigma_floor_m + o.degenerate_sigma_fraction * step;
+  EXPECT_NEAR(r.pose.covariance(0, 0), sigma * sigma, 0.2 * sigma * sigma);
+  EXPECT_GT(r.pose.covariance(0, 0), 25.0 * r.pose.covariance(1, 1));
+  const TranslationObservability obs =
+      translationObservability(matchScan(fe.map(), short_scan(truth), truth, {}).hessian);
+  EXPECT_LT(obs.ratio(), 0.01);
+  EXPECT_GT(std::fabs(obs.weak_direction.x()), 0.99);
+}
+
+TEST(FrontEnd, InARoomNoScanIsDegenerateAndTheMatchIsUnchanged) {
+  const auto world = roomWorld();
+  FrontEndOptions with;
+  with.degenerate_ratio = 0.05;
+  FrontEndOptions without;
+  ScanMatchingFrontEnd a(with), b(without);
+  const Pose2D start{0, 0, 0};
+  (void)a.addScan(scanFrom(world, start), start);
+  (void)b.addScan(scanFrom(world, start), start);
+  for (int i = 1; i <= 10; ++i) {
+    const Pose2D truth{0.15 * i, 0.05 * i, 0.03 * i};
+    const Pose2D prediction{truth.x + 0.05, truth.y - 0.04, truth.yaw + 0.02};
+    const FrontEndResult ra = a.addScan(scanFrom(world, truth), prediction);
+    const FrontEndResult rb = b.addScan(scanFrom(world, truth), prediction);
+    EXPECT_FALSE(ra.degenerate) << i;
+    EXPECT_EQ(ra.pose.pose.x, rb.pose.pose.x);
+    EXPECT_EQ(ra.pose.pose.y, rb.pose.pose.y);
+    EXPECT_NEAR(ra.pose.pose.x, truth.x, 0.02);
+  }
+  EXPECT_EQ(a.degenerateScans(), 0U);
+}
+
 TEST(ScanMatcher, NothingToMatchAgainstIsReportedNotInvented) {
   LogOddsGridOptions o;
   LogOddsGrid empty(o);

@@ -156,6 +156,10 @@ std::pair<int, std::size_t> runOneInChild(const std::string& path, const std::st
           return kExitIo;
         }
       }
+      if (auto s = usard::tools::writeRejectedClosures(result, run_dir + "/rejected-closures.txt"); !s) {
+        std::cerr << "usar-eval: " << s.error().message << '\n';
+        return kExitIo;
+      }
       const nlohmann::json timing = usard::tools::timingSummary(result, front_end);
       std::ofstream(run_dir + "/timing.json") << timing.dump(2) << '\n';
       return 0;
@@ -181,9 +185,14 @@ int runSuite(const std::string& dir, const std::string& out, const usard::tools:
     Evaluation eval;
     double ms_per_scan;
     std::size_t searches;
+    std::size_t degenerate;
     std::size_t peak_rss_bytes;
     std::size_t map_bytes;
-    std::size_t rejected_closures;
+    std::size_t graph_bytes;
+    std::size_t closures;
+    std::size_t ambiguous;
+    std::size_t poor;
+    std::size_t inconsistent;
   };
   std::vector<Row> rows;
   bool all_ok = true;
@@ -231,9 +240,12 @@ int runSuite(const std::string& dir, const std::string& out, const usard::tools:
         std::cerr << "usar-eval: " << run_dir << "/timing.json: " << e.what() << '\n';
         return kExitIo;
       }
+      const nlohmann::json& loop = timing["loop_closure"];
       rows.push_back({name, seed, evaluate(est, ref), timing["front_end_ms"]["mean"].get<double>(),
-                      timing["searches"].get<std::size_t>(), peak_rss, timing["map"]["memory_bytes"].get<std::size_t>(),
-                      timing["loop_closure"]["rejected_closures"].get<std::size_t>()});
+                      timing["searches"].get<std::size_t>(), timing["degenerate_scans"].get<std::size_t>(), peak_rss,
+                      timing["map"]["memory_bytes"].get<std::size_t>(), loop["memory_bytes"].get<std::size_t>(),
+                      loop["loop_closures"].get<std::size_t>(), loop["ambiguous_closures"].get<std::size_t>(),
+                      loop["poor_closures"].get<std::size_t>(), loop["rejected_closures"].get<std::size_t>()});
     }
   }
   std::cout << "\nATE [m] (usard / hector_mapping), goal <= " << kGoalAte << " m\n";
@@ -263,20 +275,29 @@ int runSuite(const std::string& dir, const std::string& out, const usard::tools:
     all_ok = all_ok && ok;
     std::cout << fmt::format(
         "{:<14} seed {}  K=1 {:.4f}±{:.4f}{} {:.2f}±{:.2f}°  K=10 {:.4f}±{:.4f} {:.2f}°  K=50 {:.4f}±{:.4f} {:.2f}°  "
-        "{:.3f} ms/scan, {} searches\n",
+        "{:.3f} ms/scan, {} searches, {} degenerate\n",
         r.log, r.seed, r.eval.rpe[0].translation_m.mean, r.eval.rpe[0].translation_m.stddev, ok ? " " : "!",
         r.eval.rpe[0].rotation_deg.mean, r.eval.rpe[0].rotation_deg.stddev, r.eval.rpe[1].translation_m.mean,
         r.eval.rpe[1].translation_m.stddev, r.eval.rpe[1].rotation_deg.mean, r.eval.rpe[2].translation_m.mean,
-        r.eval.rpe[2].translation_m.stddev, r.eval.rpe[2].rotation_deg.mean, r.ms_per_scan, r.searches);
+        r.eval.rpe[2].translation_m.stddev, r.eval.rpe[2].rotation_deg.mean, r.ms_per_scan, r.searches, r.degenerate);
   }
   std::cout << "\nper run: peak RSS of the run's own process, the final map's memory (its log-odds, probability and "
-               "bookkeeping arrays), their ratio, and loop closures rejected\n";
+               "bookkeeping arrays), their ratio, the pose graph's own memory at the end (scans, compact submaps, "
+               "search pyramids)\n";
   for (const auto& r : rows) {
     const double mb = 1024.0 * 1024.0;
     std::cout << fmt::format(
-        "{:<14} seed {}  peak RSS {:>8.1f} MB  map {:>7.1f} MB  ratio {:>5.1f}  rejected closures {}\n", r.log, r.seed,
+        "{:<14} seed {}  peak RSS {:>8.1f} MB  map {:>7.1f} MB  ratio {:>5.1f}  graph {:>7.1f} MB\n", r.log, r.seed,
         static_cast<double>(r.peak_rss_bytes) / mb, static_cast<double>(r.map_bytes) / mb,
-        static_cast<double>(r.peak_rss_bytes) / std::max(1.0, static_cast<double>(r.map_bytes)), r.rejected_closures);
+        static_cast<double>(r.peak_rss_bytes) / std::max(1.0, static_cast<double>(r.map_bytes)),
+        static_cast<double>(r.graph_bytes) / mb);
+  }
+  std::cout << "\nper run: loop closures accepted, and rejected by reason (each one, with its scores, in the run's "
+               "rejected-closures.txt with --out)\n";
+  for (const auto& r : rows) {
+    std::cout << fmt::format(
+        "{:<14} seed {}  accepted {:>5}  rejected: ambiguous {:>5}  poor refinement {:>4}  inconsistent {:>4}\n", r.log,
+        r.seed, r.closures - r.inconsistent, r.ambiguous, r.poor, r.inconsistent);
   }
   std::cout << "\nper run: where the ATE comes from: the tenth of the run (consecutive scans) with the most squared "
                "error after the fit; 10% means an even spread\n";

@@ -36,6 +36,10 @@ int main(int argc, char** argv) {
   app.add_option(
       "--constraints", constraints_path,
       "with --loop-closure: write the pose graph's constraints (submap's first scan, scan, loop, x, y, yaw, active)");
+  std::string rejections_path;
+  app.add_option("--rejected-closures", rejections_path,
+                 "with --loop-closure: write each rejected loop closure (scan, submap's first scan, reason: "
+                 "ambiguous, poor-refinement or inconsistent, score, runner-up score, residual in sigmas)");
   std::string scans_path;
   app.add_option(
       "--scans", scans_path,
@@ -97,6 +101,12 @@ int main(int argc, char** argv) {
                        result.node_scans[static_cast<std::size_t>(k.submap_first_node)],
                        result.node_scans[static_cast<std::size_t>(k.node)], k.loop ? 1 : 0, k.relative.x, k.relative.y,
                        k.relative.yaw, k.active ? 1 : 0);
+    }
+  }
+  if (!rejections_path.empty()) {
+    if (auto s = usard::tools::writeRejectedClosures(result, rejections_path); !s) {
+      std::cerr << "usar-slam: " << s.error().message << '\n';
+      return kExitIo;
     }
   }
   if (!scans_path.empty()) {

@@ -1,6 +1,9 @@
 #include "usard/core/slam/branch_and_bound_matcher.hpp"
 
+#include "usard/core/slam/compact_grid.hpp"
+
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 namespace usard::slam {
@@ -18,34 +21,50 @@ BranchAndBoundMatcher::BranchAndBoundMatcher(const LogOddsGrid& grid, const Bran
   rebuild(grid, region);
 }
 
-void BranchAndBoundMatcher::rebuild(const LogOddsGrid& grid, const CellBox& region) {
-  resolution_ = grid.resolution();
-  const CellBox g = grid.bounds();
+BranchAndBoundMatcher::BranchAndBoundMatcher(const CompactGrid& grid, const BranchAndBoundOptions& options)
+    : options_(options) {
+  rebuild(grid, grid.bounds(), scratch_);
+  scratch_ = {};
+}
+
+CellBox BranchAndBoundMatcher::prepare(double resolution, const CellBox& grid_bounds, const CellBox& region,
+                                       BuildScratch& scratch) {
+  resolution_ = resolution;
+  const CellBox& g = grid_bounds;
   const CellBox b{{std::max(region.min.x, g.min.x), std::max(region.min.y, g.min.y)},
                   {std::min(region.max.x, g.max.x), std::min(region.max.y, g.max.y)}};
   origin_ = b.min;
-  const int width = grid.empty() ? 0 : std::max(0, b.width());
-  const int height = grid.empty() ? 0 : std::max(0, b.height());
+  const int width = std::max(0, b.width());
+  const int height = std::max(0, b.height());
   const auto cells = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
   levels_.resize(static_cast<std::size_t>(std::max(1, options_.depth)));
-  for (Level& level : levels_) {
+  for (std::size_t k = 0; k < levels_.size(); ++k) {
+    Level& level = levels_[k];
     level.width = width;
     level.height = height;
-    level.values.resize(cells);  // every cell is written below
+    level.span = 1 << k;
+    level.values.resize(cells);  // every cell is written by buildLevels
   }
+  scratch.sharp.assign(static_cast<std::size_t>(width + 2) * static_cast<std::size_t>(height + 2), 0);
+  scratch.row_max.resize(cells);
+  return b;
+}
+
+void BranchAndBoundMatcher::rebuild(const LogOddsGrid& grid, const CellBox& region) {
+  const CellBox g = grid.empty() ? CellBox{{0, 0}, {-1, -1}} : grid.bounds();
+  const CellBox b = prepare(grid.resolution(), g, region, scratch_);
   // Unknown cells (L == 0 exactly) score 0: only observed walls count. The
   // copy has a one-cell border read from the grid itself, so that cells just
   // outside the region still count in the neighbourhood below.
   const std::span<const float> p = grid.probabilities();
   const std::span<const float> l = grid.logOddsValues();
-  const int sw = width + 2;
-  sharp_.assign(static_cast<std::size_t>(sw) * static_cast<std::size_t>(height + 2), 0);
-  if (cells > 0) {
+  const int sw = b.width() + 2;
+  if (b.width() > 0 && b.height() > 0) {
     const int x0 = std::max(b.min.x - 1, g.min.x), x1 = std::min(b.max.x + 1, g.max.x);
     for (int y = std::max(b.min.y - 1, g.min.y); y <= std::min(b.max.y + 1, g.max.y); ++y) {
       const std::size_t src = grid.offsetOf({x0, y});
-      std::uint8_t* dst = &sharp_[static_cast<std::size_t>(y - b.min.y + 1) * static_cast<std::size_t>(sw) +
-                                  static_cast<std::size_t>(x0 - b.min.x + 1)];
+      std::uint8_t* dst = &scratch_.sharp[static_cast<std::size_t>(y - b.min.y + 1) * static_cast<std::size_t>(sw) +
+                                          static_cast<std::size_t>(x0 - b.min.x + 1)];
       for (int i = 0; i <= x1 - x0; ++i) {
         const std::size_t k = src + static_cast<std::size_t>(i);
         // Probabilities lie in [0, 1]: adding 0.5 and truncating rounds.
@@ -53,13 +72,44 @@ void BranchAndBoundMatcher::rebuild(const LogOddsGrid& grid, const CellBox& regi
       }
     }
   }
+  buildLevels(scratch_);
+}
+
+void BranchAndBoundMatcher::rebuild(const CompactGrid& grid, const CellBox& region, BuildScratch& scratch) {
+  const CellBox g = grid.bounds();
+  const CellBox b = prepare(grid.resolution(), g, region, scratch);
+  // As above; the grid has no cells outside its box of observed ones, and
+  // a cell never observed scores 0.
+  const int sw = b.width() + 2;
+  if (b.width() > 0 && b.height() > 0) {
+    const int x0 = std::max(b.min.x - 1, g.min.x), x1 = std::min(b.max.x + 1, g.max.x);
+    std::array<std::uint8_t, 256> value_of_code{};
+    for (int code = 1; code < 256; ++code) {
+      const float p = grid.probabilityOfCode(static_cast<std::uint8_t>(code));
+      value_of_code[static_cast<std::size_t>(code)] = static_cast<std::uint8_t>(255.0F * p + 0.5F);
+    }
+    for (int y = std::max(b.min.y - 1, g.min.y); y <= std::min(b.max.y + 1, g.max.y); ++y) {
+      std::uint8_t* dst = &scratch.sharp[static_cast<std::size_t>(y - b.min.y + 1) * static_cast<std::size_t>(sw) +
+                                         static_cast<std::size_t>(x0 - b.min.x + 1)];
+      for (int i = 0; i <= x1 - x0; ++i) dst[i] = value_of_code[grid.code({x0 + i, y})];
+    }
+  }
+  buildLevels(scratch);
+}
+
+void BranchAndBoundMatcher::buildLevels(BuildScratch& scratch) {
+  const int width = levels_.front().width;
+  const int height = levels_.front().height;
+  const int sw = width + 2;
+  const std::vector<std::uint8_t>& sharp = scratch.sharp;
+  std::vector<std::uint8_t>& row_max = scratch.row_max;
   // Walls are one cell thick, so a pose half a cell off the discretisation
   // would lose half its points to the free cells beside them, and a wrong
   // pose that happens to sit on the lattice would win. Each cell therefore
   // scores the best of its 3x3 neighbourhood, discounted with distance;
   // Gauss-Newton refines the result afterwards.
   for (int y = 0; y < height; ++y) {
-    const std::uint8_t* up = &sharp_[static_cast<std::size_t>(y) * static_cast<std::size_t>(sw) + 1];
+    const std::uint8_t* up = &sharp[static_cast<std::size_t>(y) * static_cast<std::size_t>(sw) + 1];
     const std::uint8_t* mid = up + sw;
     const std::uint8_t* down = mid + sw;
     std::uint8_t* out = &levels_.front().values[static_cast<std::size_t>(y) * static_cast<std::size_t>(width)];
@@ -71,7 +121,6 @@ void BranchAndBoundMatcher::rebuild(const LogOddsGrid& grid, const CellBox& regi
   }
   // Level k from level k-1 by doubling: the max of two half-size blocks in
   // x, then in y. Cells past the region count as unknown (0).
-  row_max_.resize(cells);
   const auto w = static_cast<std::size_t>(width);
   for (std::size_t k = 1; k < levels_.size(); ++k) {
     const std::vector<std::uint8_t>& prev = levels_[k - 1].values;
@@ -81,15 +130,15 @@ void BranchAndBoundMatcher::rebuild(const LogOddsGrid& grid, const CellBox& regi
       const std::size_t row = static_cast<std::size_t>(y) * w;
       for (int x = 0; x < width; ++x) {
         const std::uint8_t right = x + half < width ? prev[row + static_cast<std::size_t>(x + half)] : 0;
-        row_max_[row + static_cast<std::size_t>(x)] = std::max(prev[row + static_cast<std::size_t>(x)], right);
+        row_max[row + static_cast<std::size_t>(x)] = std::max(prev[row + static_cast<std::size_t>(x)], right);
       }
     }
     for (int y = 0; y < height; ++y) {
       const std::size_t row = static_cast<std::size_t>(y) * w;
       const std::size_t up = static_cast<std::size_t>(y + half) * w;
       for (int x = 0; x < width; ++x) {
-        const std::uint8_t above = y + half < height ? row_max_[up + static_cast<std::size_t>(x)] : 0;
-        next[row + static_cast<std::size_t>(x)] = std::max(row_max_[row + static_cast<std::size_t>(x)], above);
+        const std::uint8_t above = y + half < height ? row_max[up + static_cast<std::size_t>(x)] : 0;
+        next[row + static_cast<std::size_t>(x)] = std::max(row_max[row + static_cast<std::size_t>(x)], above);
       }
     }
   }
@@ -116,7 +165,16 @@ double BranchAndBoundMatcher::scoreAt(std::span<const Eigen::Vector2d> points_ro
 }
 
 int BranchAndBoundMatcher::valueAt(const Level& level, int x, int y) const noexcept {
-  if (x < 0 || y < 0 || x >= level.width || y >= level.height) return 0;
+  if (x < 0 || y < 0 || x >= level.width || y >= level.height) {
+    // A block that starts before the region but reaches into it: the
+    // region's first block along that axis holds all of its cells inside
+    // and more, so it is still an upper bound (a grid cropped to its
+    // observed cells has no margin to hold such blocks).
+    if (x + level.span <= 0 || y + level.span <= 0) return 0;
+    x = std::max(x, 0);
+    y = std::max(y, 0);
+    if (x >= level.width || y >= level.height) return 0;
+  }
   return level
       .values[static_cast<std::size_t>(y) * static_cast<std::size_t>(level.width) + static_cast<std::size_t>(x)];
 }

@@ -1,5 +1,7 @@
 #include "usard/core/slam/front_end.hpp"
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <cmath>
 
@@ -103,6 +105,18 @@ const char* toString(LocalizationState state) noexcept {
     case LocalizationState::kLost: return "lost";
   }
   return "unknown";
+}
+
+TranslationObservability translationObservability(const Eigen::Matrix3d& hessian) noexcept {
+  TranslationObservability out;
+  Eigen::Matrix2d info = hessian.topLeftCorner<2, 2>();
+  if (hessian(2, 2) > 0.0) info -= hessian.topRightCorner<2, 1>() * hessian.bottomLeftCorner<1, 2>() / hessian(2, 2);
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eigen(info);
+  if (eigen.info() != Eigen::Success) return out;
+  out.weak = std::max(0.0, eigen.eigenvalues()(0));  // ascending
+  out.strong = std::max(0.0, eigen.eigenvalues()(1));
+  out.weak_direction = eigen.eigenvectors().col(0);
+  return out;
 }
 
 ScanMatchingFrontEnd::ScanMatchingFrontEnd(const FrontEndOptions& options) : options_(options) {
@@ -327,6 +341,29 @@ std::size_t ScanMatchingFrontEnd::insertScan(std::span<const Eigen::Vector2d> po
   return n;
 }
 
+void ScanMatchingFrontEnd::constrainObservableDirections(MatchResult& match, const Pose2D& guess, FrontEndResult& out) {
+  const TranslationObservability o = translationObservability(match.hessian);
+  if (o.ratio() >= options_.degenerate_ratio) return;
+  if (!(o.strong > 0.0) && match.hessian(2, 2) <= 0.0) return;  // nothing observed at all
+  // Along the weak direction the match is noise: keep the prediction there
+  // (odometry carries it), and the match across it.
+  const Eigen::Vector2d& v = o.weak_direction;
+  const Eigen::Vector2d moved{match.pose.x - guess.x, match.pose.y - guess.y};
+  const double along = v.dot(moved);
+  match.pose.x -= along * v.x();
+  match.pose.y -= along * v.y();
+  // The covariance along it is the odometry's over the predicted step.
+  const double step = std::hypot(guess.x - pose_.x, guess.y - pose_.y);
+  const double sigma = options_.degenerate_sigma_floor_m + options_.degenerate_sigma_fraction * step;
+  Eigen::Matrix2d xy = match.covariance.topLeftCorner<2, 2>();
+  const double variance_along = v.dot(xy * v);
+  if (sigma * sigma > variance_along) xy += (sigma * sigma - variance_along) * v * v.transpose();
+  match.covariance.topLeftCorner<2, 2>() = xy;
+  match.valid = true;  // a partial match: the observed directions are good
+  out.degenerate = true;
+  ++degenerate_;
+}
+
 MatchResult ScanMatchingFrontEnd::matchMultiResolution(std::span<const Eigen::Vector2d> points,
                                                        const Pose2D& guess) const {
   MatchResult result;
@@ -336,7 +373,9 @@ MatchResult ScanMatchingFrontEnd::matchMultiResolution(std::span<const Eigen::Ve
   for (int k = map.levels() - 1; k >= 0; --k) {
     matcher.max_iterations = k == 0 ? options_.fine_iterations : options_.coarse_iterations;
     const MatchResult level = matchScan(map.level(k), points, result.pose, matcher);
-    if (!level.valid && k > 0) continue;  // a coarse level with no gradient: try the finer one
+    // A coarse level with no gradient: try the finer one. One with some
+    // (a corridor's walls but not its length) moved the pose in those.
+    if (!level.valid && !level.partial && k > 0) continue;
     result.iterations += level.iterations;
     const int total = result.iterations;
     result = level;
@@ -392,6 +431,9 @@ FrontEndResult ScanMatchingFrontEnd::addScan(std::span<const Eigen::Vector2d> po
       out.searched = true;
       ++searches_;
       if (searched.valid && (!match.valid || searched.score > match.score)) match = searched;
+    }
+    if ((match.valid || match.partial) && options_.degenerate_ratio > 0.0) {
+      constrainObservableDirections(match, guess, out);
     }
     if (match.valid) {
       pose_ = match.pose;

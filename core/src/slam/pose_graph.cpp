@@ -109,21 +109,86 @@ int PoseGraph::addNode(double time_s, const Pose2D& local_pose, std::span<const 
 
 void PoseGraph::addFinishedSubmap(std::shared_ptr<const Submap> submap) {
   SubmapState& state = submapState(submap->id, submap->origin);
-  state.matcher = std::make_unique<BranchAndBoundMatcher>(submap->map.level(0), options_.search);
-  // The observed part of the grid (its storage has a growth margin).
-  const LogOddsGrid& g = submap->map.level(0);
-  const CellBox b = g.bounds();
-  bool any = false;
-  for (int y = b.min.y; y <= b.max.y && !g.empty(); ++y) {
-    for (int x = b.min.x; x <= b.max.x; ++x) {
-      if (!g.isKnown({x, y})) continue;
-      if (!any) state.known = {{x, y}, {x, y}};
-      any = true;
-      state.known.min = {std::min(state.known.min.x, x), std::min(state.known.min.y, y)};
-      state.known.max = {std::max(state.known.max.x, x), std::max(state.known.max.y, y)};
+  if (state.finished()) return;
+  // Refinement matches on the two finest levels (see searchLoopClosures);
+  // the search's pyramid is built from the finest when a search needs it.
+  const int kept = std::min(2, submap->map.levels());
+  state.frozen.reserve(static_cast<std::size_t>(kept));
+  for (int k = 0; k < kept; ++k) {
+    state.frozen.emplace_back(submap->map.level(k));
+    stats_.submap_bytes += state.frozen.back().memoryBytes();
+  }
+}
+
+const BranchAndBoundMatcher& PoseGraph::matcherFor(int id, const SubmapState& state) {
+  ++matcher_uses_;
+  for (CachedMatcher& m : matchers_) {
+    if (m.submap == id) {
+      m.last_use = matcher_uses_;
+      return *m.matcher;
     }
   }
-  state.finished = std::move(submap);
+  // Not cached: rebuild the least recently used pyramid in place (its
+  // storage grows only when this submap is larger), or add one.
+  CachedMatcher* slot = nullptr;
+  if (matchers_.size() < static_cast<std::size_t>(std::max(1, options_.matcher_cache_size))) {
+    slot = &matchers_.emplace_back();
+  } else {
+    slot = &*std::min_element(matchers_.begin(), matchers_.end(),
+                              [](const CachedMatcher& a, const CachedMatcher& b) { return a.last_use < b.last_use; });
+  }
+  const CompactGrid& grid = state.frozen.front();
+  if (slot->matcher) {
+    stats_.matcher_bytes -= slot->matcher->memoryBytes();
+    slot->matcher->rebuild(grid, grid.bounds(), scratch_);
+  } else {
+    slot->matcher = std::make_unique<BranchAndBoundMatcher>(grid, options_.search);
+  }
+  stats_.matcher_bytes += slot->matcher->memoryBytes();
+  ++stats_.matcher_builds;
+  slot->submap = id;
+  slot->last_use = matcher_uses_;
+  return *slot->matcher;
+}
+
+void PoseGraph::recordRejection(const RejectedClosure& r) {
+  if (search_rejections_.size() < kMaxRejectionRecords) {
+    search_rejections_.push_back(r);
+    return;
+  }
+  search_rejections_[search_rejections_next_] = r;
+  search_rejections_next_ = (search_rejections_next_ + 1) % kMaxRejectionRecords;
+}
+
+std::vector<RejectedClosure> PoseGraph::rejectedClosures() const {
+  std::vector<RejectedClosure> out;
+  out.reserve(search_rejections_.size() + stats_.rejected_closures);
+  // Oldest first: the ring's next slot holds the oldest once it is full.
+  for (std::size_t i = 0; i < search_rejections_.size(); ++i) {
+    out.push_back(search_rejections_[(search_rejections_next_ + i) % search_rejections_.size()]);
+  }
+  for (const Constraint& c : constraints_) {
+    if (!c.loop || c.active) continue;
+    out.push_back({c.node, c.submap, submaps_.at(c.submap).first_node, ClosureRejection::kInconsistent, c.score, 0.0,
+                   residualSigmas(c)});
+  }
+  return out;
+}
+
+std::size_t PoseGraph::memoryBytes() const noexcept {
+  std::size_t bytes = stats_.submap_bytes + stats_.matcher_bytes + scratch_.sharp.capacity() +
+                      scratch_.row_max.capacity() + constraints_.capacity() * sizeof(Constraint);
+  for (const Node& n : nodes_) bytes += sizeof(Node) + n.points.capacity() * sizeof(Eigen::Vector2d);
+  return bytes;
+}
+
+const char* toString(ClosureRejection reason) noexcept {
+  switch (reason) {
+    case ClosureRejection::kAmbiguous: return "ambiguous";
+    case ClosureRejection::kPoorRefinement: return "poor-refinement";
+    case ClosureRejection::kInconsistent: return "inconsistent";
+  }
+  return "unknown";
 }
 
 void PoseGraph::searchLoopClosures(int index) {
@@ -136,7 +201,7 @@ void PoseGraph::searchLoopClosures(int index) {
   const int newest_own = node.submaps.empty() ? -1 : *std::max_element(node.submaps.begin(), node.submaps.end());
   candidates_.clear();
   for (auto& [id, state] : submaps_) {
-    if (!state.finished || id >= newest_own - options_.skip_recent_submaps) continue;
+    if (!state.finished() || id >= newest_own - options_.skip_recent_submaps) continue;
     if (std::find(node.submaps.begin(), node.submaps.end(), id) != node.submaps.end()) continue;
     const Pose2D relative = between(toPose(state.global), global);
     const double distance = std::hypot(relative.x, relative.y);
@@ -155,23 +220,29 @@ void PoseGraph::searchLoopClosures(int index) {
     const Pose2D relative = between(toPose(state.global), global);
     const Pose2D guess = compose(state.origin_local, relative);
     ++stats_.loop_searches;
-    const auto found = state.matcher->match(node.points, guess);
+    const auto found = matcherFor(id, state).match(node.points, guess);
     if (!found) continue;
     if (found->runner_up_score >= options_.max_ambiguity_ratio * found->score) {
       ++stats_.ambiguous_closures;
+      recordRejection(
+          {index, id, state.first_node, ClosureRejection::kAmbiguous, found->score, found->runner_up_score, 0.0});
       continue;
     }
     ScanMatcherOptions refine;
     refine.max_iterations = options_.refine_iterations;
     MatchResult m;
     m.pose = found->pose;
-    const MultiResolutionMap& map = state.finished->map;
-    for (int k = std::min(1, map.levels() - 1); k >= 0; --k) {
-      const MatchResult level = matchScan(map.level(k), node.points, m.pose, refine);
-      if (level.valid) m = level;
+    for (auto level = state.frozen.rbegin(); level != state.frozen.rend(); ++level) {
+      const MatchResult refined = matchScan(*level, node.points, m.pose, refine);
+      if (refined.valid) m = refined;
     }
-    if (!m.valid || m.score < options_.min_loop_score) continue;
-    constraints_.push_back({id, index, between(state.origin_local, m.pose), true});
+    if (!m.valid || m.score < options_.min_loop_score) {
+      ++stats_.poor_closures;
+      recordRejection(
+          {index, id, state.first_node, ClosureRejection::kPoorRefinement, m.valid ? m.score : found->score, 0.0, 0.0});
+      continue;
+    }
+    constraints_.push_back({id, index, between(state.origin_local, m.pose), true, true, m.score});
     ++stats_.loop_closures;
   }
   stats_.total_search_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -187,9 +258,9 @@ PoseGraph::Extent PoseGraph::extent() const noexcept {
   Extent e;
   bool any = false;
   for (const auto& [id, state] : submaps_) {
-    if (!state.finished || state.known.width() <= 0) continue;
-    const LogOddsGrid& g = state.finished->map.level(0);
-    const CellBox b = state.known;
+    if (!state.finished() || state.frozen.front().empty()) continue;
+    const CompactGrid& g = state.frozen.front();
+    const CellBox b = g.bounds();
     // global = G_s * O_s^-1 * local
     const Pose2D to_global = compose(toPose(state.global), between(state.origin_local, Pose2D{}));
     const double r = g.resolution();

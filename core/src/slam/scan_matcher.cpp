@@ -1,5 +1,7 @@
 #include "usard/core/slam/scan_matcher.hpp"
 
+#include "usard/core/slam/compact_grid.hpp"
+
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
 
@@ -9,6 +11,10 @@
 namespace usard::slam {
 
 namespace {
+/// Added to a rank-deficient Gauss-Newton matrix's diagonal, relative to
+/// its largest entry.
+constexpr double kRankDeficientDamping = 1e-6;
+
 /// interpolate() in plain scalars: the matcher's inner loops call it per
 /// beam, and an unoptimised (sanitizer) build does not inline Eigen's
 /// expression templates, which made this loop half of a simulated mission's
@@ -18,6 +24,11 @@ struct ScalarSample {
   double du;
   double dv;
 };
+
+ScalarSample bilinear(double m00, double m10, double m01, double m11, double x, double y) noexcept {
+  return {(1.0 - y) * ((1.0 - x) * m00 + x * m10) + y * ((1.0 - x) * m01 + x * m11),
+          (1.0 - y) * (m10 - m00) + y * (m11 - m01), (1.0 - x) * (m01 - m00) + x * (m11 - m10)};
+}
 
 ScalarSample sampleAt(const LogOddsGrid& grid, double u, double v) noexcept {
   const double fu = std::floor(u);
@@ -31,14 +42,17 @@ ScalarSample sampleAt(const LogOddsGrid& grid, double u, double v) noexcept {
   const std::span<const float> p = grid.probabilities();
   const std::size_t o = grid.offsetOf(c00);
   const auto stride = static_cast<std::size_t>(bounds.width());
-  const double m00 = p[o];
-  const double m10 = p[o + 1];
-  const double m01 = p[o + stride];
-  const double m11 = p[o + stride + 1];
-  const double x = u - fu;
-  const double y = v - fv;
-  return {(1.0 - y) * ((1.0 - x) * m00 + x * m10) + y * ((1.0 - x) * m01 + x * m11),
-          (1.0 - y) * (m10 - m00) + y * (m11 - m01), (1.0 - x) * (m01 - m00) + x * (m11 - m10)};
+  return bilinear(p[o], p[o + 1], p[o + stride], p[o + stride + 1], u - fu, v - fv);
+}
+
+/// The same on a frozen grid: each corner looked up in its block (a cell
+/// never observed reads unknown_match_probability, as in LogOddsGrid).
+ScalarSample sampleAt(const CompactGrid& grid, double u, double v) noexcept {
+  const double fu = std::floor(u);
+  const double fv = std::floor(v);
+  const CellIndex c00{static_cast<int>(fu), static_cast<int>(fv)};
+  return bilinear(grid.probability(c00), grid.probability({c00.x + 1, c00.y}), grid.probability({c00.x, c00.y + 1}),
+                  grid.probability({c00.x + 1, c00.y + 1}), u - fu, v - fv);
 }
 }  // namespace
 
@@ -47,7 +61,9 @@ InterpolatedValue interpolate(const LogOddsGrid& grid, const Eigen::Vector2d& ce
   return {s.value, Eigen::Vector2d{s.du, s.dv}};
 }
 
-double scanScore(const LogOddsGrid& grid, std::span<const Eigen::Vector2d> points_robot, const Pose2D& pose) noexcept {
+namespace {
+template <class Grid>
+double scanScoreOn(const Grid& grid, std::span<const Eigen::Vector2d> points_robot, const Pose2D& pose) noexcept {
   if (points_robot.empty()) return 0.0;
   const double c = std::cos(pose.yaw);
   const double s = std::sin(pose.yaw);
@@ -61,8 +77,9 @@ double scanScore(const LogOddsGrid& grid, std::span<const Eigen::Vector2d> point
   return sum / static_cast<double>(points_robot.size());
 }
 
-Linearization linearize(const LogOddsGrid& grid, std::span<const Eigen::Vector2d> points_robot, const Pose2D& pose,
-                        double robust_scale) noexcept {
+template <class Grid>
+Linearization linearizeOn(const Grid& grid, std::span<const Eigen::Vector2d> points_robot, const Pose2D& pose,
+                          double robust_scale) noexcept {
   Linearization out;
   if (points_robot.empty()) return out;
   const double inv_res = 1.0 / grid.resolution();
@@ -105,16 +122,24 @@ Linearization linearize(const LogOddsGrid& grid, std::span<const Eigen::Vector2d
   return out;
 }
 
-MatchResult matchScan(const LogOddsGrid& grid, std::span<const Eigen::Vector2d> points_robot, const Pose2D& initial,
-                      const ScanMatcherOptions& options) noexcept {
+template <class Grid>
+MatchResult matchScanOn(const Grid& grid, std::span<const Eigen::Vector2d> points_robot, const Pose2D& initial,
+                        const ScanMatcherOptions& options) noexcept {
   MatchResult result;
   result.pose = initial;
   if (points_robot.size() < 3 || grid.empty()) return result;
   Pose2D pose = initial;
-  Linearization l = linearize(grid, points_robot, pose, options.robust_scale);
+  Linearization l = linearizeOn(grid, points_robot, pose, options.robust_scale);
   for (int it = 0; it < options.max_iterations; ++it) {
-    const Eigen::Matrix3d& h = l.hessian;
-    if (h(0, 0) <= 0.0 || h(1, 1) <= 0.0 || h(2, 2) <= 0.0) break;
+    Eigen::Matrix3d h = l.hessian;
+    if (h(0, 0) <= 0.0 || h(1, 1) <= 0.0 || h(2, 2) <= 0.0) {
+      // A direction without any information (a featureless corridor's
+      // axis): step in the others only. The damping moves the empty
+      // direction by nothing, since its gradient is zero too.
+      const double scale = h.diagonal().maxCoeff();
+      if (!(scale > 0.0)) break;
+      h.diagonal().array() += kRankDeficientDamping * scale;
+    }
     const Eigen::LDLT<Eigen::Matrix3d> ldlt(h);
     if (ldlt.info() != Eigen::Success) break;
     Eigen::Vector3d step = ldlt.solve(l.gradient);
@@ -126,7 +151,7 @@ MatchResult matchScan(const LogOddsGrid& grid, std::span<const Eigen::Vector2d> 
     bool improved = false;
     for (int halving = 0; halving < 6 && !improved; ++halving, step *= 0.5) {
       const Pose2D trial{pose.x + step.x(), pose.y + step.y(), normalizeAngle(pose.yaw + step.z())};
-      Linearization next = linearize(grid, points_robot, trial, options.robust_scale);
+      Linearization next = linearizeOn(grid, points_robot, trial, options.robust_scale);
       if (next.cost < l.cost) {
         pose = trial;
         l = next;
@@ -144,12 +169,45 @@ MatchResult matchScan(const LogOddsGrid& grid, std::span<const Eigen::Vector2d> 
   result.hessian = l.hessian;
   const Eigen::FullPivLU<Eigen::Matrix3d> lu(l.hessian);
   result.valid = lu.isInvertible() && l.hessian(0, 0) > 0.0 && l.hessian(1, 1) > 0.0;
+  const double dof = std::max(1.0, l.weight_sum - 3.0);
   if (result.valid) {
     // sigma^2 H^-1 with sigma^2 the residual variance per point.
-    const double dof = std::max(1.0, l.weight_sum - 3.0);
     result.covariance = (l.cost / dof) * lu.inverse();
+  } else if (const double scale = l.hessian.diagonal().maxCoeff(); scale > 0.0) {
+    // Some directions observed, not all: a covariance that is huge along
+    // the others (the damped inverse), for a caller that keeps only the
+    // observed directions (FrontEndOptions::degenerate_ratio).
+    Eigen::Matrix3d damped = l.hessian;
+    damped.diagonal().array() += kRankDeficientDamping * scale;
+    result.partial = true;
+    result.covariance = (l.cost / dof) * damped.inverse();
   }
   return result;
+}
+
+}  // namespace
+
+double scanScore(const LogOddsGrid& grid, std::span<const Eigen::Vector2d> points_robot, const Pose2D& pose) noexcept {
+  return scanScoreOn(grid, points_robot, pose);
+}
+double scanScore(const CompactGrid& grid, std::span<const Eigen::Vector2d> points_robot, const Pose2D& pose) noexcept {
+  return scanScoreOn(grid, points_robot, pose);
+}
+Linearization linearize(const LogOddsGrid& grid, std::span<const Eigen::Vector2d> points_robot, const Pose2D& pose,
+                        double robust_scale) noexcept {
+  return linearizeOn(grid, points_robot, pose, robust_scale);
+}
+Linearization linearize(const CompactGrid& grid, std::span<const Eigen::Vector2d> points_robot, const Pose2D& pose,
+                        double robust_scale) noexcept {
+  return linearizeOn(grid, points_robot, pose, robust_scale);
+}
+MatchResult matchScan(const LogOddsGrid& grid, std::span<const Eigen::Vector2d> points_robot, const Pose2D& initial,
+                      const ScanMatcherOptions& options) noexcept {
+  return matchScanOn(grid, points_robot, initial, options);
+}
+MatchResult matchScan(const CompactGrid& grid, std::span<const Eigen::Vector2d> points_robot, const Pose2D& initial,
+                      const ScanMatcherOptions& options) noexcept {
+  return matchScanOn(grid, points_robot, initial, options);
 }
 
 }  // namespace usard::slam

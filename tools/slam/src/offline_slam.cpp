@@ -172,6 +172,8 @@ OfflineSlamResult runOfflineSlam(const slam::CarmenLog& log, const OfflineSlamOp
     result.optimization_seconds.push_back(graph.statistics().last_optimization_s);
     result.pose_graph = graph.statistics();
     result.constraints = graph.constraints();
+    result.rejected_closures = graph.rejectedClosures();
+    result.pose_graph_bytes = graph.memoryBytes();
     // Every scan follows the correction of the node nearest to it in scan
     // order (by index: a log's times may repeat or go backwards).
     std::size_t k = 0;

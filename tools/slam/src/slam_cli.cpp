@@ -26,6 +26,13 @@ void addSlamOptions(CLI::App& app, SlamCliOptions& o) {
   app.add_flag("--loop-closure", o.loop_closure,
                "submaps, loop closure and pose-graph optimisation (not yet validated: some closures are wrong)");
   app.add_option("--submap-scans", o.submap_scans, "scans per submap step")->check(CLI::Range(2, 100000));
+  app.add_option("--degenerate-ratio", o.degenerate_ratio,
+                 "a match whose weaker translation information is below this fraction of the stronger keeps the "
+                 "odometry's pose along the weak direction (0: off)")
+      ->check(CLI::Range(0.0, 1.0));
+  app.add_option("--matcher-cache", o.pose_graph.matcher_cache_size,
+                 "loop-closure search pyramids kept (the rest are rebuilt from the compact submaps when searched)")
+      ->check(CLI::Range(1, 100000));
   auto& g = o.pose_graph;
   app.add_option("--loop-window", g.search.linear_window_m, "loop-closure search window [m]")
       ->check(CLI::Range(0.1, 50.0));
@@ -70,6 +77,7 @@ OfflineSlamOptions toOfflineOptions(const SlamCliOptions& cli) {
   o.front_end.coarse_iterations = cli.coarse_iterations;
   o.front_end.fine_iterations = cli.fine_iterations;
   o.front_end.search_enabled = !cli.no_search;
+  o.front_end.degenerate_ratio = cli.degenerate_ratio;
   o.use_odometry = !cli.no_odometry;
   o.loop_closure = cli.loop_closure;
   o.pose_graph = cli.pose_graph;
@@ -101,7 +109,12 @@ nlohmann::json timingSummary(const OfflineSlamResult& result, const slam::ScanMa
         {"loop_closures", result.pose_graph.loop_closures},
         {"ambiguous_closures", result.pose_graph.ambiguous_closures},
         {"rejected_closures", result.pose_graph.rejected_closures},
-        {"submaps", result.pose_graph.submaps}}},
+        {"poor_closures", result.pose_graph.poor_closures},
+        {"submaps", result.pose_graph.submaps},
+        {"memory_bytes", result.pose_graph_bytes},
+        {"submap_bytes", result.pose_graph.submap_bytes},
+        {"search_pyramid_bytes", result.pose_graph.matcher_bytes},
+        {"search_pyramid_builds", result.pose_graph.matcher_builds}}},
       {"scans", result.trajectory.size()},
       {"localization",
        {{"fixed_map", front_end.localizationOnly()},
@@ -112,6 +125,7 @@ nlohmann::json timingSummary(const OfflineSlamResult& result, const slam::ScanMa
         {"scans_lost", result.scans_by_state[static_cast<std::size_t>(slam::LocalizationState::kLost)]}}},
       {"front_end_ms", {{"mean", mean}, {"p50", at(0.5)}, {"p95", at(0.95)}, {"max", at(1.0)}}},
       {"searches", result.searches},
+      {"degenerate_scans", front_end.degenerateScans()},
       {"map_updates", result.map_updates},
       {"mean_score", result.mean_score},
       {"timestamps", result.timestamps.describe()},
@@ -124,6 +138,24 @@ nlohmann::json timingSummary(const OfflineSlamResult& result, const slam::ScanMa
         {"memory_bytes", map.memoryBytes()},
         {"front_end_memory_bytes", front_end.memoryBytes()}}},
   };
+}
+
+Status writeRejectedClosures(const OfflineSlamResult& result, const std::string& path) {
+  std::ofstream out(path);
+  if (!out) return fail(Error::io(fmt::format("{}: cannot write", path)));
+  out << "# scan submap_first_scan reason score runner_up residual_sigmas\n";
+  const auto scan_of = [&](int node) -> long long {
+    return node >= 0 && static_cast<std::size_t>(node) < result.node_scans.size()
+               ? static_cast<long long>(result.node_scans[static_cast<std::size_t>(node)])
+               : -1;
+  };
+  for (const auto& r : result.rejected_closures) {
+    out << fmt::format("{} {} {} {:.4f} {:.4f} {:.2f}\n", scan_of(r.node), scan_of(r.submap_first_node),
+                       slam::toString(r.reason), r.score, r.runner_up, r.residual_sigmas);
+  }
+  out.flush();
+  if (!out) return fail(Error::io(fmt::format("{}: write failed", path)));
+  return {};
 }
 
 Status writeMaps(const slam::LogOddsGrid& grid, const std::vector<TimedPose>& trajectory, const std::string& dir) {

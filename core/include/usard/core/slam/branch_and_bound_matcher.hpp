@@ -12,6 +12,8 @@
 
 namespace usard::slam {
 
+class CompactGrid;
+
 struct BranchAndBoundOptions {
   double linear_window_m{4.0};
   double angular_window_rad{0.35};
@@ -44,9 +46,20 @@ class BranchAndBoundMatcher {
   /// for one search, and exact for any search whose cells lie in it.
   BranchAndBoundMatcher(const LogOddsGrid& grid, const BranchAndBoundOptions& options, const CellBox& region);
 
+  /// Over a frozen grid's observed cells (a finished submap).
+  BranchAndBoundMatcher(const CompactGrid& grid, const BranchAndBoundOptions& options);
+
+  /// The build's temporary copies of the grid; matchers built one after
+  /// another may share one, so that each holds only its pyramid.
+  struct BuildScratch {
+    std::vector<std::uint8_t> sharp;    ///< the region's cells with a border
+    std::vector<std::uint8_t> row_max;  ///< one doubling step in x
+  };
+
   /// Rebuilds over another grid or region, reusing the storage (a matcher
   /// kept for repeated searches allocates only when the region grows).
   void rebuild(const LogOddsGrid& grid, const CellBox& region);
+  void rebuild(const CompactGrid& grid, const CellBox& region, BuildScratch& scratch);
   [[nodiscard]] const BranchAndBoundOptions& options() const noexcept { return options_; }
 
   /// The cells a search of the window around `guess` can read: a matcher
@@ -69,9 +82,15 @@ class BranchAndBoundMatcher {
   struct Level {
     int width;
     int height;
+    int span;                          ///< 2^k: the block's side in finest cells
     std::vector<std::uint8_t> values;  ///< probability * 255, max over a 2^k x 2^k block
   };
   [[nodiscard]] int valueAt(const Level& level, int x, int y) const noexcept;
+  /// Sizes the pyramid for `region` clipped to `grid_bounds`, and the
+  /// scratch copy (zeroed, one-cell border); returns the clipped box.
+  CellBox prepare(double resolution, const CellBox& grid_bounds, const CellBox& region, BuildScratch& scratch);
+  /// The pyramid from the scratch copy of the cells.
+  void buildLevels(BuildScratch& scratch);
   /// The rotation step (the farthest point moves by at most one cell) and
   /// the number of steps on each side of the guess.
   struct Discretization {
@@ -86,8 +105,7 @@ class BranchAndBoundMatcher {
   double resolution_{0.05};
   CellIndex origin_{};  ///< the region's minimum cell, at offset 0
   std::vector<Level> levels_;
-  std::vector<std::uint8_t> sharp_;    ///< scratch: the region's cells with a border
-  std::vector<std::uint8_t> row_max_;  ///< scratch: one doubling step in x
+  BuildScratch scratch_;  ///< for rebuilds from a LogOddsGrid
 };
 
 }  // namespace usard::slam

@@ -80,6 +80,16 @@ struct FrontEndOptions {
   double search_angular_window_rad{0.45};
   /// Search when the score is below this fraction of the recent mean.
   double search_score_ratio{0.85};
+  /// Degenerate scenes (a long featureless corridor): when the match's
+  /// translation information, with the yaw marginalised out, is weaker in
+  /// one direction than this fraction of the other, the match has nothing
+  /// to say along it. The pose keeps the prediction's component along that
+  /// direction and the match's across it, and its covariance along it is
+  /// the odometry's: degenerate_sigma_fraction of the predicted step plus
+  /// degenerate_sigma_floor_m. 0 turns the check off.
+  double degenerate_ratio{0.0};
+  double degenerate_sigma_fraction{0.1};
+  double degenerate_sigma_floor_m{0.02};
   /// A scan goes into the map only from a pose its match confirms: a valid
   /// match scoring at least this (the first scan of an empty map excepted).
   /// A scan matched worse is matched but not inserted, so that a pose a bad
@@ -106,6 +116,17 @@ struct FrontEndOptions {
   double relocalization_max_ambiguity{0.9};
 };
 
+/// The translation's information in a scan match, with the yaw
+/// marginalised out (the Schur complement of the 3x3 Gauss-Newton matrix),
+/// and its weak direction.
+struct TranslationObservability {
+  double weak{0.0};    ///< smaller eigenvalue, m^-2
+  double strong{0.0};  ///< larger eigenvalue
+  Eigen::Vector2d weak_direction{1.0, 0.0};
+  [[nodiscard]] double ratio() const noexcept { return strong > 0.0 ? weak / strong : 0.0; }
+};
+[[nodiscard]] TranslationObservability translationObservability(const Eigen::Matrix3d& hessian) noexcept;
+
 /// What the front end knows about where it is.
 enum class LocalizationState : std::uint8_t {
   kMapping,       ///< building the map as it goes
@@ -121,6 +142,9 @@ struct FrontEndResult {
   bool map_updated{false};
   bool searched{false};
   bool matched{false};  ///< false for the first scan and an empty map
+  /// Matched in a degenerate scene: only the observable directions came
+  /// from the match (see FrontEndOptions::degenerate_ratio).
+  bool degenerate{false};
   /// Matched too poorly (or not at all) to be inserted, though the robot moved.
   bool unconfirmed{false};
   int iterations{0};
@@ -180,6 +204,8 @@ class ScanMatchingFrontEnd {
   [[nodiscard]] std::size_t searches() const noexcept { return searches_; }
   /// Scans not inserted because their match did not confirm the pose.
   [[nodiscard]] std::size_t unconfirmedScans() const noexcept { return unconfirmed_; }
+  /// Scans matched in a degenerate scene.
+  [[nodiscard]] std::size_t degenerateScans() const noexcept { return degenerate_; }
 
   /// Inserts a scan at a given pose into every level (also used when the
   /// map is rebuilt after loop closure).
@@ -192,6 +218,8 @@ class ScanMatchingFrontEnd {
   /// The wide search on the fixed map; invalid when nothing unambiguous.
   MatchResult relocalizeAround(std::span<const Eigen::Vector2d> points, const Pose2D& guess) const;
   void trackLocalization(bool good) noexcept;
+  /// In a degenerate scene, keeps the prediction along the weak direction.
+  void constrainObservableDirections(MatchResult& match, const Pose2D& guess, FrontEndResult& out);
   FrontEndResult addScanOnFixedMap(std::span<const Eigen::Vector2d> points_robot, const Pose2D& guess);
   /// One scan of the search after resumeMapping; true once relocalised.
   bool relocalizeWhileResuming(std::span<const Eigen::Vector2d> points_robot, const Pose2D& guess, FrontEndResult& out);
@@ -209,6 +237,7 @@ class ScanMatchingFrontEnd {
   std::size_t matched_scans_{0};
   std::size_t searches_{0};
   std::size_t unconfirmed_{0};
+  std::size_t degenerate_{0};
   bool fixed_map_{false};
   bool resuming_{false};
   std::vector<Pose2D> resume_guesses_;

@@ -2,6 +2,7 @@
 
 #include <Eigen/Core>
 
+#include <cstdint>
 #include <map>
 #include <memory>
 #include <span>
@@ -9,6 +10,7 @@
 
 #include "usard/core/pose.hpp"
 #include "usard/core/slam/branch_and_bound_matcher.hpp"
+#include "usard/core/slam/compact_grid.hpp"
 #include "usard/core/slam/front_end.hpp"
 #include "usard/core/slam/scan_matcher.hpp"
 
@@ -51,6 +53,32 @@ struct PoseGraphOptions {
   int max_rejection_rounds{4};
   int refine_iterations{10};
   int max_solver_iterations{50};
+  /// Search pyramids kept for the submaps searched most recently. A node is
+  /// searched in the finished submaps around it, so consecutive nodes reuse
+  /// them; the others are rebuilt from the submap's compact grid when needed.
+  /// Bounds the pyramids' memory (7 bytes per cell each) by this count, not
+  /// by the mission's length.
+  int matcher_cache_size{12};
+};
+
+/// Why a loop-closure candidate did not become (or stay) a constraint.
+enum class ClosureRejection : std::uint8_t {
+  kAmbiguous,       ///< another pose far from the best scores nearly as well
+  kPoorRefinement,  ///< the refined match scores below min_loop_score
+  kInconsistent,    ///< set aside by the optimisation: the graph disagrees
+};
+[[nodiscard]] const char* toString(ClosureRejection reason) noexcept;
+
+/// One rejected loop closure, for the operator and the evaluation tools.
+struct RejectedClosure {
+  int node{0};
+  int submap{0};
+  int submap_first_node{0};  ///< the node that started the submap
+  ClosureRejection reason{ClosureRejection::kAmbiguous};
+  double score{0.0};      ///< the search's (or refinement's) score
+  double runner_up{0.0};  ///< kAmbiguous: the best pose far from the winner
+  /// kInconsistent: the final solution's residual, in sigmas.
+  double residual_sigmas{0.0};
 };
 
 struct PoseGraphStatistics {
@@ -62,6 +90,12 @@ struct PoseGraphStatistics {
   std::size_t ambiguous_closures{0};
   /// Loop closures currently set aside as inconsistent with the graph.
   std::size_t rejected_closures{0};
+  /// Candidates dropped before they became constraints (refined too poorly).
+  std::size_t poor_closures{0};
+  /// The finished submaps' compact grids, and the search pyramids cached.
+  std::size_t submap_bytes{0};
+  std::size_t matcher_bytes{0};
+  std::size_t matcher_builds{0};
   std::size_t optimizations{0};
   double last_optimization_s{0.0};
   double total_search_s{0.0};
@@ -86,6 +120,7 @@ class PoseGraph {
               std::span<const std::pair<int, Pose2D>> into);
 
   /// A submap the front end finished: from now on nodes are matched in it.
+  /// The graph keeps a compact copy of its grids and drops the submap.
   void addFinishedSubmap(std::shared_ptr<const Submap> submap);
 
   /// A loop closure found elsewhere (an operator's or another search's):
@@ -133,6 +168,15 @@ class PoseGraph {
   };
   [[nodiscard]] std::vector<ConstraintView> constraints() const;
 
+  /// The loop closures rejected so far, and why: candidates dropped by the
+  /// search (the newest kMaxRejectionRecords of them) and, after them, the
+  /// constraints the last optimisation set aside.
+  static constexpr std::size_t kMaxRejectionRecords = 4096;
+  [[nodiscard]] std::vector<RejectedClosure> rejectedClosures() const;
+
+  /// Node scans, compact submaps and cached pyramids.
+  [[nodiscard]] std::size_t memoryBytes() const noexcept;
+
  private:
   struct Node {
     double time_s;
@@ -145,9 +189,14 @@ class PoseGraph {
     Pose2D origin_local;
     int first_node;
     std::array<double, 3> global;
-    std::shared_ptr<const Submap> finished;
+    /// Once finished: its finest levels (those refinement uses), compact.
+    std::vector<CompactGrid> frozen;
+    [[nodiscard]] bool finished() const noexcept { return !frozen.empty(); }
+  };
+  struct CachedMatcher {
+    int submap{-1};
+    std::uint64_t last_use{0};
     std::unique_ptr<BranchAndBoundMatcher> matcher;
-    CellBox known{{0, 0}, {-1, -1}};  ///< the finished grid's observed cells
   };
   struct Constraint {
     int submap;
@@ -155,18 +204,27 @@ class PoseGraph {
     Pose2D relative;  ///< the node in the submap's origin frame
     bool loop;
     bool active{true};
+    double score{0.0};  ///< a loop closure's refined match score
   };
 
   void searchLoopClosures(int node);
   void solve();
   [[nodiscard]] double residualSigmas(const Constraint& c) const;
   SubmapState& submapState(int id, const Pose2D& origin_local);
+  /// The search pyramid of a finished submap, from the cache or rebuilt.
+  const BranchAndBoundMatcher& matcherFor(int id, const SubmapState& state);
+  void recordRejection(const RejectedClosure& r);
 
   PoseGraphOptions options_;
   std::vector<Node> nodes_;
   std::map<int, SubmapState> submaps_;
   std::vector<Constraint> constraints_;
   std::vector<std::pair<double, int>> candidates_;
+  std::vector<CachedMatcher> matchers_;
+  BranchAndBoundMatcher::BuildScratch scratch_;
+  std::uint64_t matcher_uses_{0};
+  std::vector<RejectedClosure> search_rejections_;  ///< a ring of the newest
+  std::size_t search_rejections_next_{0};
   int latest_submap_{-1};
   PoseGraphStatistics stats_;
 };

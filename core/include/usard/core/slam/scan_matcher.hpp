@@ -9,6 +9,8 @@
 
 namespace usard::slam {
 
+class CompactGrid;
+
 /// Map value and its gradient at a continuous cell coordinate.
 struct InterpolatedValue {
   double value{0.5};
@@ -44,8 +46,11 @@ struct MatchResult {
   double score{0.0};
   int iterations{0};
   bool converged{false};
-  /// False when H is singular: no point saw any map gradient.
+  /// False when H is singular: some direction (or all) saw no map gradient.
   bool valid{false};
+  /// Not valid, but some directions were observed (a featureless corridor):
+  /// the pose moved only in those, and the covariance is huge in the rest.
+  bool partial{false};
 };
 
 /// The match cost and its Gauss-Newton linearisation at one pose.
@@ -60,14 +65,21 @@ struct Linearization {
 
 [[nodiscard]] Linearization linearize(const LogOddsGrid& grid, std::span<const Eigen::Vector2d> points_robot,
                                       const Pose2D& pose, double robust_scale) noexcept;
+[[nodiscard]] Linearization linearize(const CompactGrid& grid, std::span<const Eigen::Vector2d> points_robot,
+                                      const Pose2D& pose, double robust_scale) noexcept;
 
 /// Gauss-Newton scan-to-map alignment on one grid: minimises
 /// sum rho(1 - M(R(yaw) s_i + t)) over (x, y, yaw), all in metres.
 [[nodiscard]] MatchResult matchScan(const LogOddsGrid& grid, std::span<const Eigen::Vector2d> points_robot,
                                     const Pose2D& initial, const ScanMatcherOptions& options) noexcept;
+/// The same on a finished submap's frozen grid (loop-closure refinement).
+[[nodiscard]] MatchResult matchScan(const CompactGrid& grid, std::span<const Eigen::Vector2d> points_robot,
+                                    const Pose2D& initial, const ScanMatcherOptions& options) noexcept;
 
 /// Mean map probability at the endpoints of a scan placed at `pose`.
 [[nodiscard]] double scanScore(const LogOddsGrid& grid, std::span<const Eigen::Vector2d> points_robot,
+                               const Pose2D& pose) noexcept;
+[[nodiscard]] double scanScore(const CompactGrid& grid, std::span<const Eigen::Vector2d> points_robot,
                                const Pose2D& pose) noexcept;
 
 }  // namespace usard::slam

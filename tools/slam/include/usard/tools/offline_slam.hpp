@@ -62,6 +62,10 @@ struct OfflineSlamResult {
   /// and the scan index of each graph node.
   std::vector<slam::PoseGraph::ConstraintView> constraints;
   std::vector<std::size_t> node_scans;
+  /// Every loop closure rejected, and why (node ids index node_scans).
+  std::vector<slam::RejectedClosure> rejected_closures;
+  /// The pose graph's own memory at the end (scans, compact submaps, pyramids).
+  std::size_t pose_graph_bytes{0};
   /// The map from every scan at its final pose (finest resolution).
   std::optional<slam::LogOddsGrid> map;
   /// Scans that ended in each localisation state (indexed by the enum),

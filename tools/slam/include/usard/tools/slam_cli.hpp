@@ -24,6 +24,7 @@ struct SlamCliOptions {
   bool no_search{false};
   bool loop_closure{false};
   int submap_scans{3};
+  double degenerate_ratio{0.0};
   /// Every node (a scan that went into the map) is searched, as in the daemon.
   slam::PoseGraphOptions pose_graph{.loop_node_stride = 1};
 };
@@ -38,6 +39,10 @@ void addSlamOptions(CLI::App& app, SlamCliOptions& options);
 /// A map saved by usar-slam or the daemon (map_server's map.yaml and its
 /// image), for localisation only.
 [[nodiscard]] Expected<slam::LogOddsGrid> readSavedMap(const std::string& yaml_path);
+
+/// One line per rejected loop closure: the node's scan, the scan that
+/// started the submap, the reason, the scores and the residual.
+[[nodiscard]] Status writeRejectedClosures(const OfflineSlamResult& result, const std::string& path);
 
 /// map.pgm + map.yaml (map_server), map.png and map.tif (GeoTIFF with the
 /// path) of a grid into `dir`.
