@@ -111,6 +111,7 @@ usard_add_test(unit_hal LABELS unit
     unit/sim_backends_test.cpp
     unit/clock_test.cpp
     unit/scenario_test.cpp
+    unit/scenario_generator_test.cpp
     unit/sim_scene_test.cpp
     unit/bag_file_test.cpp
     unit/replay_backend_test.cpp
@@ -206,6 +207,12 @@ if(NOT USARD_SANITIZER_TREE)
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/functional/slam_tools_test.sh $<TARGET_FILE:usar-slam> $<TARGET_FILE:usar-eval>
             ${PROJECT_SOURCE_DIR}/../shared/data)
   set_tests_properties(slam_tools PROPERTIES LABELS functional TIMEOUT 120)
+
+  # usar-sim generate and carmen, and usar-eval's generated-building suite on one building.
+  add_test(NAME sim_tools
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/functional/sim_tools_test.sh $<TARGET_FILE:usar-sim> $<TARGET_FILE:usar-slam>
+            $<TARGET_FILE:usar-eval>)
+  set_tests_properties(sim_tools PROPERTIES LABELS functional TIMEOUT 180)
 
   # usar-eval victims on a hand-made mission with hand-computed figures.
   add_test(NAME eval_victims

@@ -4,6 +4,7 @@ usard_add_library(hal_sim
     src/laser_caster.cpp
     src/renderer.cpp
     src/scenario.cpp
+    src/scenario_generator.cpp
     src/scene.cpp
     src/sign_images.cpp
     src/truth.cpp

@@ -23,6 +23,8 @@
 #include <map>
 #include <numeric>
 #include <optional>
+#include <random>
+#include <sstream>
 
 #include <fmt/format.h>
 #include <CLI/CLI.hpp>
@@ -34,8 +36,11 @@
 #include "missions.hpp"
 #include "usard/core/slam/timestamps.hpp"
 #include "usard/core/slam/trajectory_metrics.hpp"
+#include "usard/hal/sim/scenario_generator.hpp"
+#include "usard/hal/sim/sim_world.hpp"
 #include "usard/tools/offline_slam.hpp"
 #include "usard/tools/progress_bar.hpp"
+#include "usard/tools/simulated_log.hpp"
 #include "usard/tools/slam_cli.hpp"
 #include "victims.hpp"
 
@@ -306,8 +311,107 @@ int runSuite(const std::string& dir, const std::string& out, const usard::tools:
                              r.seed, r.eval.worst.begin, r.eval.worst.end - 1, 100.0 * r.eval.worst.share,
                              r.eval.worst.rmse_elsewhere_m);
   }
+  std::vector<double> ates;
+  for (const auto& r : rows) ates.push_back(r.eval.ate.rmse_m);
+  std::sort(ates.begin(), ates.end());
+  if (!ates.empty()) {
+    const std::size_t n = ates.size();
+    const double median = n % 2 == 1 ? ates[n / 2] : 0.5 * (ates[n / 2 - 1] + ates[n / 2]);
+    const auto within =
+        static_cast<std::size_t>(std::count_if(ates.begin(), ates.end(), [](double a) { return a <= kGoalAte; }));
+    std::cout << fmt::format("\nover {} runs: ATE median {:.3f} m, max {:.3f} m, {} of {} within {} m\n", n, median,
+                             ates.back(), within, n, kGoalAte);
+  }
   std::cout << (all_ok ? "\nall runs meet the goal\n" : "\nruns marked ! miss the goal\n");
   return all_ok ? 0 : 1;
+}
+
+/// "2001-2020" or "1001,1005,1007" (or both, "1-3,9").
+std::optional<std::vector<std::uint64_t>> parseSeedList(const std::string& text) {
+  std::vector<std::uint64_t> seeds;
+  std::stringstream parts(text);
+  std::string part;
+  while (std::getline(parts, part, ',')) {
+    unsigned long long a = 0, b = 0;
+    char dash = 0;
+    std::istringstream in(part);
+    if (!(in >> a)) return std::nullopt;
+    if (in >> dash) {
+      if (dash != '-' || !(in >> b) || b < a || b - a > 10000) return std::nullopt;
+    } else {
+      b = a;
+    }
+    for (unsigned long long v = a; v <= b; ++v) seeds.push_back(v);
+  }
+  if (seeds.empty()) return std::nullopt;
+  return seeds;
+}
+
+/// The generated-building suite: for each building seed, usar-sim
+/// generate's building and a CARMEN log of its robot path recorded as the
+/// public logs were (usar-sim carmen), written into a suite directory that
+/// runSuite then runs like the shared one. The log's beams, step and noise
+/// vary from building to building, drawn from the building's seed.
+int runGeneratedSuite(const std::string& out, const usard::tools::SlamCliOptions& cli,
+                      const std::vector<std::uint64_t>& buildings) {
+  const std::string dir = out.empty()
+                              ? (fs::temp_directory_path() / fmt::format("usar-eval-buildings-{}", ::getpid())).string()
+                              : out + "/logs";
+  struct Cleanup {
+    std::string dir;
+    ~Cleanup() {
+      std::error_code ec;
+      if (!dir.empty()) fs::remove_all(dir, ec);
+    }
+  } cleanup{out.empty() ? dir : std::string()};
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) {
+    std::cerr << "usar-eval: " << dir << ": " << ec.message() << '\n';
+    return kExitIo;
+  }
+  std::vector<std::string> names;
+  std::cerr << "recording " << buildings.size() << " generated buildings\n";
+  for (const std::uint64_t seed : buildings) {
+    const auto generated = usard::hal::sim::generateScenario(seed);
+    const auto scenario = usard::hal::sim::loadScenarioText(generated.yaml, fmt::format("building {}", seed));
+    if (!scenario) {
+      std::cerr << "usar-eval: generated building " << seed << " is not valid: " << scenario.error().front().format()
+                << '\n';
+      return kExitDataError;
+    }
+    const auto world = usard::hal::sim::SimWorld::fromScenario(*scenario, std::chrono::hours(6));
+    if (!world) {
+      std::cerr << "usar-eval: building " << seed << ": " << world.error().message << '\n';
+      return kExitDataError;
+    }
+    std::mt19937_64 draw(seed * 0x9e3779b97f4a7c15ULL + 1);
+    const auto unit = [&] { return static_cast<double>(draw() >> 11) * 0x1.0p-53; };
+    usard::tools::SimulatedLogOptions o;
+    o.seed = seed;
+    o.beams = unit() < 0.7 ? 180 : 361;
+    o.step_m = 0.25 + 0.75 * unit();
+    o.range_noise_m = 0.005 + 0.025 * unit();
+    o.max_range_m = unit() < 0.5 ? 40.0 : 80.0;
+    const auto log = usard::tools::simulateCarmenLog(*world, o);
+    const std::string name = fmt::format("building-{}", seed);
+    const std::string comment =
+        fmt::format("generated building {}: {} beams, a scan every {:.2f} m, range noise {:.3f} m", seed, o.beams,
+                    o.step_m, o.range_noise_m);
+    if (auto st = usard::tools::writeGzipFile(dir + "/" + name + "-seed1.log.gz",
+                                              usard::tools::formatCarmenLog(log, comment));
+        !st) {
+      std::cerr << "usar-eval: " << st.error().message << '\n';
+      return kExitIo;
+    }
+    std::ofstream(dir + "/" + name + ".ref.txt") << usard::tools::formatReference(log);
+    std::ofstream(dir + "/" + name + ".yaml") << generated.yaml;
+    std::cerr << fmt::format("{}: {:.0f} m x {:.0f} m, {} corridors, {} rooms, {} halls; {}\n", name,
+                             generated.summary.width_m, generated.summary.depth_m, generated.summary.corridors,
+                             generated.summary.rooms, generated.summary.halls, comment);
+    names.push_back(name);
+  }
+  return runSuite(dir, out, cli, names, {1});
 }
 
 }  // namespace
@@ -325,7 +429,13 @@ int main(int argc, char** argv) {
   est_opt->needs("--reference");
   auto* suite_opt = slam->add_option("--carmen-suite", suite, "directory of noisy-odometry CARMEN logs");
   suite_opt->excludes(est_opt);
-  slam->add_option("--out", out, "write each run's trajectory and map under this directory")->needs(suite_opt);
+  std::string buildings_text;
+  auto* generated_opt = slam->add_option(
+      "--generated-suite", buildings_text,
+      "building seeds, a range or a list (2001-2020 is the evaluation set, 1001-1099 are for development): each "
+      "building from usar-sim generate, recorded as a CARMEN log with noisy odometry as usar-sim carmen does");
+  generated_opt->excludes(est_opt)->excludes(suite_opt);
+  slam->add_option("--out", out, "write each run's trajectory and map under this directory");
   slam->add_option("--logs", logs, "logs of the suite")->needs(suite_opt)->delimiter(',');
   slam->add_option("--seeds", seeds, "seeds of the suite")->needs(suite_opt)->delimiter(',');
   usard::tools::addSlamOptions(*slam, cli);
@@ -407,6 +517,15 @@ int main(int argc, char** argv) {
   if (detect->parsed()) return usard::tools::runDetect(d);
   if (faults->parsed()) return usard::tools::runFaultMatrix(f);
   if (!suite.empty()) return runSuite(suite, out, cli, logs, seeds);
+  if (!buildings_text.empty()) {
+    const auto buildings = parseSeedList(buildings_text);
+    if (!buildings) {
+      std::cerr << "usar-eval slam: --generated-suite '" << buildings_text
+                << "': give seeds as a range (2001-2020) or a list (1001,1005)\n";
+      return usard::tools::kExitUsage;
+    }
+    return runGeneratedSuite(out, cli, *buildings);
+  }
   if (estimate.empty()) {
     std::cerr << "usar-eval slam: give --estimate and --reference, or --carmen-suite\n";
     return 64;

@@ -1,6 +1,9 @@
 // usar-sim: the simulator's offline tools.
-//   usar-sim render  dumps visual and thermal frames with per-frame
-//                    annotations, contact sheets and the scenario's truth.json.
+//   usar-sim render    dumps visual and thermal frames with per-frame
+//                      annotations, contact sheets and the scenario's truth.json.
+//   usar-sim generate  writes a random, valid building as a scenario file.
+//   usar-sim carmen    records a CARMEN log with noisy odometry (and its
+//                      reference) of a scenario's robot path.
 
 #include <unistd.h>
 
@@ -24,10 +27,12 @@
 
 #include "usard/hal/sim/camera_models.hpp"
 #include "usard/hal/sim/scenario.hpp"
+#include "usard/hal/sim/scenario_generator.hpp"
 #include "usard/hal/sim/sim_backends.hpp"
 #include "usard/hal/sim/sim_world.hpp"
 #include "usard/hal/sim/truth.hpp"
 #include "usard/tools/progress_bar.hpp"
+#include "usard/tools/simulated_log.hpp"
 
 namespace sim = usard::hal::sim;
 using nlohmann::json;
@@ -392,10 +397,76 @@ int hogCheck(const std::string& folder, double min_visibility) {
   return 0;
 }
 
+int generate(std::uint64_t seed, const std::string& out) {
+  const sim::GeneratedScenario g = sim::generateScenario(seed);
+  // The generator's own check: a file the validator refuses is a bug here.
+  if (const auto sc = sim::loadScenarioText(g.yaml, out); !sc) {
+    for (const auto& issue : sc.error()) std::cerr << "usar-sim: generated: " << issue.format() << '\n';
+    return kExitDataError;
+  }
+  std::ofstream f(out);
+  f << g.yaml;
+  f.flush();
+  if (!f) {
+    std::cerr << "usar-sim: " << out << ": cannot write\n";
+    return kExitIo;
+  }
+  const auto& m = g.summary;
+  std::cout << fmt::format(
+      "{}: {:.1f} m x {:.1f} m, {} corridors, {} rooms, {} halls, {} doors, {} victims ({} partly hidden), "
+      "{} mannequins, {} posters, {} heat sources, {} hazmat signs, a path of {:.0f} m\n",
+      out, m.width_m, m.depth_m, m.corridors, m.rooms, m.halls, m.doors, m.victims, m.hidden_victims, m.mannequins,
+      m.posters, m.heat_sources, m.hazmat_signs, m.path_length_m);
+  return 0;
+}
+
+int carmen(const std::string& scenario_file, const std::string& robot_file, const usard::tools::SimulatedLogOptions& o,
+           const std::string& out, const std::string& ref) {
+  const auto scenario = sim::loadScenarioFile(scenario_file);
+  if (!scenario) {
+    for (const auto& issue : scenario.error()) std::cerr << "usar-sim: " << issue.format() << '\n';
+    return kExitConfig;
+  }
+  auto robot = usard::hal::RobotDescription::builtIn();
+  if (!robot_file.empty()) {
+    auto loaded = usard::hal::loadRobotDescription(robot_file);
+    if (!loaded) {
+      for (const auto& issue : loaded.error()) std::cerr << "usar-sim: " << issue.format() << '\n';
+      return kExitConfig;
+    }
+    robot = std::move(*loaded);
+  }
+  const auto world = sim::SimWorld::fromScenario(*scenario, std::chrono::hours(6), robot);
+  if (!world) {
+    std::cerr << "usar-sim: " << world.error().message << '\n';
+    return kExitDataError;
+  }
+  const usard::tools::SimulatedLog log = usard::tools::simulateCarmenLog(*world, o);
+  const std::string comment = fmt::format(
+      "usar-sim carmen --scenario {} --seed {}: {} beams, a scan every {:.2f} m or {:.2f} rad, odometry {}",
+      scenario_file, o.seed, o.beams, o.step_m, o.step_rad,
+      o.noisy_odometry
+          ? "with the noisy-odometry recipe (sigma_xy=0.10*|dt|+0.01 m, sigma_th=0.10*|dth|+0.02*|dt|+0.005 rad)"
+          : "exact (the truth)");
+  const std::string ref_path = ref.empty() ? out + ".ref.txt" : ref;
+  std::ofstream lf(out), rf(ref_path);
+  lf << usard::tools::formatCarmenLog(log, comment);
+  rf << usard::tools::formatReference(log);
+  lf.flush();
+  rf.flush();
+  if (!lf || !rf) {
+    std::cerr << "usar-sim: " << out << " or " << ref_path << ": cannot write\n";
+    return kExitIo;
+  }
+  std::cout << fmt::format("{}: {} scans; reference {}\n", out, log.log.scans.size(), ref_path);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"usar-sim: render frames, annotations and contact sheets from a simulator scenario"};
+  CLI::App app{
+      "usar-sim: render frames and annotations from a simulator scenario, generate buildings, record CARMEN logs"};
   app.require_subcommand(1);
   Options opt;
   auto* cmd = app.add_subcommand("render", "dump visual and thermal frames with per-frame annotations");
@@ -423,6 +494,38 @@ int main(int argc, char** argv) {
   auto* check = app.add_subcommand("hog-check", "run OpenCV's default HOG people detector over rendered frames");
   check->add_option("folder", check_folder, "a folder written by usar-sim render")->required();
   check->add_option("--min-visibility", min_visibility, "count people at least this visible")->capture_default_str();
+  std::uint64_t generate_seed = 1;
+  std::string generate_out;
+  auto* gen = app.add_subcommand("generate", "write a random, valid building as a scenario file");
+  gen->add_option("--seed", generate_seed, "the building's seed")->required();
+  gen->add_option("--out", generate_out, "scenario file to write")->required();
+  usard::tools::SimulatedLogOptions log_options;
+  std::string carmen_scenario, carmen_robot, carmen_out, carmen_ref;
+  auto* car = app.add_subcommand("carmen", "record a CARMEN log with noisy odometry of a scenario's robot path");
+  car->add_option("--scenario", carmen_scenario, "scenario file")->required()->check(CLI::ExistingFile);
+  car->add_option("--robot", carmen_robot, "robot description file (default: the built-in one)")
+      ->check(CLI::ExistingFile);
+  car->add_option("--out", carmen_out, "CARMEN log to write")->required();
+  car->add_option("--ref", carmen_ref, "reference trajectory to write (default: OUT.ref.txt)");
+  car->add_option("--seed", log_options.seed, "the noise's seed")->capture_default_str();
+  car->add_option("--beams", log_options.beams, "beams over 180 degrees")
+      ->capture_default_str()
+      ->check(CLI::Range(2, 10000));
+  car->add_option("--step", log_options.step_m, "a scan after this much travel [m]")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 10.0));
+  car->add_option("--step-angle", log_options.step_rad, "or this much turning [rad]")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 3.2));
+  car->add_option("--max-range", log_options.max_range_m, "no return beyond [m]")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 80.0));
+  car->add_option("--range-noise", log_options.range_noise_m, "range noise sigma [m]")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
+  bool exact_odometry = false;
+  car->add_flag("--exact-odometry", exact_odometry,
+                "odometry equal to the truth (a corrected log, for ../shared/tools/make-noisy-carmen.py)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -430,6 +533,11 @@ int main(int argc, char** argv) {
   }
   try {
     if (check->parsed()) return hogCheck(check_folder, min_visibility);
+    if (gen->parsed()) return generate(generate_seed, generate_out);
+    if (car->parsed()) {
+      log_options.noisy_odometry = !exact_odometry;
+      return carmen(carmen_scenario, carmen_robot, log_options, carmen_out, carmen_ref);
+    }
     return render(opt);
   } catch (const std::exception& e) {
     std::cerr << "usar-sim: " << e.what() << "\n";

@@ -15,6 +15,22 @@
 
 namespace usard::tools {
 
+Status writeGzipFile(const std::string& path, const std::string& text) {
+  gzFile file = gzopen(path.c_str(), "wb");
+  if (file == nullptr) return fail(Error::io(fmt::format("{}: cannot write", path)));
+  std::size_t done = 0;
+  while (done < text.size()) {
+    const auto chunk = static_cast<unsigned>(std::min<std::size_t>(text.size() - done, 1U << 20));
+    if (gzwrite(file, text.data() + done, chunk) != static_cast<int>(chunk)) {
+      gzclose(file);
+      return fail(Error::io(fmt::format("{}: write failed", path)));
+    }
+    done += chunk;
+  }
+  if (gzclose(file) != Z_OK) return fail(Error::io(fmt::format("{}: write failed", path)));
+  return {};
+}
+
 Expected<slam::CarmenLog> readCarmenFile(const std::string& path) {
   gzFile file = gzopen(path.c_str(), "rb");  // reads plain files too
   if (file == nullptr) return fail(Error::unavailable(fmt::format("{}: cannot open", path)));

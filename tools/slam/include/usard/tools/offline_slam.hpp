@@ -20,6 +20,9 @@ struct TimedPose {
   Pose2D pose;
 };
 
+/// Writes `text` gzip-compressed.
+[[nodiscard]] Status writeGzipFile(const std::string& path, const std::string& text);
+
 /// Reads a CARMEN log, gzip-compressed or plain.
 [[nodiscard]] Expected<slam::CarmenLog> readCarmenFile(const std::string& path);
 
