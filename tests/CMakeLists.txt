@@ -199,7 +199,7 @@ if(NOT USARD_SANITIZER_TREE)
   # Offline SLAM (tools/slam) by scan index and node id.
   usard_add_test(unit_offline_slam LABELS unit no_threads
     SOURCES unit/offline_slam_test.cpp
-    LIBS usard::offline_slam)
+    LIBS usard::offline_slam usard::simulated_log)
   target_include_directories(unit_offline_slam PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/unit)
 
   # usar-slam and usar-eval on the real CARMEN snippet in ../shared/data.

@@ -11,7 +11,10 @@
 
 #include "slam_test_world.hpp"
 #include "usard/core/slam/carmen_log.hpp"
+#include "usard/core/slam/trajectory_metrics.hpp"
+#include "usard/hal/sim/scenario_generator.hpp"
 #include "usard/tools/offline_slam.hpp"
+#include "usard/tools/simulated_log.hpp"
 
 namespace usard::tools {
 namespace {
@@ -112,6 +115,45 @@ TEST(OfflineSlam, ALogWhoseTimesAreAllZeroGivesTheSameCorrectedTrajectory) {
     EXPECT_NEAR(zeros.trajectory[i].pose.y, timed.trajectory[i].pose.y, 1e-9) << i;
     EXPECT_NEAR(zeros.trajectory[i].pose.yaw, timed.trajectory[i].pose.yaw, 1e-9) << i;
   }
+}
+
+/// The front end's ATE on a generated building's log, recorded as the
+/// generated-building suite records it.
+double frontEndAteOnBuilding(std::uint64_t seed, const slam::FrontEndOptions& front_end) {
+  const auto generated = hal::sim::generateScenario(seed);
+  const auto scenario = hal::sim::loadScenarioText(generated.yaml, "generated");
+  EXPECT_TRUE(scenario.has_value());
+  const auto world = hal::sim::SimWorld::fromScenario(*scenario, std::chrono::hours(6));
+  EXPECT_TRUE(world.has_value());
+  const SimulatedLog log = simulateCarmenLog(*world, buildingLogOptions(seed));
+  // Through the text the suite writes: the same rounded ranges and poses.
+  const auto parsed = slam::parseCarmenLog(formatCarmenLog(log, "test"), "building");
+  EXPECT_TRUE(parsed.has_value());
+  OfflineSlamOptions options;
+  options.front_end = front_end;
+  options.loop_closure = false;
+  slam::ScanMatchingFrontEnd fe(options.front_end);
+  const OfflineSlamResult result = runOfflineSlam(*parsed, options, fe, {});
+  std::vector<Pose2D> est, ref;
+  for (std::size_t i = 0; i < result.trajectory.size(); ++i) {
+    est.push_back(result.trajectory[i].pose);
+    ref.push_back(log.reference[i].pose);
+  }
+  return slam::absoluteTrajectoryError(est, ref).rmse_m;
+}
+
+TEST(OfflineSlam, InAGeneratedBuildingsCorridorAnAmbiguousSearchIsNotTaken) {
+  // Development building 1004: a long corridor across the building where
+  // the correlative search, taking the best of near-equal poses along it,
+  // moved the robot 2.5 m.
+  slam::FrontEndOptions without;
+  without.search_ambiguity_radius_m = 0.0;
+  const slam::FrontEndOptions with;  // the default keeps the test on
+  ASSERT_GT(with.search_ambiguity_radius_m, 0.0);
+  const double ate_without = frontEndAteOnBuilding(1004, without);
+  const double ate_with = frontEndAteOnBuilding(1004, with);
+  EXPECT_GT(ate_without, 1.0) << "the test needs the failure";
+  EXPECT_LT(ate_with, 0.1) << "without the test: " << ate_without << " m";
 }
 
 }  // namespace

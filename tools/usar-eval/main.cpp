@@ -191,6 +191,7 @@ int runSuite(const std::string& dir, const std::string& out, const usard::tools:
     double ms_per_scan;
     std::size_t searches;
     std::size_t degenerate;
+    std::size_t ambiguous_searches;
     std::size_t peak_rss_bytes;
     std::size_t map_bytes;
     std::size_t graph_bytes;
@@ -247,7 +248,8 @@ int runSuite(const std::string& dir, const std::string& out, const usard::tools:
       }
       const nlohmann::json& loop = timing["loop_closure"];
       rows.push_back({name, seed, evaluate(est, ref), timing["front_end_ms"]["mean"].get<double>(),
-                      timing["searches"].get<std::size_t>(), timing["degenerate_scans"].get<std::size_t>(), peak_rss,
+                      timing["searches"].get<std::size_t>(), timing["degenerate_scans"].get<std::size_t>(),
+                      timing["ambiguous_searches"].get<std::size_t>(), peak_rss,
                       timing["map"]["memory_bytes"].get<std::size_t>(), loop["memory_bytes"].get<std::size_t>(),
                       loop["loop_closures"].get<std::size_t>(), loop["ambiguous_closures"].get<std::size_t>(),
                       loop["poor_closures"].get<std::size_t>(), loop["rejected_closures"].get<std::size_t>()});
@@ -280,11 +282,12 @@ int runSuite(const std::string& dir, const std::string& out, const usard::tools:
     all_ok = all_ok && ok;
     std::cout << fmt::format(
         "{:<14} seed {}  K=1 {:.4f}±{:.4f}{} {:.2f}±{:.2f}°  K=10 {:.4f}±{:.4f} {:.2f}°  K=50 {:.4f}±{:.4f} {:.2f}°  "
-        "{:.3f} ms/scan, {} searches, {} degenerate\n",
+        "{:.3f} ms/scan, {} searches ({} ambiguous, not used), {} degenerate\n",
         r.log, r.seed, r.eval.rpe[0].translation_m.mean, r.eval.rpe[0].translation_m.stddev, ok ? " " : "!",
         r.eval.rpe[0].rotation_deg.mean, r.eval.rpe[0].rotation_deg.stddev, r.eval.rpe[1].translation_m.mean,
         r.eval.rpe[1].translation_m.stddev, r.eval.rpe[1].rotation_deg.mean, r.eval.rpe[2].translation_m.mean,
-        r.eval.rpe[2].translation_m.stddev, r.eval.rpe[2].rotation_deg.mean, r.ms_per_scan, r.searches, r.degenerate);
+        r.eval.rpe[2].translation_m.stddev, r.eval.rpe[2].rotation_deg.mean, r.ms_per_scan, r.searches,
+        r.ambiguous_searches, r.degenerate);
   }
   std::cout << "\nper run: peak RSS of the run's own process, the final map's memory (its log-odds, probability and "
                "bookkeeping arrays), their ratio, the pose graph's own memory at the end (scans, compact submaps, "
@@ -385,14 +388,7 @@ int runGeneratedSuite(const std::string& out, const usard::tools::SlamCliOptions
       std::cerr << "usar-eval: building " << seed << ": " << world.error().message << '\n';
       return kExitDataError;
     }
-    std::mt19937_64 draw(seed * 0x9e3779b97f4a7c15ULL + 1);
-    const auto unit = [&] { return static_cast<double>(draw() >> 11) * 0x1.0p-53; };
-    usard::tools::SimulatedLogOptions o;
-    o.seed = seed;
-    o.beams = unit() < 0.7 ? 180 : 361;
-    o.step_m = 0.25 + 0.75 * unit();
-    o.range_noise_m = 0.005 + 0.025 * unit();
-    o.max_range_m = unit() < 0.5 ? 40.0 : 80.0;
+    const usard::tools::SimulatedLogOptions o = usard::tools::buildingLogOptions(seed);
     const auto log = usard::tools::simulateCarmenLog(*world, o);
     const std::string name = fmt::format("building-{}", seed);
     const std::string comment =

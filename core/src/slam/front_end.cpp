@@ -395,6 +395,8 @@ MatchResult ScanMatchingFrontEnd::searchAround(std::span<const Eigen::Vector2d> 
     search.linear_window_m = options_.search_linear_window_m;
     search.angular_window_rad = options_.search_angular_window_rad;
     search.min_score = 0.0;
+    search.ambiguity_radius_m = options_.search_ambiguity_radius_m;
+    search.ambiguity_floor = options_.search_max_ambiguity;
     const int window_cells = static_cast<int>(std::ceil(2.0 * search.linear_window_m / options_.grid.resolution_m)) + 1;
     search.depth = 1;
     while ((1 << (search.depth - 1)) < window_cells) ++search.depth;
@@ -407,6 +409,11 @@ MatchResult ScanMatchingFrontEnd::searchAround(std::span<const Eigen::Vector2d> 
   MatchResult winner;
   winner.pose = guess;
   const auto found = search_matcher_->match(points, guess);
+  if (found && options_.search_ambiguity_radius_m > 0.0 &&
+      found->runner_up_score >= options_.search_max_ambiguity * found->score) {
+    ++ambiguous_searches_;
+    return winner;  // invalid: the caller keeps its own match
+  }
   if (found) winner = matchMultiResolution(points, found->pose);
   return winner;
 }

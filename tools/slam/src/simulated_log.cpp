@@ -42,6 +42,18 @@ constexpr double kNoReturnM = 81.83;
 
 }  // namespace
 
+SimulatedLogOptions buildingLogOptions(std::uint64_t seed) {
+  std::mt19937_64 draw(seed * 0x9e3779b97f4a7c15ULL + 1);
+  const auto unit = [&] { return static_cast<double>(draw() >> 11) * 0x1.0p-53; };
+  SimulatedLogOptions o;
+  o.seed = seed;
+  o.beams = unit() < 0.7 ? 180 : 361;
+  o.step_m = 0.25 + 0.75 * unit();
+  o.range_noise_m = 0.005 + 0.025 * unit();
+  o.max_range_m = unit() < 0.5 ? 40.0 : 80.0;
+  return o;
+}
+
 SimulatedLog simulateCarmenLog(const hal::sim::SimWorld& world, const SimulatedLogOptions& options) {
   SimulatedLog out;
   Gaussian noise(options.seed);

@@ -30,6 +30,11 @@ void addSlamOptions(CLI::App& app, SlamCliOptions& o) {
                  "a match whose weaker translation information is below this fraction of the stronger keeps the "
                  "odometry's pose along the weak direction (0: off)")
       ->check(CLI::Range(0.0, 1.0));
+  app.add_option("--search-ambiguity-radius", o.search_ambiguity_radius_m,
+                 "drop a correlative search whose best pose has a rival this far away [m] (0: no test)")
+      ->check(CLI::Range(0.0, 5.0));
+  app.add_option("--search-ambiguity", o.search_max_ambiguity, "the rival's share of the best score that drops it")
+      ->check(CLI::Range(0.0, 1.0));
   app.add_option("--matcher-cache", o.pose_graph.matcher_cache_size,
                  "loop-closure search pyramids kept (the rest are rebuilt from the compact submaps when searched)")
       ->check(CLI::Range(1, 100000));
@@ -78,6 +83,8 @@ OfflineSlamOptions toOfflineOptions(const SlamCliOptions& cli) {
   o.front_end.fine_iterations = cli.fine_iterations;
   o.front_end.search_enabled = !cli.no_search;
   o.front_end.degenerate_ratio = cli.degenerate_ratio;
+  o.front_end.search_ambiguity_radius_m = cli.search_ambiguity_radius_m;
+  o.front_end.search_max_ambiguity = cli.search_max_ambiguity;
   o.use_odometry = !cli.no_odometry;
   o.loop_closure = cli.loop_closure;
   o.pose_graph = cli.pose_graph;
@@ -126,6 +133,7 @@ nlohmann::json timingSummary(const OfflineSlamResult& result, const slam::ScanMa
       {"front_end_ms", {{"mean", mean}, {"p50", at(0.5)}, {"p95", at(0.95)}, {"max", at(1.0)}}},
       {"searches", result.searches},
       {"degenerate_scans", front_end.degenerateScans()},
+      {"ambiguous_searches", front_end.ambiguousSearches()},
       {"map_updates", result.map_updates},
       {"mean_score", result.mean_score},
       {"timestamps", result.timestamps.describe()},

@@ -80,6 +80,14 @@ struct FrontEndOptions {
   double search_angular_window_rad{0.45};
   /// Search when the score is below this fraction of the recent mean.
   double search_score_ratio{0.85};
+  /// A search result is used only when it is unambiguous: no pose farther
+  /// than search_ambiguity_radius_m from it scores search_max_ambiguity of
+  /// its score. In a corridor every pose along it scores alike, and taking
+  /// the best of them moved the robot by up to the window (0 radius: no
+  /// test). Measured on generated buildings 1001-1010 and Intel/ACES:
+  /// a rival within 1% of the best over 0.5 m away.
+  double search_ambiguity_radius_m{0.5};
+  double search_max_ambiguity{0.99};
   /// Degenerate scenes (a long featureless corridor): when the match's
   /// translation information, with the yaw marginalised out, is weaker in
   /// one direction than this fraction of the other, the match has nothing
@@ -202,6 +210,8 @@ class ScanMatchingFrontEnd {
   [[nodiscard]] const FrontEndOptions& options() const noexcept { return options_; }
   /// Scans that needed the correlative search.
   [[nodiscard]] std::size_t searches() const noexcept { return searches_; }
+  /// Searches whose result was ambiguous and not used.
+  [[nodiscard]] std::size_t ambiguousSearches() const noexcept { return ambiguous_searches_; }
   /// Scans not inserted because their match did not confirm the pose.
   [[nodiscard]] std::size_t unconfirmedScans() const noexcept { return unconfirmed_; }
   /// Scans matched in a degenerate scene.
@@ -238,6 +248,7 @@ class ScanMatchingFrontEnd {
   std::size_t searches_{0};
   std::size_t unconfirmed_{0};
   std::size_t degenerate_{0};
+  std::size_t ambiguous_searches_{0};
   bool fixed_map_{false};
   bool resuming_{false};
   std::vector<Pose2D> resume_guesses_;

@@ -36,6 +36,11 @@ struct SimulatedLog {
   std::vector<TimedPose> reference;  ///< the true laser pose of each scan
 };
 
+/// The log options of the generated-building suite's building `seed`: its
+/// beams (180 or 361), step (0.25-1 m), range noise and range, drawn from
+/// the seed, so that the suite covers what the public logs vary in.
+[[nodiscard]] SimulatedLogOptions buildingLogOptions(std::uint64_t seed);
+
 /// Drives the world's robot path and records it. The laser is at the
 /// robot's origin, facing forward, at the laser mount's height.
 [[nodiscard]] SimulatedLog simulateCarmenLog(const hal::sim::SimWorld& world, const SimulatedLogOptions& options);

@@ -25,6 +25,8 @@ struct SlamCliOptions {
   bool loop_closure{false};
   int submap_scans{3};
   double degenerate_ratio{0.0};
+  double search_ambiguity_radius_m{0.5};
+  double search_max_ambiguity{0.99};
   /// Every node (a scan that went into the map) is searched, as in the daemon.
   slam::PoseGraphOptions pose_graph{.loop_node_stride = 1};
 };
