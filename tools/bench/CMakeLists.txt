@@ -37,3 +37,9 @@ usard_target_warnings(world_model_bench)
 add_executable(journal_bench journal_bench.cpp)
 target_link_libraries(journal_bench PRIVATE usard::daemon benchmark::benchmark)
 usard_target_warnings(journal_bench)
+
+# Loop closure beside a 40 Hz, 1081-beam front end in real time: the worker's
+# backlog and the front end's time with and without it, in one run.
+add_executable(loop_closure_backlog loop_closure_backlog.cpp)
+target_link_libraries(loop_closure_backlog PRIVATE usard::daemon usard::hal_sim CLI11::CLI11 fmt::fmt)
+usard_target_warnings(loop_closure_backlog)

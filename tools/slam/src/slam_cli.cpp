@@ -24,7 +24,8 @@ void addSlamOptions(CLI::App& app, SlamCliOptions& o) {
   app.add_flag("--no-odometry", o.no_odometry, "ignore odometry: the last pose is the initial guess");
   app.add_flag("--no-search", o.no_search, "no correlative search when a match is poor");
   app.add_flag("--loop-closure", o.loop_closure,
-               "submaps, loop closure and pose-graph optimisation (not yet validated: some closures are wrong)");
+               "submaps, loop closure and pose-graph optimisation; wrong closures are set aside and every rejected "
+               "one is reported, but the 8 cm goal is not met on every log (README, SLAM)");
   app.add_option("--submap-scans", o.submap_scans, "scans per submap step")->check(CLI::Range(2, 100000));
   app.add_option("--degenerate-ratio", o.degenerate_ratio,
                  "a match whose weaker translation information is below this fraction of the stronger keeps the "
