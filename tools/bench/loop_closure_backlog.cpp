@@ -191,8 +191,8 @@ int main(int argc, char** argv) {
   }
   const std::vector<Scan> scans = recordScans(*world, seconds);
   std::printf("building %llu: %zu scans of %d beams at %.0f Hz (%.0f s), on %u hardware threads\n",
-              static_cast<unsigned long long>(building), scans.size(), kBeams, kRateHz, static_cast<double>(scans.size()) / kRateHz,
-              std::thread::hardware_concurrency());
+              static_cast<unsigned long long>(building), scans.size(), kBeams, kRateHz,
+              static_cast<double>(scans.size()) / kRateHz, std::thread::hardware_concurrency());
   const RunResult alone = run(scans, false);
   const RunResult with = run(scans, true);
   const auto line = [](const char* name, const RunResult& r) {
@@ -210,9 +210,11 @@ int main(int argc, char** argv) {
       "loop closure: %zu nodes pushed, %zu dropped (queue full); backlog mean %.2f max %zu nodes; caught up %.2f s "
       "after the last scan\n",
       with.nodes_pushed, with.nodes_dropped, with.mean_backlog, with.max_backlog, with.catch_up_s);
-  std::printf("  search %.1f s total (%.1f ms per node), optimisation %.1f s total over %zu; %zu closures, %zu "
-              "ambiguous, %zu poor, %zu inconsistent\n",
-              g.total_search_s, 1e3 * g.total_search_s / static_cast<double>(std::max<std::size_t>(1, g.nodes)), g.total_optimization_s,
-              g.optimizations, g.loop_closures, g.ambiguous_closures, g.poor_closures, g.rejected_closures);
+  std::printf(
+      "  search %.1f s total (%.1f ms per node), optimisation %.1f s total over %zu; %zu closures, %zu "
+      "ambiguous, %zu poor, %zu inconsistent\n",
+      g.total_search_s, 1e3 * g.total_search_s / static_cast<double>(std::max<std::size_t>(1, g.nodes)),
+      g.total_optimization_s, g.optimizations, g.loop_closures, g.ambiguous_closures, g.poor_closures,
+      g.rejected_closures);
   return 0;
 }
