@@ -114,14 +114,16 @@ TEST(CrashSafety, SigkillsAtRandomMomentsLoseNoCommittedObjectAndTheMissionEndsA
     ASSERT_TRUE(listed.has_value()) << d.stderrText();
     ASSERT_TRUE(status.has_value()) << d.stderrText();
     const std::uint64_t version = status->at("result").at("world_model").at("journal_version").get<std::uint64_t>();
-    const auto deadline = std::chrono::steady_clock::now() + 2s;
+    // The writer batches and fsyncs; under AddressSanitizer on 2 busy cores
+    // it fell behind by more than 2 s now and then (1 run in 4).
+    const auto deadline = std::chrono::steady_clock::now() + 10s;
     bool caught_up = false;
     while (!caught_up && std::chrono::steady_clock::now() < deadline) {
       const auto s = d.request({{"cmd", "status"}});
       caught_up = s && s->at("result").at("journal").at("written_version").get<std::uint64_t>() >= version;
       if (!caught_up) std::this_thread::sleep_for(5ms);
     }
-    ASSERT_TRUE(caught_up) << "the journal writer did not catch up within 2 s";
+    ASSERT_TRUE(caught_up) << "the journal writer did not catch up within 10 s";
     if (map_resumed && !status->at("result").at("slam").at("map_relocalized_s").is_null()) ++relocalized_runs;
     d.sendSignal(SIGKILL);
     ASSERT_EQ(d.waitExit(10s), -SIGKILL);
