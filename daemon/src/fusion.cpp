@@ -518,22 +518,7 @@ void Fusion::handOverToLoopClosure(const slam::FrontEndResult& r, double time_s)
   while (auto submap = front_end_->popFinishedSubmap()) (void)loop_closure_->pushSubmap(std::move(submap));
   if (r.inserted_count > 0) {
     LoopClosureNode& node = loop_closure_->scratchNode();
-    node.time_s = time_s;
-    node.local_pose = r.pose.pose;
-    node.into_count = 0;
-    for (std::size_t i = 0; i < r.inserted_count && i < node.into.size(); ++i)
-      node.into[node.into_count++] = r.inserted_into[i];
-    if (r.matched_against.first >= 0 && node.into_count < node.into.size() &&
-        std::none_of(node.into.begin(), node.into.begin() + node.into_count,
-                     [&](const auto& s) { return s.first == r.matched_against.first; })) {
-      node.into[node.into_count++] = r.matched_against;
-    }
-    const std::size_t n = std::min(scan_points_.size(), node.x.size());
-    for (std::size_t i = 0; i < n; ++i) {
-      node.x[i] = static_cast<float>(scan_points_[i].x());
-      node.y[i] = static_cast<float>(scan_points_[i].y());
-    }
-    node.point_count = static_cast<std::uint32_t>(n);
+    fillLoopClosureNode(node, r, scan_points_, time_s);
     bool pushed = true;
     if (real_time_) {
       pushed = loop_closure_->pushNode(node);

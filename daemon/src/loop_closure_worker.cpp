@@ -1,5 +1,6 @@
 #include "usard/daemon/loop_closure_worker.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <system_error>
 
@@ -18,6 +19,26 @@ namespace usard::daemon {
 namespace {
 constexpr auto kLoopClosureIdleWait = std::chrono::milliseconds(50);
 }  // namespace
+
+void fillLoopClosureNode(LoopClosureNode& node, const slam::FrontEndResult& r,
+                         std::span<const Eigen::Vector2d> points_robot, double time_s) noexcept {
+  node.time_s = time_s;
+  node.local_pose = r.pose.pose;
+  node.into_count = 0;
+  for (std::size_t i = 0; i < r.inserted_count && i < node.into.size(); ++i)
+    node.into[node.into_count++] = r.inserted_into[i];
+  if (r.matched_against.first >= 0 && node.into_count < node.into.size() &&
+      std::none_of(node.into.begin(), node.into.begin() + node.into_count,
+                   [&](const auto& s) { return s.first == r.matched_against.first; })) {
+    node.into[node.into_count++] = r.matched_against;
+  }
+  const std::size_t n = std::min(points_robot.size(), node.x.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    node.x[i] = static_cast<float>(points_robot[i].x());
+    node.y[i] = static_cast<float>(points_robot[i].y());
+  }
+  node.point_count = static_cast<std::uint32_t>(n);
+}
 
 LoopClosureWorker::LoopClosureWorker(const Options& options)
     : options_(options),

@@ -124,17 +124,7 @@ RunResult run(const std::vector<Scan>& scans, bool loop_closure) {
       while (auto submap = front_end.popFinishedSubmap()) (void)worker.pushSubmap(std::move(submap));
       if (r.inserted_count > 0) {
         usard::daemon::LoopClosureNode& node = worker.scratchNode();
-        node.time_s = static_cast<double>(k) / kRateHz;
-        node.local_pose = r.pose.pose;
-        node.into_count = 0;
-        for (std::size_t i = 0; i < r.inserted_count && i < node.into.size(); ++i)
-          node.into[node.into_count++] = r.inserted_into[i];
-        const std::size_t n = std::min(points.size(), node.x.size());
-        for (std::size_t i = 0; i < n; ++i) {
-          node.x[i] = static_cast<float>(points[i].x());
-          node.y[i] = static_cast<float>(points[i].y());
-        }
-        node.point_count = static_cast<std::uint32_t>(n);
+        usard::daemon::fillLoopClosureNode(node, r, points, static_cast<double>(k) / kRateHz);
         if (worker.pushNode(node)) {
           ++out.nodes_pushed;
         } else {

@@ -126,6 +126,19 @@ int evaluateFiles(const std::string& estimate_path, const std::string& reference
   return 0;
 }
 
+/// A scratch folder removed with everything in it when this goes out of
+/// scope (none for an empty path: the user's --out stays).
+struct RemovedAtExit {
+  std::string dir;
+  explicit RemovedAtExit(std::string folder) : dir(std::move(folder)) {}
+  RemovedAtExit(const RemovedAtExit&) = delete;
+  RemovedAtExit& operator=(const RemovedAtExit&) = delete;
+  ~RemovedAtExit() {
+    std::error_code ec;
+    if (!dir.empty()) fs::remove_all(dir, ec);
+  }
+};
+
 /// One run of the suite, in a child process of its own so that its peak
 /// RSS is its own (wait4's ru_maxrss): it reads the log, runs the SLAM and
 /// writes trajectory.txt and timing.json (and the maps with --out) into
@@ -204,13 +217,7 @@ int runSuite(const std::string& dir, const std::string& out, const usard::tools:
   bool all_ok = true;
   // Without --out the runs' files go to a folder of this process's own.
   const std::string scratch = (fs::temp_directory_path() / fmt::format("usar-eval-suite-{}", ::getpid())).string();
-  struct Cleanup {
-    std::string dir;
-    ~Cleanup() {
-      std::error_code ec;
-      if (!dir.empty()) fs::remove_all(dir, ec);
-    }
-  } cleanup{out.empty() ? scratch : std::string()};
+  const RemovedAtExit cleanup{out.empty() ? scratch : std::string()};
   for (const auto& name : logs) {
     auto reference = usard::tools::readTrajectoryFile(dir + "/" + name + ".ref.txt");
     if (!reference) {
@@ -360,13 +367,7 @@ int runGeneratedSuite(const std::string& out, const usard::tools::SlamCliOptions
   const std::string dir = out.empty()
                               ? (fs::temp_directory_path() / fmt::format("usar-eval-buildings-{}", ::getpid())).string()
                               : out + "/logs";
-  struct Cleanup {
-    std::string dir;
-    ~Cleanup() {
-      std::error_code ec;
-      if (!dir.empty()) fs::remove_all(dir, ec);
-    }
-  } cleanup{out.empty() ? dir : std::string()};
+  const RemovedAtExit cleanup{out.empty() ? dir : std::string()};
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) {

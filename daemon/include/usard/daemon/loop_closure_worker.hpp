@@ -6,6 +6,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <span>
 #include <stop_token>
 #include <utility>
 
@@ -32,6 +33,12 @@ struct LoopClosureNode {
   std::array<float, hal::LaserScan::kMaxBeams> x{};
   std::array<float, hal::LaserScan::kMaxBeams> y{};
 };
+
+/// Fills `node` from a front-end result that inserted the scan: its pose,
+/// the submaps it went into and the one it was matched against, and its
+/// endpoints (robot frame). Real-time: no allocation.
+void fillLoopClosureNode(LoopClosureNode& node, const slam::FrontEndResult& r,
+                         std::span<const Eigen::Vector2d> points_robot, double time_s) noexcept;
 
 /// What the loop-closure thread hands back to the fusion thread: the
 /// transform from the front end's drifting frame to the optimised map frame
