@@ -397,6 +397,87 @@ TEST(BagFile, ACorruptChunkStopsTheReplayAndKeepsWhatCameBefore) {
   EXPECT_LT(good, written.size());
 }
 
+/// Offsets of `needle` in the file's bytes.
+std::vector<std::size_t> offsetsOf(const std::string& bytes, std::string_view needle) {
+  std::vector<std::size_t> out;
+  for (auto at = bytes.find(needle); at != std::string::npos; at = bytes.find(needle, at + 1)) out.push_back(at);
+  return out;
+}
+
+std::string fileBytes(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
+}
+
+void writeFileBytes(const std::string& path, const std::string& bytes) {
+  std::ofstream f(path, std::ios::binary | std::ios::trunc);
+  f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+}
+
+// roscpp sizes an array from its length field before it finds the data
+// short: a corrupt length must be an error, not gigabytes allocated.
+TEST(BagFile, AMessageWhoseArrayLengthOverrunsItIsAnErrorAndWhatCameBeforeReplays) {
+  TempBag bag("overrun");
+  {
+    auto writer = BagWriter::create(bag.path(), simulatedHeader(), BagCompression::kNone);
+    ASSERT_TRUE(writer) << writer.error().message;
+    for (int i = 0; i < 20; ++i) {
+      ASSERT_TRUE((*writer)->write(makeWheels(i * 10'000'000LL, static_cast<std::uint64_t>(i)), 4096));
+    }
+    ASSERT_TRUE((*writer)->close());
+  }
+  std::string bytes = fileBytes(bag.path());
+  // Each message's name[] ends with "right_wheel"; position[]'s count follows.
+  const auto names = offsetsOf(bytes, "right_wheel");
+  ASSERT_EQ(names.size(), 20U);
+  const std::size_t count_at = names[10] + std::strlen("right_wheel");
+  ASSERT_EQ(bytes.substr(count_at, 4), std::string("\x02\x00\x00\x00", 4));
+  bytes.replace(count_at, 4, std::string("\x00\x00\x00\x10", 4));  // 2^28 doubles: 2 GiB
+  writeFileBytes(bag.path(), bytes);
+
+  BagReader::Selection s;
+  s.sensor = SensorClass::kWheelEncoders;
+  s.device_id = "wheels0";
+  auto reader = BagReader::open(bag.path(), s);
+  ASSERT_TRUE(reader) << reader.error().message;
+  WheelEncoderSample wheels;
+  std::size_t good = 0;
+  while (true) {
+    auto ok = (*reader)->next(wheels);
+    if (!ok) {
+      EXPECT_EQ(ok.error().code, Error::Code::kProtocol);
+      EXPECT_NE(ok.error().message.find("position needs 2147483648 bytes"), std::string::npos) << ok.error().message;
+      EXPECT_NE(ok.error().message.find("/wheels0/joint_states message 10"), std::string::npos) << ok.error().message;
+      break;
+    }
+    ASSERT_TRUE(*ok) << "the corrupt message was read as the end of the bag";
+    EXPECT_EQ(wheels.left_ticks, makeWheels(0, good).left_ticks);
+    ++good;
+  }
+  EXPECT_EQ(good, 10U);
+}
+
+// rosbag allocates a compressed chunk's stated size before inflating it.
+TEST(BagFile, ACompressedChunkThatStatesGigabytesIsRefusedAtOpen) {
+  TempBag bag("chunk-size");
+  writeScans(bag.path(), 20, BagCompression::kLz4, nullptr);
+  std::string bytes = fileBytes(bag.path());
+  const auto chunks = offsetsOf(bytes, "compression=lz4");
+  ASSERT_FALSE(chunks.empty());
+  const auto size_field = bytes.find("size=", chunks[0]);
+  ASSERT_NE(size_field, std::string::npos);
+  bytes.replace(size_field + 5, 4, std::string("\xf0\xff\xff\xff", 4));
+  writeFileBytes(bag.path(), bytes);
+  BagReader::Selection s;
+  s.sensor = SensorClass::kLaser;
+  s.device_id = "laser0";
+  auto reader = BagReader::open(bag.path(), s);
+  ASSERT_FALSE(reader);
+  EXPECT_EQ(reader.error().code, Error::Code::kProtocol);
+  EXPECT_NE(reader.error().message.find("4294967280 bytes uncompressed"), std::string::npos) << reader.error().message;
+  EXPECT_FALSE(summarizeBag(bag.path()));
+}
+
 TEST(BagFile, DiffFindsTheFirstDifferentSample) {
   TempBag a("diff-a"), b("diff-b"), c("diff-c");
   std::vector<LaserScan> scans;

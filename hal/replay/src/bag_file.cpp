@@ -24,6 +24,7 @@
 #include <std_msgs/String.h>
 #include <nlohmann/json.hpp>
 
+#include "ros_wire_check.hpp"
 #include "sample_info_msg.hpp"
 
 namespace usard::hal::replay {
@@ -103,6 +104,8 @@ Status guarded(const std::string& what, F&& f) {
 /// length) and checks that each lies inside the file, before rosbag, which
 /// trusts the lengths it reads, sees it.
 Status checkRecordStructure(const std::string& path) {
+  // rosbag closes a chunk at 768 KiB; one 4K RGB image is 25 MB.
+  constexpr std::uint32_t kMaxChunkBytes = 256U << 20U;
   std::ifstream f(path, std::ios::binary);
   f.seekg(0, std::ios::end);
   const auto size = static_cast<std::uint64_t>(f.tellg());
@@ -129,7 +132,10 @@ Status checkRecordStructure(const std::string& path) {
     std::uint64_t field = pos + 4;
     const std::uint64_t header_end = pos + 4 + header_len;
     bool index_record = false;
+    bool chunk_record = false;
+    bool compressed = false;
     std::uint32_t index_count = 0;
+    std::uint32_t chunk_size = 0;
     while (field < header_end) {
       std::uint32_t field_len = 0;
       if (header_end - field < 4 || !u32At(field, field_len) || field_len > header_end - field - 4) {
@@ -138,7 +144,17 @@ Status checkRecordStructure(const std::string& path) {
       std::string name_value(std::min<std::uint32_t>(field_len, 16), '\0');
       f.seekg(static_cast<std::streamoff>(field + 4));
       f.read(name_value.data(), static_cast<std::streamsize>(std::min<std::uint32_t>(field_len, 16)));
-      if (name_value.rfind("op=", 0) == 0 && field_len == 4) index_record = name_value[3] == '\x04';
+      if (name_value.rfind("op=", 0) == 0 && field_len == 4) {
+        index_record = name_value[3] == '\x04';
+        chunk_record = name_value[3] == '\x05';
+      }
+      if (name_value.rfind("compression=", 0) == 0) compressed = name_value != "compression=none";
+      if (name_value.rfind("size=", 0) == 0 && field_len == 9) {
+        chunk_size = static_cast<std::uint32_t>(
+            static_cast<unsigned char>(name_value[5]) | (static_cast<unsigned char>(name_value[6]) << 8U) |
+            (static_cast<unsigned char>(name_value[7]) << 16U) |
+            (static_cast<std::uint32_t>(static_cast<unsigned char>(name_value[8])) << 24U));
+      }
       if (name_value.rfind("count=", 0) == 0 && field_len == 10) {
         index_count = static_cast<std::uint32_t>(
             static_cast<unsigned char>(name_value[6]) | (static_cast<unsigned char>(name_value[7]) << 8U) |
@@ -152,6 +168,11 @@ Status checkRecordStructure(const std::string& path) {
     // writers stated a larger data length (20 bytes an entry) than they wrote.
     if (index_record && static_cast<std::uint64_t>(index_count) * 12 <= data_len) data_len = index_count * 12;
     if (data_len > size - header_end - 4) return damaged("a record of " + std::to_string(data_len) + " data bytes");
+    // rosbag allocates a compressed chunk's stated size before it inflates it.
+    if (chunk_record && compressed && chunk_size > kMaxChunkBytes) {
+      return damaged("a chunk that states " + std::to_string(chunk_size) + " bytes uncompressed (usard takes at most " +
+                     std::to_string(kMaxChunkBytes) + ")");
+    }
     pos = header_end + 4 + data_len;
     ++records;
   }
@@ -456,8 +477,9 @@ Expected<BagSummary> summarize(rosbag::Bag& bag, const std::string& path) {
     }
     if (types.count(kRecordingTopic) != 0) {
       rosbag::View about(bag, rosbag::TopicQuery(kRecordingTopic));
+      std::vector<std::uint8_t> scratch;
       for (const rosbag::MessageInstance& m : about) {
-        auto s = m.instantiate<std_msgs::String>();
+        auto s = wire::instantiate<std_msgs::String>(m, scratch);
         if (!s) break;
         const auto j = nlohmann::json::parse(s->data, nullptr, false);
         if (j.is_discarded() || !j.is_object() || j.value("format", "") != kFormat) {
@@ -512,6 +534,7 @@ struct BagReader::Impl {
   std::unique_ptr<rosbag::View> info_view;
   rosbag::View::iterator data_it;
   rosbag::View::iterator info_it;
+  std::vector<std::uint8_t> wire_scratch;  ///< one message's bytes, checked before they are parsed
 
   Impl() = default;
   Impl(const Impl&) = delete;
@@ -536,7 +559,7 @@ struct BagReader::Impl {
   Expected<bool> advance(boost::shared_ptr<RosMsg>& msg, SampleHeader& header, std::vector<double>& exact) {
     try {
       if (!data_view || data_it == data_view->end()) return false;
-      msg = data_it->instantiate<RosMsg>();
+      msg = wire::instantiate<RosMsg>(*data_it, wire_scratch);
       if (!msg) return fail(Error::protocol(where() + " is not a " + std::string(rosType(selection.sensor))));
       std::int64_t stamp = nanosOf(msg->header.stamp);
       if (stamp == 0) stamp = nanosOf(data_it->getTime());  // some drivers leave it unset
@@ -548,7 +571,7 @@ struct BagReader::Impl {
       exact.clear();
       if (info_view) {
         if (info_it == info_view->end()) return fail(Error::protocol(where() + " has no " + info_topic + " entry"));
-        auto info = info_it->instantiate<usard_msgs::SampleInfo>();
+        auto info = wire::instantiate<usard_msgs::SampleInfo>(*info_it, wire_scratch);
         if (!info) return fail(Error::protocol(path + " " + info_topic + " is not a usard_msgs/SampleInfo"));
         if (info->header.stamp != msg->header.stamp || info->header.seq != msg->header.seq) {
           return fail(Error::protocol(where() + " and its " + info_topic + " entry are out of step"));
