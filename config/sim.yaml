@@ -70,6 +70,9 @@ slam:
   # Submaps and loop closure in their own thread (mapping only).
   loop_closure: true
   submap_scans: 10
+  # The front end matches against its own map of 2 x matching_scans scans
+  # (0: against the older active submap).
+  matching_scans: 0
   optimize_every_n_nodes: 30
 
 devices:

@@ -392,6 +392,7 @@ void readDocument(const YAML::Node& root, DaemonConfig& c, Context& ctx) {
     s.number("localization_min_fit", c.slam.localization_min_fit, {0.05, 1.0, ""});
     s.boolean("loop_closure", c.slam.loop_closure);
     s.integer("submap_scans", c.slam.submap_scans, {2, 10000, "scans"});
+    s.integer("matching_scans", c.slam.matching_scans, {0, 100000, "scans"});
     s.integer("optimize_every_n_nodes", c.slam.optimize_every_n_nodes, {1, 100000, "nodes"});
     if (c.slam.localization_only && c.slam.map_file.empty()) {
       ctx.report(s.mark(), s.path() + ".map_file", "mode 'localization' needs the map_file to localise on");

@@ -70,7 +70,10 @@ Fusion::Fusion(const DaemonConfig& config, hal::Clock& clock, FusionInputs input
     o.update_distance_m = config.slam.update_distance_m;
     o.update_angle_rad = config.slam.update_angle_deg * std::numbers::pi / 180.0;
     o.laser_in_robot = config.laserInRobot();
-    if (loop_closure_ != nullptr) o.submap_scans = config.slam.submap_scans;
+    if (loop_closure_ != nullptr) {
+      o.submap_scans = config.slam.submap_scans;
+      o.matching_scans = config.slam.matching_scans;
+    }
     o.lost_score = config.slam.localization_min_fit;
     // Only a pose the match confirms goes into the map.
     o.min_insert_score = config.slam.min_match_score;

@@ -159,5 +159,21 @@ TEST(OfflineSlam, InAGeneratedBuildingsCorridorAnAmbiguousSearchIsNotTaken) {
   std::printf("building 1004, front end: %.3f m with the ambiguity test, %.3f m without\n", ate_with, ate_without);
 }
 
+TEST(OfflineSlam, SmallLoopClosureSubmapsLeaveTheFrontEndItsOwnMatchingMap) {
+  // Development building 1005: matched against submaps of 3 to 6 scans, the
+  // front end lost the walls it had just passed and drifted.
+  slam::FrontEndOptions small;
+  small.submap_scans = 3;
+  small.matching_scans = 0;
+  slam::FrontEndOptions own = small;
+  own.matching_scans = 25;
+  const double ate_small = frontEndAteOnBuilding(1005, small);
+  const double ate_own = frontEndAteOnBuilding(1005, own);
+  std::printf("building 1005, front end with 3-scan submaps: %.3f m matched against them, %.3f m against its own map\n",
+              ate_small, ate_own);
+  EXPECT_LT(ate_own, 0.05);
+  EXPECT_LT(ate_own, ate_small);
+}
+
 }  // namespace
 }  // namespace usard::tools

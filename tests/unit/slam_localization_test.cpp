@@ -212,6 +212,34 @@ TEST(ResumedMapping, WithSubmapsTheSavedMapIsTheFirstSubmapAndItsOriginIsTheFirs
   }
 }
 
+TEST(ResumedMapping, AFrontEndWithItsOwnMatchingMapMatchesOnTheSavedMapAfterTheFirstSubmapIsFinished) {
+  const auto world = roomWorld();
+  const LogOddsGrid saved = mapOf(world, {{-3, -1, -1.0}, {-3, 2, 2.5}});
+  FrontEndOptions o;
+  o.submap_scans = 3;
+  o.matching_scans = 10;
+  o.update_distance_m = 0.05;
+  ScanMatchingFrontEnd front_end(o);
+  const auto path = drive(12);
+  const std::array<Pose2D, 1> guesses{path[0]};
+  front_end.resumeMapping(saved, guesses);
+  std::size_t finished = 0;
+  for (std::size_t i = 0; i < path.size(); ++i) {
+    const std::optional<Pose2D> prediction =
+        i == 0 ? std::optional(path[0]) : std::optional(compose(front_end.pose(), between(path[i - 1], path[i])));
+    (void)front_end.addScan(scanFrom(world, path[i]), prediction);
+    for (const auto& s : front_end.takeFinishedSubmaps()) {
+      EXPECT_EQ(s->scans, 2 * o.submap_scans) << "the loop-closure submaps keep their size";
+      ++finished;
+    }
+  }
+  ASSERT_GE(finished, 1U);
+  // The submap that held the saved map is finished; the matching map still has it.
+  EXPECT_GE(front_end.map(0).knownCells(), saved.knownCells());
+  const double err = std::hypot(front_end.pose().x - path.back().x, front_end.pose().y - path.back().y);
+  EXPECT_LT(err, 0.05);
+}
+
 TEST(ResumedMapping, ScansOfAnotherPlaceNeverRelocaliseAndMapNothing) {
   const auto world = roomWorld();
   const LogOddsGrid saved = mapOf(world, {{0, 0, 0}, {3, 1, 1.0}, {-3, -1, -1.0}});

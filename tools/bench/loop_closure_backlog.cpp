@@ -27,6 +27,7 @@
 #include <CLI/CLI.hpp>
 
 #include "usard/core/slam/front_end.hpp"
+#include "usard/daemon/config.hpp"
 #include "usard/daemon/loop_closure_worker.hpp"
 #include "usard/hal/sim/scenario_generator.hpp"
 #include "usard/hal/sim/sim_world.hpp"
@@ -96,8 +97,10 @@ struct RunResult {
 };
 
 RunResult run(const std::vector<Scan>& scans, bool loop_closure) {
-  slam::FrontEndOptions fe;  // the daemon's config/sim.yaml: 3 levels, submaps of 10 scans
-  fe.submap_scans = loop_closure ? 10 : 0;
+  slam::FrontEndOptions fe;  // the daemon's defaults: 3 levels, submaps of 10 scans, its own matching map
+  const usard::daemon::SlamConfig daemon_slam;
+  fe.submap_scans = loop_closure ? daemon_slam.submap_scans : 0;
+  fe.matching_scans = daemon_slam.matching_scans;
   slam::ScanMatchingFrontEnd front_end(fe);
   usard::daemon::LoopClosureWorker::Options lc;
   lc.graph.loop_node_stride = 1;  // as the daemon: every inserted scan

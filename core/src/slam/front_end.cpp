@@ -121,12 +121,17 @@ TranslationObservability translationObservability(const Eigen::Matrix3d& hessian
 
 ScanMatchingFrontEnd::ScanMatchingFrontEnd(const FrontEndOptions& options) : options_(options) {
   active_.push_back(newSubmap(Pose2D{}));
+  if (separateMatching()) {
+    matching_.push_back(
+        std::make_shared<Submap>(Submap{-1, Pose2D{}, MultiResolutionMap(options_.grid, options_.levels), 0, false}));
+  }
 }
 
 void ScanMatchingFrontEnd::useFixedMap(const LogOddsGrid& map, const Pose2D& start) {
   options_.grid = map.options();
   options_.submap_scans = 0;
   active_.clear();
+  matching_.clear();
   finished_.clear();
   active_.push_back(std::make_shared<Submap>(
       Submap{next_submap_id_++, Pose2D{}, MultiResolutionMap::fromFinest(map, options_.levels), 0, true}));
@@ -156,6 +161,8 @@ void ScanMatchingFrontEnd::resumeMapping(const LogOddsGrid& map, std::span<const
   // submap's origin to be the pose of the first scan inserted into it.
   active_.push_back(std::make_shared<Submap>(
       Submap{next_submap_id_++, Pose2D{}, MultiResolutionMap::fromFinest(map, options_.levels), 0, false}));
+  matching_.clear();
+  if (separateMatching()) matching_.push_back(std::make_shared<Submap>(*active_.front()));
   buildRelocalizer();
   resume_guesses_.assign(guesses.begin(), guesses.end());
   resuming_ = true;
@@ -298,6 +305,7 @@ std::shared_ptr<Submap> ScanMatchingFrontEnd::newSubmap(const Pose2D& origin) {
 std::size_t ScanMatchingFrontEnd::memoryBytes() const noexcept {
   std::size_t bytes = 0;
   for (const auto& s : active_) bytes += s->map.memoryBytes();
+  for (const auto& s : matching_) bytes += s->map.memoryBytes();
   return bytes;
 }
 
@@ -323,22 +331,37 @@ std::size_t ScanMatchingFrontEnd::insertScan(std::span<const Eigen::Vector2d> po
     world_points_.emplace_back(c * p.x() - s * p.y() + pose.x, s * p.x() + c * p.y() + pose.y);
   }
   const Pose2D laser = compose(pose, options_.laser_in_robot);
-  if (options_.submap_scans > 0 && active_.back()->scans >= options_.submap_scans) {
-    active_.push_back(newSubmap(pose));
-  }
   std::size_t n = 0;
-  for (auto& submap : active_) {
-    submap->map.applyScan({laser.x, laser.y}, world_points_);
-    ++submap->scans;
-    if (into != nullptr && n < into->size()) (*into)[n] = {submap->id, submap->origin};
-    ++n;
-  }
-  if (options_.submap_scans > 0 && active_.front()->scans >= 2 * options_.submap_scans) {
-    active_.front()->finished = true;
-    finished_.push_back(active_.front());
-    active_.erase(active_.begin());
+  insertInto(active_, options_.submap_scans, pose, {laser.x, laser.y}, into, n);
+  if (separateMatching()) {
+    std::size_t unused = 0;
+    insertInto(matching_, options_.matching_scans, pose, {laser.x, laser.y}, nullptr, unused);
   }
   return n;
+}
+
+void ScanMatchingFrontEnd::insertInto(std::vector<std::shared_ptr<Submap>>& maps, int half, const Pose2D& pose,
+                                      const Eigen::Vector2d& laser, std::array<std::pair<int, Pose2D>, 2>* into,
+                                      std::size_t& n) {
+  const bool submaps = &maps == &active_;
+  if (half > 0 && maps.back()->scans >= half) {
+    maps.push_back(submaps ? newSubmap(pose)
+                           : std::make_shared<Submap>(
+                                 Submap{-1, pose, MultiResolutionMap(options_.grid, options_.levels), 0, false}));
+  }
+  for (auto& map : maps) {
+    map->map.applyScan(laser, world_points_);
+    ++map->scans;
+    if (into != nullptr && n < into->size()) (*into)[n] = {map->id, map->origin};
+    ++n;
+  }
+  if (half > 0 && maps.front()->scans >= 2 * half) {
+    if (submaps) {
+      maps.front()->finished = true;
+      finished_.push_back(maps.front());
+    }
+    maps.erase(maps.begin());
+  }
 }
 
 void ScanMatchingFrontEnd::constrainObservableDirections(MatchResult& match, const Pose2D& guess, FrontEndResult& out) {
@@ -369,7 +392,7 @@ MatchResult ScanMatchingFrontEnd::matchMultiResolution(std::span<const Eigen::Ve
   MatchResult result;
   result.pose = guess;
   ScanMatcherOptions matcher = options_.matcher;
-  const MultiResolutionMap& map = active_.front()->map;
+  const MultiResolutionMap& map = matchingMap();
   for (int k = map.levels() - 1; k >= 0; --k) {
     matcher.max_iterations = k == 0 ? options_.fine_iterations : options_.coarse_iterations;
     const MatchResult level = matchScan(map.level(k), points, result.pose, matcher);
@@ -389,7 +412,7 @@ MatchResult ScanMatchingFrontEnd::searchAround(std::span<const Eigen::Vector2d> 
   // branch and bound, then Gauss-Newton from its best pose. The pyramid is
   // only as deep as the window needs, and only over the cells the window
   // reaches: over a whole building's map it cost 40 ms.
-  const LogOddsGrid& finest = active_.front()->map.level(0);
+  const LogOddsGrid& finest = matchingMap().level(0);
   if (!search_matcher_) {
     BranchAndBoundOptions search;
     search.linear_window_m = options_.search_linear_window_m;
@@ -426,7 +449,7 @@ FrontEndResult ScanMatchingFrontEnd::addScan(std::span<const Eigen::Vector2d> po
   if (resuming_) {
     if (!relocalizeWhileResuming(points_robot, guess, out)) return out;
     // Relocalised on this scan: it is the first one mapped from here.
-  } else if (active_.front()->map.empty() || points_robot.size() < 3) {
+  } else if (matchingMap().empty() || points_robot.size() < 3) {
     pose_ = guess;
     out.pose.pose = guess;
   } else {
@@ -460,7 +483,7 @@ FrontEndResult ScanMatchingFrontEnd::addScan(std::span<const Eigen::Vector2d> po
       !last_update_pose_ ||
       std::hypot(pose_.x - last_update_pose_->x, pose_.y - last_update_pose_->y) > options_.update_distance_m ||
       std::fabs(normalizeAngle(pose_.yaw - last_update_pose_->yaw)) > options_.update_angle_rad;
-  const bool confirmed = active_.front()->map.empty() || (out.matched && out.score >= options_.min_insert_score);
+  const bool confirmed = matchingMap().empty() || (out.matched && out.score >= options_.min_insert_score);
   if (moved && points_robot.size() >= 3 && !confirmed) {
     out.unconfirmed = true;
     ++unconfirmed_;

@@ -323,7 +323,38 @@ double PoseGraph::residualSigmas(const Constraint& c) const {
   return std::sqrt(ex * ex + ey * ey + eyaw * eyaw);
 }
 
-void PoseGraph::solve() {
+namespace {
+
+/// Dynamic covariance scaling as a loss on the squared residual s: the
+/// residual scaled by min(1, 2 phi / (phi + s)) gives rho(s) = s up to phi
+/// and 3 phi - 4 phi^2 / (phi + s) above, continuous to its first derivative.
+class DynamicCovarianceScalingLoss final : public ceres::LossFunction {
+ public:
+  explicit DynamicCovarianceScalingLoss(double phi) : phi_(phi) {}
+  void Evaluate(double s, double rho[3]) const override {
+    if (s <= phi_) {
+      rho[0] = s;
+      rho[1] = 1.0;
+      rho[2] = 0.0;
+      return;
+    }
+    const double d = phi_ + s;
+    rho[0] = 3.0 * phi_ - 4.0 * phi_ * phi_ / d;
+    rho[1] = 4.0 * phi_ * phi_ / (d * d);
+    rho[2] = -8.0 * phi_ * phi_ / (d * d * d);
+  }
+
+ private:
+  double phi_;
+};
+
+}  // namespace
+
+void PoseGraph::solve(PoseGraphOptions::LoopKernel kernel) {
+  if (kernel == PoseGraphOptions::LoopKernel::kHuberThenDcs) {
+    solve(PoseGraphOptions::LoopKernel::kHuber);
+    kernel = PoseGraphOptions::LoopKernel::kDcs;
+  }
   ceres::Problem::Options problem_options;
   problem_options.loss_function_ownership = ceres::TAKE_OWNERSHIP;
   ceres::Problem problem(problem_options);
@@ -334,7 +365,9 @@ void PoseGraph::solve() {
     auto* cost =
         new ceres::AutoDiffCostFunction<RelativePoseCost, 3, 3, 3>(new RelativePoseCost(c.relative, sxy, syaw));
     ceres::LossFunction* loss = nullptr;
-    if (c.loop) {
+    if (c.loop && kernel == PoseGraphOptions::LoopKernel::kDcs) {
+      loss = new DynamicCovarianceScalingLoss(options_.dcs_phi);
+    } else if (c.loop) {
       loss = new ceres::HuberLoss(options_.loop_huber_sigmas);
     } else if (options_.intra_huber_sigmas > 0.0) {
       loss = new ceres::HuberLoss(options_.intra_huber_sigmas);
@@ -363,7 +396,7 @@ void PoseGraph::optimize() {
   // remove it. Only the worst ones go each round, since a wrong closure also
   // drags the right ones' residuals up until it is gone.
   for (int round = 0;; ++round) {
-    solve();
+    solve(options_.loop_kernel);
     if (round >= options_.max_rejection_rounds || options_.loop_reject_sigmas <= 0.0) break;
     double worst = 0.0;
     for (const Constraint& c : constraints_) {

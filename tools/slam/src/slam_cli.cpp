@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <fstream>
+#include <map>
 #include <numeric>
 
 #include <fmt/format.h>
@@ -27,6 +28,10 @@ void addSlamOptions(CLI::App& app, SlamCliOptions& o) {
                "submaps, loop closure and pose-graph optimisation; wrong closures are set aside and every rejected "
                "one is reported, but the 8 cm goal is not met on every log (README, SLAM)");
   app.add_option("--submap-scans", o.submap_scans, "scans per submap step")->check(CLI::Range(2, 100000));
+  app.add_option("--matching-scans", o.matching_scans,
+                 "with loop closure: scans per step of the front end's own matching map (0: match against the "
+                 "submaps)")
+      ->check(CLI::Range(0, 100000));
   app.add_option("--degenerate-ratio", o.degenerate_ratio,
                  "a match whose weaker translation information is below this fraction of the stronger keeps the "
                  "odometry's pose along the weak direction (0: off)")
@@ -49,6 +54,14 @@ void addSlamOptions(CLI::App& app, SlamCliOptions& o) {
       ->check(CLI::Range(0.0, 1.0));
   app.add_option("--loop-huber", g.loop_huber_sigmas, "Huber scale of loop closures [sigma]")
       ->check(CLI::Range(0.01, 1e6));
+  using Kernel = slam::PoseGraphOptions::LoopKernel;
+  app.add_option("--loop-kernel", g.loop_kernel,
+                 "robust kernel on loop closures: huber, dcs (dynamic covariance scaling) or huber-then-dcs")
+      ->transform(CLI::CheckedTransformer(
+          std::map<std::string, Kernel>{
+              {"huber", Kernel::kHuber}, {"dcs", Kernel::kDcs}, {"huber-then-dcs", Kernel::kHuberThenDcs}},
+          CLI::ignore_case));
+  app.add_option("--dcs-phi", g.dcs_phi, "dynamic covariance scaling's phi [chi^2]")->check(CLI::Range(1e-3, 1e6));
   app.add_option("--intra-huber", g.intra_huber_sigmas, "Huber scale of node-in-submap constraints [sigma] (0: none)")
       ->check(CLI::Range(0.0, 1e6));
   app.add_option("--loop-sigma-xy", g.loop_sigma_xy_m, "loop-closure sigma [m]")->check(CLI::Range(1e-4, 10.0));
@@ -90,6 +103,7 @@ OfflineSlamOptions toOfflineOptions(const SlamCliOptions& cli) {
   o.loop_closure = cli.loop_closure;
   o.pose_graph = cli.pose_graph;
   o.front_end.submap_scans = o.loop_closure ? cli.submap_scans : 0;
+  o.front_end.matching_scans = cli.matching_scans;
   return o;
 }
 

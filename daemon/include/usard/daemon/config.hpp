@@ -175,6 +175,11 @@ struct SlamConfig {
   /// Submaps and loop closure in their own thread (mapping only).
   bool loop_closure{true};
   int submap_scans{10};
+  /// With loop closure: the front end matches against a map of its own,
+  /// two overlapping halves of 2 x matching_scans inserted scans (0: against
+  /// the older active submap). 0 by default: on the shared CARMEN logs 25
+  /// made the ATE worse (README, SLAM).
+  int matching_scans{0};
   int optimize_every_n_nodes{30};
 };
 

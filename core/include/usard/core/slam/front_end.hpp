@@ -108,6 +108,12 @@ struct FrontEndOptions {
   /// the scan is matched against the older (fuller) one; finished submaps
   /// are handed to loop closure.
   int submap_scans{0};
+  /// With submaps: 0 matches each scan against the older active submap, as
+  /// Cartographer. M > 0 matches it against a map of its own, two
+  /// overlapping halves of 2M inserted scans (0 with no submaps: the
+  /// whole map), so that the loop-closure submaps can be small without
+  /// the front end matching against a handful of scans.
+  int matching_scans{0};
   /// Localisation on a fixed map (see useFixedMap): a scan fits when this
   /// fraction of its endpoints lands on the map's walls (within a cell);
   /// lost after lost_after_scans misfits in a row, tracking again after
@@ -200,7 +206,7 @@ class ScanMatchingFrontEnd {
   [[nodiscard]] const Pose2D& pose() const noexcept { return pose_; }
   [[nodiscard]] int levels() const noexcept { return active_.front()->map.levels(); }
   /// The map scans are matched against now (the whole map without submaps).
-  [[nodiscard]] const LogOddsGrid& map(int level = 0) const noexcept { return active_.front()->map.level(level); }
+  [[nodiscard]] const LogOddsGrid& map(int level = 0) const noexcept { return matchingMap().level(level); }
   [[nodiscard]] std::size_t memoryBytes() const noexcept;
   /// Submaps finished since the last call, oldest first.
   [[nodiscard]] std::vector<std::shared_ptr<const Submap>> takeFinishedSubmaps();
@@ -237,8 +243,21 @@ class ScanMatchingFrontEnd {
 
   FrontEndOptions options_;
   std::shared_ptr<Submap> newSubmap(const Pose2D& origin);
+  /// Scans are matched against their own maps (see matching_scans).
+  [[nodiscard]] bool separateMatching() const noexcept {
+    return options_.matching_scans > 0 && options_.submap_scans > 0;
+  }
+  /// The map scans are matched against.
+  [[nodiscard]] const MultiResolutionMap& matchingMap() const noexcept {
+    return separateMatching() ? matching_.front()->map : active_.front()->map;
+  }
+  /// Inserts world points into a pair of overlapping maps of 2 * half scans.
+  void insertInto(std::vector<std::shared_ptr<Submap>>& maps, int half, const Pose2D& pose,
+                  const Eigen::Vector2d& laser, std::array<std::pair<int, Pose2D>, 2>* into, std::size_t& n);
 
   std::vector<std::shared_ptr<Submap>> active_;
+  /// The matching maps when separateMatching(); never handed to loop closure.
+  std::vector<std::shared_ptr<Submap>> matching_;
   std::vector<std::shared_ptr<const Submap>> finished_;
   int next_submap_id_{0};
   Pose2D pose_{};

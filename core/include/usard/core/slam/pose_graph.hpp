@@ -27,6 +27,16 @@ struct PoseGraphOptions {
   double loop_sigma_xy_m{0.05};
   double loop_sigma_yaw_rad{0.01};
   double loop_huber_sigmas{2.0};
+  /// The robust kernel on loop closures. Dynamic covariance scaling
+  /// (Agarwal et al. 2013) scales a closure's information by
+  /// min(1, 2 phi / (phi + chi^2)): a closure that disagrees with the rest
+  /// fades out smoothly instead of pulling with a constant force as Huber's.
+  /// kHuberThenDcs solves with Huber first and then with DCS from there:
+  /// DCS alone, from a front end that drifted far, fades out the right
+  /// closures with the wrong ones.
+  enum class LoopKernel : std::uint8_t { kHuber, kDcs, kHuberThenDcs };
+  LoopKernel loop_kernel{LoopKernel::kHuber};
+  double dcs_phi{1.0};
   /// A Huber loss on the node-in-submap constraints too (0: none): where the
   /// front end mismatched a scan, consistent loop closures can outvote it.
   double intra_huber_sigmas{0.0};
@@ -208,7 +218,8 @@ class PoseGraph {
   };
 
   void searchLoopClosures(int node);
-  void solve();
+  /// One Ceres solve of the active constraints, loop closures under `kernel`.
+  void solve(PoseGraphOptions::LoopKernel kernel);
   [[nodiscard]] double residualSigmas(const Constraint& c) const;
   SubmapState& submapState(int id, const Pose2D& origin_local);
   /// The search pyramid of a finished submap, from the cache or rebuilt.

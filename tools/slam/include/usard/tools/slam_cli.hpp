@@ -24,6 +24,7 @@ struct SlamCliOptions {
   bool no_search{false};
   bool loop_closure{false};
   int submap_scans{3};
+  int matching_scans{0};
   double degenerate_ratio{0.0};
   double search_ambiguity_radius_m{0.5};
   double search_max_ambiguity{0.99};
