@@ -144,6 +144,55 @@ TEST(ScanMatcher, ACorridorLeavesItsLengthUnobservableAndTheCovarianceSaysSo) {
   EXPECT_GT(m.covariance(0, 0), 10.0 * m.covariance(1, 1));
 }
 
+TEST(ScanMatcher, AMotionPriorBarelyMovesAMatchTheWallsDecideAndHoldsOneTheyDoNot) {
+  const auto world = roomWorld();
+  const LogOddsGrid room = mapOf(world, {{0, 0, 0}, {0.5, 0.2, 0.3}});
+  const Pose2D truth{0.3, -0.2, 0.1};
+  const auto pts = scanFrom(world, truth);
+  const Pose2D guess{truth.x + 0.08, truth.y - 0.06, truth.yaw + 2 * kDeg};
+  ScanMatcherOptions prior;
+  prior.prior_translation_weight = 0.3;
+  prior.prior_rotation_weight = 0.3;
+  prior.prior_pose = guess;
+  const MatchResult free = matchScan(room, pts, guess, {});
+  const MatchResult held = matchScan(room, pts, guess, prior);
+  ASSERT_TRUE(free.valid && held.valid);
+  EXPECT_NEAR(held.pose.x, free.pose.x, 0.01);
+  EXPECT_NEAR(held.pose.y, free.pose.y, 0.01);
+  EXPECT_NEAR(held.pose.yaw, free.pose.yaw, 0.2 * kDeg);
+  EXPECT_NEAR(held.pose.x, truth.x, 0.015);
+  // The covariance is the map's alone (the EKF holds the prediction).
+  EXPECT_NEAR(held.hessian(0, 0), free.hessian(0, 0), 0.05 * free.hessian(0, 0));
+  // A prior far stronger than the walls keeps the prediction.
+  prior.prior_translation_weight = 1000.0;
+  prior.prior_rotation_weight = 1000.0;
+  const MatchResult pinned = matchScan(room, pts, guess, prior);
+  EXPECT_NEAR(pinned.pose.x, guess.x, 0.002);
+  EXPECT_NEAR(pinned.pose.y, guess.y, 0.002);
+
+  // Along a corridor the walls say nothing: started off the prediction, the
+  // match comes back to it there, and the walls set the rest.
+  const auto corridor = corridorWorld();
+  const LogOddsGrid g = mapOf(corridor, {{0, 0, 0}, {2, 0, 0}});
+  const auto along = scanFrom(corridor, {1.0, 0.1, 0.02});
+  ScanMatcherOptions corridor_prior;
+  corridor_prior.prior_translation_weight = 0.3;
+  corridor_prior.prior_rotation_weight = 0.3;
+  corridor_prior.prior_pose = Pose2D{1.1, 0.05, 0.02};
+  const Pose2D start{1.3, 0.05, 0.02};
+  const MatchResult unheld = matchScan(g, along, start, {});
+  const MatchResult m = matchScan(g, along, start, corridor_prior);
+  ASSERT_TRUE(m.valid && unheld.valid);
+  EXPECT_LT(std::fabs(m.pose.x - 1.1), std::fabs(unheld.pose.x - 1.1) - 0.03)
+      << "the prior pulls along the corridor: " << m.pose.x << " against " << unheld.pose.x << " without it";
+  EXPECT_NEAR(m.pose.y, 0.1, 0.01) << "the walls set the offset across it";
+  corridor_prior.prior_translation_weight = 3.0;
+  const MatchResult firm = matchScan(g, along, start, corridor_prior);
+  ASSERT_TRUE(firm.valid);
+  EXPECT_NEAR(firm.pose.x, 1.1, 0.03) << "a firmer prior carries the corridor's length";
+  EXPECT_NEAR(firm.pose.y, 0.1, 0.01) << "and the walls still set the offset across it";
+}
+
 TEST(FrontEnd, InAFeaturelessCorridorOdometryCarriesTheLengthAndTheMatchTheRest) {
   // 200 m long: its ends are out of range. The map is drawn from scans
   // every 0.5 m with dense beams, and the scan matched sees 5 m: there the

@@ -392,6 +392,7 @@ MatchResult ScanMatchingFrontEnd::matchMultiResolution(std::span<const Eigen::Ve
   MatchResult result;
   result.pose = guess;
   ScanMatcherOptions matcher = options_.matcher;
+  if (matcher.prior_translation_weight > 0.0 || matcher.prior_rotation_weight > 0.0) matcher.prior_pose = guess;
   const MultiResolutionMap& map = matchingMap();
   for (int k = map.levels() - 1; k >= 0; --k) {
     matcher.max_iterations = k == 0 ? options_.fine_iterations : options_.coarse_iterations;

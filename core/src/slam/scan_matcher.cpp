@@ -130,8 +130,24 @@ MatchResult matchScanOn(const Grid& grid, std::span<const Eigen::Vector2d> point
   if (points_robot.size() < 3 || grid.empty()) return result;
   Pose2D pose = initial;
   Linearization l = linearizeOn(grid, points_robot, pose, options.robust_scale);
+  // The prior's weights per axis, and its offset and cost at a pose.
+  Eigen::Vector3d prior_weight = Eigen::Vector3d::Zero();
+  const Pose2D prior_pose = options.prior_pose.value_or(initial);
+  if (options.prior_pose) {
+    const auto n = static_cast<double>(points_robot.size());
+    const double wt = options.prior_translation_weight * options.prior_translation_weight * n;
+    prior_weight = {wt, wt, options.prior_rotation_weight * options.prior_rotation_weight * n};
+  }
+  const auto prior_offset = [&](const Pose2D& p) {
+    return Eigen::Vector3d(p.x - prior_pose.x, p.y - prior_pose.y, normalizeAngle(p.yaw - prior_pose.yaw));
+  };
+  const auto total_cost = [&](const Linearization& at, const Pose2D& p) {
+    const Eigen::Vector3d d = prior_offset(p);
+    return at.cost + d.dot(prior_weight.cwiseProduct(d));
+  };
   for (int it = 0; it < options.max_iterations; ++it) {
     Eigen::Matrix3d h = l.hessian;
+    h.diagonal() += prior_weight;
     if (h(0, 0) <= 0.0 || h(1, 1) <= 0.0 || h(2, 2) <= 0.0) {
       // A direction without any information (a featureless corridor's
       // axis): step in the others only. The damping moves the empty
@@ -142,7 +158,7 @@ MatchResult matchScanOn(const Grid& grid, std::span<const Eigen::Vector2d> point
     }
     const Eigen::LDLT<Eigen::Matrix3d> ldlt(h);
     if (ldlt.info() != Eigen::Success) break;
-    Eigen::Vector3d step = ldlt.solve(l.gradient);
+    Eigen::Vector3d step = ldlt.solve(l.gradient - prior_weight.cwiseProduct(prior_offset(pose)));
     if (!step.allFinite()) break;
     step.z() = std::clamp(step.z(), -options.max_yaw_step_rad, options.max_yaw_step_rad);
     result.iterations = it + 1;
@@ -152,7 +168,7 @@ MatchResult matchScanOn(const Grid& grid, std::span<const Eigen::Vector2d> point
     for (int halving = 0; halving < 6 && !improved; ++halving, step *= 0.5) {
       const Pose2D trial{pose.x + step.x(), pose.y + step.y(), normalizeAngle(pose.yaw + step.z())};
       Linearization next = linearizeOn(grid, points_robot, trial, options.robust_scale);
-      if (next.cost < l.cost) {
+      if (total_cost(next, trial) < total_cost(l, pose)) {
         pose = trial;
         l = next;
         improved = true;

@@ -18,6 +18,11 @@ void addSlamOptions(CLI::App& app, SlamCliOptions& o) {
   app.add_option("--update-angle", o.update_angle_rad, "map update gate [rad]")->check(CLI::Range(0.0, 6.3));
   app.add_option("--robust-scale", o.robust_scale, "Cauchy scale on the match residual (0: off)")
       ->check(CLI::Range(0.0, 10.0));
+  app.add_option("--prior-translation-weight", o.prior_translation_weight,
+                 "the front end's match is held near the prediction: weight per metre (0: no prior)")
+      ->check(CLI::Range(0.0, 1e4));
+  app.add_option("--prior-rotation-weight", o.prior_rotation_weight, "the same per radian (0: no prior)")
+      ->check(CLI::Range(0.0, 1e4));
   app.add_option("--coarse-iterations", o.coarse_iterations, "Gauss-Newton iterations on the coarser levels")
       ->check(CLI::Range(1, 100));
   app.add_option("--fine-iterations", o.fine_iterations, "Gauss-Newton iterations on the finest level")
@@ -93,6 +98,8 @@ OfflineSlamOptions toOfflineOptions(const SlamCliOptions& cli) {
   o.front_end.update_distance_m = cli.update_distance_m;
   o.front_end.update_angle_rad = cli.update_angle_rad;
   o.front_end.matcher.robust_scale = cli.robust_scale;
+  o.front_end.matcher.prior_translation_weight = cli.prior_translation_weight;
+  o.front_end.matcher.prior_rotation_weight = cli.prior_rotation_weight;
   o.front_end.coarse_iterations = cli.coarse_iterations;
   o.front_end.fine_iterations = cli.fine_iterations;
   o.front_end.search_enabled = !cli.no_search;

@@ -2,6 +2,7 @@
 
 #include <Eigen/Core>
 
+#include <optional>
 #include <span>
 
 #include "usard/core/pose.hpp"
@@ -34,6 +35,15 @@ struct ScanMatcherOptions {
   /// map (people walking, a door that opened) stop pulling the match.
   /// Zero turns the loss off (plain least squares, as hector).
   double robust_scale{0.0};
+  /// A prior that holds the match near prior_pose (the prediction), as
+  /// Cartographer's scan matcher: N (w_t^2 |dt|^2 + w_r^2 dyaw^2) for N
+  /// points is added to the cost. Along a corridor, or between doors that
+  /// repeat, the walls barely tell one pose from the next and the prior
+  /// decides; where the walls do, they outweigh it. The reported
+  /// covariance is the map's alone. 0 weights: no prior (hector).
+  double prior_translation_weight{0.0};  ///< w_t [1/m]
+  double prior_rotation_weight{0.0};     ///< w_r [1/rad]
+  std::optional<Pose2D> prior_pose;
 };
 
 struct MatchResult {

@@ -18,6 +18,8 @@ struct SlamCliOptions {
   double update_distance_m{0.4};
   double update_angle_rad{0.9};
   double robust_scale{0.0};
+  double prior_translation_weight{0.0};
+  double prior_rotation_weight{0.0};
   int coarse_iterations{5};
   int fine_iterations{10};
   bool no_odometry{false};
