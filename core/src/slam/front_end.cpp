@@ -120,11 +120,8 @@ TranslationObservability translationObservability(const Eigen::Matrix3d& hessian
 }
 
 ScanMatchingFrontEnd::ScanMatchingFrontEnd(const FrontEndOptions& options) : options_(options) {
-  active_.push_back(newSubmap(Pose2D{}));
-  if (separateMatching()) {
-    matching_.push_back(
-        std::make_shared<Submap>(Submap{-1, Pose2D{}, MultiResolutionMap(options_.grid, options_.levels), 0, false}));
-  }
+  active_.push_back(newMap(next_submap_id_++, Pose2D{}));
+  if (separateMatching()) matching_.push_back(newMap(kMatchingMapId, Pose2D{}));
 }
 
 void ScanMatchingFrontEnd::useFixedMap(const LogOddsGrid& map, const Pose2D& start) {
@@ -297,9 +294,8 @@ FrontEndResult ScanMatchingFrontEnd::addScanOnFixedMap(std::span<const Eigen::Ve
   return out;
 }
 
-std::shared_ptr<Submap> ScanMatchingFrontEnd::newSubmap(const Pose2D& origin) {
-  return std::make_shared<Submap>(
-      Submap{next_submap_id_++, origin, MultiResolutionMap(options_.grid, options_.levels), 0, false});
+std::shared_ptr<Submap> ScanMatchingFrontEnd::newMap(int id, const Pose2D& origin) const {
+  return std::make_shared<Submap>(Submap{id, origin, MultiResolutionMap(options_.grid, options_.levels), 0, false});
 }
 
 std::size_t ScanMatchingFrontEnd::memoryBytes() const noexcept {
@@ -332,22 +328,19 @@ std::size_t ScanMatchingFrontEnd::insertScan(std::span<const Eigen::Vector2d> po
   }
   const Pose2D laser = compose(pose, options_.laser_in_robot);
   std::size_t n = 0;
-  insertInto(active_, options_.submap_scans, pose, {laser.x, laser.y}, into, n);
+  insertInto(active_, options_.submap_scans, true, pose, {laser.x, laser.y}, into, n);
   if (separateMatching()) {
     std::size_t unused = 0;
-    insertInto(matching_, options_.matching_scans, pose, {laser.x, laser.y}, nullptr, unused);
+    insertInto(matching_, options_.matching_scans, false, pose, {laser.x, laser.y}, nullptr, unused);
   }
   return n;
 }
 
-void ScanMatchingFrontEnd::insertInto(std::vector<std::shared_ptr<Submap>>& maps, int half, const Pose2D& pose,
-                                      const Eigen::Vector2d& laser, std::array<std::pair<int, Pose2D>, 2>* into,
-                                      std::size_t& n) {
-  const bool submaps = &maps == &active_;
+void ScanMatchingFrontEnd::insertInto(std::vector<std::shared_ptr<Submap>>& maps, int half, bool submaps,
+                                      const Pose2D& pose, const Eigen::Vector2d& laser,
+                                      std::array<std::pair<int, Pose2D>, 2>* into, std::size_t& n) {
   if (half > 0 && maps.back()->scans >= half) {
-    maps.push_back(submaps ? newSubmap(pose)
-                           : std::make_shared<Submap>(
-                                 Submap{-1, pose, MultiResolutionMap(options_.grid, options_.levels), 0, false}));
+    maps.push_back(newMap(submaps ? next_submap_id_++ : kMatchingMapId, pose));
   }
   for (auto& map : maps) {
     map->map.applyScan(laser, world_points_);

@@ -242,7 +242,9 @@ class ScanMatchingFrontEnd {
   void buildRelocalizer();
 
   FrontEndOptions options_;
-  std::shared_ptr<Submap> newSubmap(const Pose2D& origin);
+  /// An empty map; loop-closure submaps take the next id, matching maps kMatchingMapId.
+  [[nodiscard]] std::shared_ptr<Submap> newMap(int id, const Pose2D& origin) const;
+  static constexpr int kMatchingMapId = -1;
   /// Scans are matched against their own maps (see matching_scans).
   [[nodiscard]] bool separateMatching() const noexcept {
     return options_.matching_scans > 0 && options_.submap_scans > 0;
@@ -251,8 +253,9 @@ class ScanMatchingFrontEnd {
   [[nodiscard]] const MultiResolutionMap& matchingMap() const noexcept {
     return separateMatching() ? matching_.front()->map : active_.front()->map;
   }
-  /// Inserts world points into a pair of overlapping maps of 2 * half scans.
-  void insertInto(std::vector<std::shared_ptr<Submap>>& maps, int half, const Pose2D& pose,
+  /// Inserts world_points_ into a pair of overlapping maps of 2 * half scans
+  /// (half 0: one map); `submaps` hands the finished ones to loop closure.
+  void insertInto(std::vector<std::shared_ptr<Submap>>& maps, int half, bool submaps, const Pose2D& pose,
                   const Eigen::Vector2d& laser, std::array<std::pair<int, Pose2D>, 2>* into, std::size_t& n);
 
   std::vector<std::shared_ptr<Submap>> active_;
